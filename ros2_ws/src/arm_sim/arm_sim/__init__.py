@@ -1,0 +1,1 @@
+"""Three-link planar manipulator: plant dynamics, signal generators and their ROS 2 nodes."""

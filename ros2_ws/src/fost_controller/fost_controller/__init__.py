@@ -1,0 +1,1 @@
+"""FOSTFPID, FOFPID and IOSTFPID controllers for the three-link arm, and their ROS 2 node."""

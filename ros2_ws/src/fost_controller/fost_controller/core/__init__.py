@@ -1,0 +1,1 @@
+"""Numerical core: numpy/scipy and the standard library only (never rclpy)."""

@@ -1,0 +1,447 @@
+"""Numba kernels for the FOSTFPID / FOFPID / IOSTFPID controllers (Sections 4-5, eqs. 20-42).
+
+Numba is an accelerator, not a requirement: when it cannot be imported, :func:`njit` returns
+the decorated function unchanged and every kernel below runs as plain Python with the same
+results (only slower). All kernels are ``@njit(cache=True, nogil=True)`` scalar loops without
+``fastmath``; the hot kernels (:func:`gl_dot`, :func:`mamdani_eval`, :func:`controller_step`,
+:func:`controller_step_all`) allocate nothing, so that a fused ``@njit`` episode loop elsewhere
+can call them directly ~10^8 times.
+
+Packed layout
+-------------
+The controller state and parameters are plain arrays, one row per SISO loop ``i`` (``N`` loops:
+3 joints for a node, ``P * 3`` flattened for a batch of ``P`` particles). ``T`` is the number of
+fuzzy terms (7), ``M`` the number of output-grid points (101), ``L`` the GL memory (100).
+The argument order of :func:`controller_step` after ``(i, r, y)`` is exactly the field order of
+:class:`fost_controller.core.controllers.Packed` (what :func:`~.controllers.pack` returns)
+followed by ``out``:
+
+====== ============ ======= =================================================================
+name   shape        dtype   meaning
+====== ============ ======= =================================================================
+kind   scalar       int     0 = FOSTFPID, 1 = FOFPID (alpha = 1, layer II skipped), 2 = IOSTFPID
+gains  (N, 6)       float64 columns kp, kd, kupd, kupi, mu, lam (*effective* orders: 1, 1 for
+                            IOSTFPID whatever the user's JointGains said)
+wd     (N, L)       float64 GL weights of order +mu (differentiator), ``gl_weights(mu, L)``
+wi     (N, L)       float64 GL weights of order -lam (integrator), ``gl_weights(-lam, L)``
+hd     (N,)         float64 h ** -mu   (scale of the GL derivative, eq. 20)
+hi     (N,)         float64 h ** lam   (scale of the GL integral,   eq. 20)
+ebuf   (N, L)       float64 state: ring buffer of the error e (zeros before the start)
+ubuf   (N, L)       float64 state: ring buffer of the layer-I output U
+pos    (N,)         int64   state: ring index the *next* sample is written to, 0 <= pos < L
+work   (N, 3 T)     float64 scratch (per loop, so loops may run on different threads):
+                            [0:T] mu of E, [T:2T] mu of DE, [2T:3T] output-term strengths
+fz_uin (2,)         float64 input universe (lo, hi) of E and DE, both layers
+fz_cin (2, T)       float64 input MF centres, row 0 = layer I, row 1 = layer II
+fz_kin (2,)         float64 1 / (2 sigma_in^2) of the Gaussian input MFs, per layer
+fz_grd (2, M)       float64 output grid (M evenly spaced points of the output universe)
+fz_mf  (2, T, M)    float64 output MFs sampled on the grid
+fz_rul (2, T, T)    int64   rule table: fz_rul[layer, DE term, E term] -> output term index
+fz_mid (2,)         float64 centre of the output universe (returned if all strengths are 0)
+out    (8, N)       float64 output rows: e, de, E, DE, U, alpha, integral, u (see OUT_*)
+====== ============ ======= =================================================================
+
+The ring buffers hold the sample of step ``k`` at index ``(pos0 + k) % L``; the GL sum of step
+``k`` is ``sum_{j<L} w[j] * buf[(p - j) % L]`` with ``p`` the index just written.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+try:
+    from numba import njit as _numba_njit
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - exercised only where numba is absent
+    _numba_njit = None
+    HAVE_NUMBA = False
+
+__all__ = [
+    'HAVE_NUMBA',
+    'KIND_FOFPID',
+    'KIND_FOSTFPID',
+    'KIND_IOSTFPID',
+    'N_OUT',
+    'OUT_ALPHA',
+    'OUT_DE',
+    'OUT_DE_SAT',
+    'OUT_E',
+    'OUT_E_SAT',
+    'OUT_INTEGRAL',
+    'OUT_U',
+    'OUT_U_FUZZY',
+    'STATUS_BAD_R',
+    'STATUS_BAD_Y',
+    'STATUS_OK',
+    'controller_step',
+    'controller_step_all',
+    'gl_dot',
+    'gl_weights_row',
+    'mamdani_eval',
+    'njit',
+    'reset_loop',
+    'sat',
+    'set_loop_gains',
+]
+
+
+def njit(*args: Any, **kwargs: Any) -> Any:
+    """Compile with ``numba.njit`` when numba is importable, else return the function unchanged.
+
+    Accepts both the bare form ``@njit`` and the called form ``@njit(cache=True, ...)``.
+    """
+    if _numba_njit is not None:
+        return _numba_njit(*args, **kwargs)
+    if len(args) == 1 and callable(args[0]) and not kwargs:
+        return args[0]
+
+    def _identity(func: Callable[..., Any]) -> Callable[..., Any]:
+        return func
+
+    return _identity
+
+
+# Controller kinds (the ``kind`` argument of the kernels).
+KIND_FOSTFPID = 0
+KIND_FOFPID = 1
+KIND_IOSTFPID = 2
+
+# Rows of the (8, N) output buffer.
+OUT_E = 0  # e = r - y
+OUT_DE = 1  # de = D^mu e
+OUT_E_SAT = 2  # E = sat(kp e)
+OUT_DE_SAT = 3  # DE = sat(kd de)
+OUT_U_FUZZY = 4  # U = FLC_I(E, DE)
+OUT_ALPHA = 5  # alpha = FLC_II(E, DE) (1 for FOFPID)
+OUT_INTEGRAL = 6  # I = I^lam[U]
+OUT_U = 7  # u = alpha (kupd U + kupi I)
+N_OUT = 8
+
+# Return codes of controller_step_all.
+STATUS_OK = 0
+STATUS_BAD_R = 1
+STATUS_BAD_Y = 2
+
+
+@njit(cache=True, nogil=True)
+def sat(x: float, lo: float, hi: float) -> float:
+    """Saturate ``x`` to ``[lo, hi]`` (NaN passes through unchanged)."""
+    if x < lo:
+        return lo
+    if x > hi:
+        return hi
+    return x
+
+
+@njit(cache=True, nogil=True)
+def gl_weights_row(order: float, w: np.ndarray, i: int) -> None:
+    """Write the GL weights of ``order`` into row ``i`` of ``w`` (shape (N, L)).
+
+    ``w[i, 0] = 1``, ``w[i, j] = w[i, j-1] * (1 - (order + 1) / j)`` = ``(-1)^j binom(order, j)``
+    (eq. 20). Same recurrence and rounding as :func:`fost_controller.core.gl.gl_weights`.
+    """
+    n = w.shape[1]
+    acc = 1.0
+    w[i, 0] = acc
+    for j in range(1, n):
+        acc = acc * (1.0 - (order + 1.0) / j)
+        w[i, j] = acc
+
+
+@njit(cache=True, nogil=True)
+def gl_dot(w: np.ndarray, buf: np.ndarray, i: int, p: int) -> float:
+    """Unscaled GL sum ``sum_{j<L} w[i, j] * buf[i, (p - j) % L]`` of row ``i``.
+
+    ``p`` is the ring index of the newest sample (already written). Multiply by ``h**-order``
+    to get eq. 20.
+    """
+    n = buf.shape[1]
+    acc = 0.0
+    j = 0
+    k = p
+    while k >= 0:
+        acc += w[i, j] * buf[i, k]
+        j += 1
+        k -= 1
+    k = n - 1
+    while j < n:
+        acc += w[i, j] * buf[i, k]
+        j += 1
+        k -= 1
+    return acc
+
+
+@njit(cache=True, nogil=True, inline='always')
+def mamdani_eval(
+    e: float,
+    de: float,
+    lo: float,
+    hi: float,
+    cin: np.ndarray,
+    kin: float,
+    grd: np.ndarray,
+    mf: np.ndarray,
+    rul: np.ndarray,
+    mid: float,
+    work: np.ndarray,
+    i: int,
+) -> float:
+    """Crisp output of one two-input Mamdani layer for inputs ``(e, de)``.
+
+    Parameters are one layer's tables (row ``layer`` of the packed ``fz_*`` arrays):
+    input universe ``[lo, hi]`` (inputs are saturated to it), input centres ``cin`` (T,),
+    ``kin = 1 / (2 sigma_in^2)``, output grid ``grd`` (M,), output MFs ``mf`` (T, M), rules
+    ``rul`` (T, T) ``[DE term, E term] -> output term`` and the fallback ``mid``. ``work[i]``
+    (at least 3 T long) is scratch; nothing is allocated.
+
+    Gaussian input MFs ``exp(-(x - c)^2 kin)``, rule strength ``min(mu_E, mu_DE)``, min
+    implication, max aggregation and discrete centroid ``sum(y m(y)) / sum(m(y))`` on the grid.
+    Uses ``max_r min(w_r, mu_k(y)) = min(max_{r->k} w_r, mu_k(y))``: rules are aggregated into
+    one strength per output term first. Returns ``mid`` if every strength is 0. The loop for
+    the paper's sizes (T = 7, M = 101) has literal bounds, which lets LLVM unroll it (about 2x
+    faster); other sizes take the generic loop with identical arithmetic. Compiled with
+    ``inline='always'`` (numba IR inlining into its callers: ~10 % off a controller step).
+    """
+    nt = cin.shape[0]
+    nm = grd.shape[0]
+    x_e = sat(e, lo, hi)
+    x_de = sat(de, lo, hi)
+    for a in range(nt):
+        d = x_e - cin[a]
+        work[i, a] = math.exp(-(d * d) * kin)
+        d = x_de - cin[a]
+        work[i, nt + a] = math.exp(-(d * d) * kin)
+    s0 = 2 * nt
+    for k in range(nt):
+        work[i, s0 + k] = 0.0
+    for b in range(nt):
+        mb = work[i, nt + b]
+        for a in range(nt):
+            ma = work[i, a]
+            fire = ma if ma < mb else mb
+            k = s0 + rul[b, a]
+            if fire > work[i, k]:
+                work[i, k] = fire
+    num = 0.0
+    den = 0.0
+    if nt == 7 and nm == 101:
+        for j in range(101):
+            m = 0.0
+            for k in range(7):
+                v = mf[k, j]
+                s = work[i, 14 + k]
+                if s < v:
+                    v = s
+                if v > m:
+                    m = v
+            num += grd[j] * m
+            den += m
+    else:
+        for j in range(nm):
+            m = 0.0
+            for k in range(nt):
+                v = mf[k, j]
+                s = work[i, s0 + k]
+                if s < v:
+                    v = s
+                if v > m:
+                    m = v
+            num += grd[j] * m
+            den += m
+    if den > 0.0:
+        return num / den
+    return mid
+
+
+@njit(cache=True, nogil=True)
+def controller_step(
+    i: int,
+    r: float,
+    y: float,
+    kind: int,
+    gains: np.ndarray,
+    wd: np.ndarray,
+    wi: np.ndarray,
+    hd: np.ndarray,
+    hi: np.ndarray,
+    ebuf: np.ndarray,
+    ubuf: np.ndarray,
+    pos: np.ndarray,
+    work: np.ndarray,
+    fz_uin: np.ndarray,
+    fz_cin: np.ndarray,
+    fz_kin: np.ndarray,
+    fz_grd: np.ndarray,
+    fz_mf: np.ndarray,
+    fz_rul: np.ndarray,
+    fz_mid: np.ndarray,
+    out: np.ndarray,
+) -> float:
+    """One sample of SISO loop ``i``: advance its state and write ``out[:, i]``; return ``u``.
+
+    e = r - y; de = h^-mu sum w_d e (eq. 20); E = sat(kp e); DE = sat(kd de);
+    U = FLC_I(E, DE); alpha = FLC_II(E, DE) (1 if ``kind`` is FOFPID);
+    I = h^lam sum w_i U (GL order -lam, eq. 20); u = alpha (kupd U + kupi I) (eq. 41).
+
+    ``r`` and ``y`` (rad) must be finite: this kernel does not check (see
+    :func:`controller_step_all`). ``u`` is the unsaturated controller output (N·m).
+    """
+    n_mem = ebuf.shape[1]
+    p = pos[i]
+    e = r - y
+    ebuf[i, p] = e
+    de = hd[i] * gl_dot(wd, ebuf, i, p)
+    lo = fz_uin[0]
+    up = fz_uin[1]
+    x_e = sat(gains[i, 0] * e, lo, up)
+    x_de = sat(gains[i, 1] * de, lo, up)
+    u_f = mamdani_eval(
+        x_e, x_de, lo, up, fz_cin[0], fz_kin[0], fz_grd[0], fz_mf[0], fz_rul[0], fz_mid[0], work, i
+    )
+    if kind == KIND_FOFPID:
+        alpha = 1.0
+    else:
+        alpha = mamdani_eval(
+            x_e,
+            x_de,
+            lo,
+            up,
+            fz_cin[1],
+            fz_kin[1],
+            fz_grd[1],
+            fz_mf[1],
+            fz_rul[1],
+            fz_mid[1],
+            work,
+            i,
+        )
+    ubuf[i, p] = u_f
+    integral = hi[i] * gl_dot(wi, ubuf, i, p)
+    u = alpha * (gains[i, 2] * u_f + gains[i, 3] * integral)
+    p += 1
+    if p >= n_mem:
+        p = 0
+    pos[i] = p
+    out[OUT_E, i] = e
+    out[OUT_DE, i] = de
+    out[OUT_E_SAT, i] = x_e
+    out[OUT_DE_SAT, i] = x_de
+    out[OUT_U_FUZZY, i] = u_f
+    out[OUT_ALPHA, i] = alpha
+    out[OUT_INTEGRAL, i] = integral
+    out[OUT_U, i] = u
+    return u
+
+
+@njit(cache=True, nogil=True)
+def controller_step_all(
+    r: np.ndarray,
+    y: np.ndarray,
+    kind: int,
+    gains: np.ndarray,
+    wd: np.ndarray,
+    wi: np.ndarray,
+    hd: np.ndarray,
+    hi: np.ndarray,
+    ebuf: np.ndarray,
+    ubuf: np.ndarray,
+    pos: np.ndarray,
+    work: np.ndarray,
+    fz_uin: np.ndarray,
+    fz_cin: np.ndarray,
+    fz_kin: np.ndarray,
+    fz_grd: np.ndarray,
+    fz_mf: np.ndarray,
+    fz_rul: np.ndarray,
+    fz_mid: np.ndarray,
+    out: np.ndarray,
+) -> int:
+    """Step all ``N`` loops with ``r``, ``y`` of shape (N,); return a status code.
+
+    Returns :data:`STATUS_BAD_R` / :data:`STATUS_BAD_Y` (and touches nothing) if any entry of
+    ``r`` / ``y`` is NaN or infinite, else steps every loop and returns :data:`STATUS_OK`.
+    """
+    n = gains.shape[0]
+    for i in range(n):
+        if not math.isfinite(r[i]):
+            return STATUS_BAD_R
+    for i in range(n):
+        if not math.isfinite(y[i]):
+            return STATUS_BAD_Y
+    for i in range(n):
+        controller_step(
+            i,
+            r[i],
+            y[i],
+            kind,
+            gains,
+            wd,
+            wi,
+            hd,
+            hi,
+            ebuf,
+            ubuf,
+            pos,
+            work,
+            fz_uin,
+            fz_cin,
+            fz_kin,
+            fz_grd,
+            fz_mf,
+            fz_rul,
+            fz_mid,
+            out,
+        )
+    return STATUS_OK
+
+
+@njit(cache=True, nogil=True)
+def set_loop_gains(
+    i: int,
+    kind: int,
+    h: float,
+    kp: float,
+    kd: float,
+    kupd: float,
+    kupi: float,
+    mu: float,
+    lam: float,
+    gains: np.ndarray,
+    wd: np.ndarray,
+    wi: np.ndarray,
+    hd: np.ndarray,
+    hi: np.ndarray,
+) -> None:
+    """Write one loop's gains into the packed arrays and recompute its GL weights and scales.
+
+    For ``kind == KIND_IOSTFPID`` the orders are forced to ``mu = lam = 1``. No validation:
+    the caller guarantees finite gains in range (see :class:`~.controllers.JointGains`) and
+    ``h > 0``. The loop's history (``ebuf``, ``ubuf``, ``pos``) is not touched.
+    """
+    if kind == KIND_IOSTFPID:
+        mu = 1.0
+        lam = 1.0
+    gains[i, 0] = kp
+    gains[i, 1] = kd
+    gains[i, 2] = kupd
+    gains[i, 3] = kupi
+    gains[i, 4] = mu
+    gains[i, 5] = lam
+    gl_weights_row(mu, wd, i)
+    gl_weights_row(-lam, wi, i)
+    hd[i] = h ** (-mu)
+    hi[i] = h**lam
+
+
+@njit(cache=True, nogil=True)
+def reset_loop(i: int, ebuf: np.ndarray, ubuf: np.ndarray, pos: np.ndarray) -> None:
+    """Zero the history of loop ``i`` (as if no sample had been seen yet)."""
+    for j in range(ebuf.shape[1]):
+        ebuf[i, j] = 0.0
+        ubuf[i, j] = 0.0
+    pos[i] = 0
