@@ -9,12 +9,13 @@ package_name = 'fost_controller'
 setup(
     name=package_name,
     version='0.1.0',
-    packages=['fost_controller', 'fost_controller.core'],
+    packages=['fost_controller', 'fost_controller.core', 'fost_controller.analysis'],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        ('share/' + package_name + '/data', ['data/paper_tables.csv']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -30,7 +31,7 @@ def test_executables_where_ros2_run_looks(package: str) -> None:
     scripts = console_scripts(package)
     assert scripts, package
     for exe, target in scripts:
-        assert exe.endswith('_node'), f'{exe}: executables are named <role>_node'
+        assert exe.endswith(('_node', '_container')), f'{exe}: named <role>_node'
         path = INSTALL / package / 'lib' / package / exe
         assert path.is_file(), f'{path} missing: run scripts/setup'
         assert os.access(path, os.X_OK), f'{path} is not executable'
@@ -38,7 +39,8 @@ def test_executables_where_ros2_run_looks(package: str) -> None:
         assert module == f'{package}.{exe}' and func == 'main', target
         module_file = SRC / package / Path(*module.split('.')).with_suffix('.py')
         assert module_file.is_file(), f'{module_file} missing for {exe}'
-        assert 'def main(args=None)' in module_file.read_text(), f'{module_file}: main(args=None)'
+        assert re.search(r'^def main\(args(: [^=]+)? ?= ?None\)', module_file.read_text(), re.M), (
+            f'{module_file}: main(args=None)')
 
 
 @pytest.mark.parametrize('package', ['arm_sim', 'fost_controller', 'fost_msgs'])
