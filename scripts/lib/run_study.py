@@ -17,6 +17,8 @@ Both then write ``OUT/summary.csv``, ``summary.md``, ``summary.json`` and ``OUT/
 OBF vs. magnitude for the whole sweep and the per-case figures of the paper's typical case
 (all cases with ``--all-figures``).
 
+A finished run whose gains, duration or seed differ from the current ones is recorded again.
+
 Gains: ``<params-dir>/<controller>.yaml`` (``fost_controller: ros__parameters: joint1: {kp,
 kd, kupd, kupi, mu, lambda}``) when present, else ``simulator.DEFAULT_GAINS``, which are then
 written to ``OUT/params/<controller>.yaml`` so that the graph runs with exactly the gains the
@@ -70,7 +72,6 @@ def load_gains(controller: str, params_dir: Path) -> tuple[tuple[Any, ...], str]
     Returns ``(gains, source)``; ``source`` is the file or ``'simulator.DEFAULT_GAINS'``.
     """
     import yaml
-
     from fost_controller.core.controllers import JointGains
     from fost_controller.core.simulator import DEFAULT_GAINS
 
@@ -96,9 +97,9 @@ def load_gains(controller: str, params_dir: Path) -> tuple[tuple[Any, ...], str]
 
 
 def write_params(gains: tuple[Any, ...], controller: str, path: Path) -> Path:
-    """Write a controller params file (the tuner's format) for ``gains``."""
-    lines = ['# Gains used by scripts/run_study (simulator.DEFAULT_GAINS).',
-             'fost_controller:', '  ros__parameters:', f'    controller_type: {controller}']
+    """Write a controller params file (the tuner's format: joint gains only) for ``gains``."""
+    lines = [f'# {controller} gains used by scripts/run_study (simulator.DEFAULT_GAINS).',
+             'fost_controller:', '  ros__parameters:']
     for j, g in zip(('joint1', 'joint2', 'joint3'), gains, strict=True):
         lines.append(f'    {j}:')
         for ros, fld in _ROS_NAMES.items():
@@ -109,7 +110,7 @@ def write_params(gains: tuple[Any, ...], controller: str, path: Path) -> Path:
 
 
 class Progress:
-    """One stderr line per update: ``[run_study] i/n <what> elapsed, ETA`` (``\\r`` on a tty)."""
+    """One stderr line per update: ``[run_study] i/n <what> elapsed, ETA`` (CR on a tty)."""
 
     def __init__(self, total: int, label: str) -> None:
         self.total, self.label = total, label
@@ -157,6 +158,19 @@ def _fill(run: Any, case: Any, controller: str) -> Any:
     if not run.arm:
         run.arm = dataclasses.asdict(case.arm_params())
     return run
+
+
+def _same_run(done: Path, config: dict[str, Any]) -> bool:
+    """Whether a done marker records the same gains, duration and seed as ``config``."""
+    try:
+        old = json.loads(done.read_text(encoding='utf8'))
+    except (OSError, json.JSONDecodeError):
+        return False
+    same = all(old.get(k) == config[k] for k in ('gains', 'duration', 'seed', 'h'))
+    if not same:
+        print(f'\n[run_study] {done.name}: gains/duration/seed changed since it was recorded; '
+              'recording it again', file=sys.stderr)
+    return same
 
 
 def _graph_run(case: Any, controller: str, params: Path, bag: Path, args: argparse.Namespace,
@@ -243,7 +257,8 @@ def run_study(args: argparse.Namespace) -> int:
         bags.mkdir(exist_ok=True)
         bag = bags / f'{case.case_id}__{c}'
         done = bags / f'{case.case_id}__{c}.done'
-        if done.is_file() and (bag / 'metadata.yaml').is_file():
+        run = None
+        if done.is_file() and (bag / 'metadata.yaml').is_file() and _same_run(done, config):
             progress.update(i, what + ' (done, skipped)', timed=False)
         else:
             progress.update(i, what)
@@ -262,19 +277,23 @@ def run_study(args: argparse.Namespace) -> int:
                                         'steps': run.n, **config}, indent=1) + '\n')
             progress.tick()
         try:
-            runs.append(_fill(read_bag(bag), case, c))
+            runs.append(_fill(run if run is not None else read_bag(bag), case, c))
         except BagError as exc:
             raise StudyError(f'{what}: {exc}') from None
     progress.close()
     if not runs:
         raise StudyError('no run finished')
-    if args.all_figures:
-        figures: bool | list[str] = True
+    if args.no_figures:
+        figures: bool | list[str] = False
+    elif args.all_figures:
+        figures = True
     else:
         typ = [cs for cs in cases if math.isclose(cs.magnitude, TYPICAL[args.study])]
         figures = [typ[0].case_id] if typ else [cases[-1].case_id]
+    how = ('simulate(engine=kernel)' if args.offline
+           else 'lockstep node graph, one bag per run in bags/')
     pre = (f'Study **{args.study}**, {len(cases)} case(s) x {len(controllers)} controller(s), '
-           f'mode **{mode}** ({"simulate(engine=kernel)" if args.offline else "lockstep node graph, one bag per run in bags/"}), '
+           f'mode **{mode}** ({how}), '
            f'revision `{rev}`. Gains: ' + ', '.join(f'{c} from {sources[c]}' for c in controllers)
            + '.')
     rows = analyze_runs(runs, out, title=f'{args.study} study ({mode})', figures=figures,
@@ -305,6 +324,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument('--cases', type=int, default=None, help='only the first N cases (smoke runs)')
     ap.add_argument('--all-figures', action='store_true',
                     help='per-case figures for every case (default: the paper\'s typical case)')
+    ap.add_argument('--no-figures', action='store_true', help='tables only')
     ap.add_argument('--timeout', type=float, default=900.0, help='per-run timeout (s)')
     ap.add_argument('--graph-arg', action='append', default=[],
                     help='extra argument passed to scripts/run_graph (repeatable)')

@@ -27,6 +27,7 @@ setup(
         'console_scripts': [
             'controller_node = fost_controller.controller_node:main',
             'recorder_node = fost_controller.recorder_node:main',
+            'graph_container = fost_controller.graph_container:main',
         ],
     },
 )

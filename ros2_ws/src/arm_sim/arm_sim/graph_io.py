@@ -10,32 +10,69 @@
 * :class:`Counters`: per-node accepted/rejected counts, a throttled log of the reasons and a
   ``fost_msgs/NodeCounters`` message.
 * :class:`StampPairer`: joins two streams (measurement and reference) by identical stamp.
+* :class:`Outlet`: a publisher plus in-process sinks (composition, ``graph_container``).
+* Node plumbing shared by the graph's nodes: the QoS profiles of ``docs/design.md``
+  (:data:`QOS_DATA`, :data:`QOS_CLOCK`, :data:`QOS_LATCHED`), parameter descriptors
+  (:func:`descriptor`), :class:`StepSequencer` (stamp -> step ``k`` for streaming stages),
+  :class:`CountersPublisher` (``~/counters`` at 1 Hz wall time and on demand), the executor
+  choice (:func:`make_executor`: ``FOST_EXECUTOR=events|single``) and :func:`run_nodes`, the
+  spin loop every node's ``main`` uses (SIGINT/SIGTERM stop it cleanly; a node may ask to exit
+  with a code).
 """
 
 from __future__ import annotations
 
 import math
+import os
 import re
+import signal
+import sys
 import time
 from collections import OrderedDict
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any, Generic, TypeVar
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 __all__ = [
+    'EXECUTORS',
+    'JointStateCodec',
+    'JointStateData',
+    'check_values',
+    'clock_ns',
+    'decode_command',
+    'decode_joint_state',
+    'encode_clock',
+    'encode_command_cdr',
+    'is_cdr',
+    'QOS_CLOCK',
+    'QOS_DATA',
+    'QOS_DATA_PUB',
+    'QOS_LATCHED',
     'Counters',
+    'CountersPublisher',
+    'ExitRequest',
     'Outlet',
     'Rejected',
     'StampPairer',
+    'StepSequencer',
     'command_stamp_ns',
+    'descriptor',
     'encode_command',
+    'make_executor',
     'ns_to_stamp',
+    'run_nodes',
     'stamp_to_ns',
+    'step_ns',
+    'steady_clock',
     'validate_command',
     'validate_joint_state',
+    'wait_acked',
 ]
 
 _TAG = re.compile(r'^joints@(\d+)\.(\d{9})$')
@@ -187,6 +224,7 @@ class Counters:
     throttle_s
         At most one warning per counter key per ``throttle_s`` seconds of wall time; the count
         of suppressed messages is included in the next warning.
+
     """
 
     def __init__(self, logger: Any, names: Sequence[str] = (), throttle_s: float = 1.0) -> None:
@@ -309,24 +347,680 @@ class Outlet:
     with intra-process delivery, the container connects another node's input handler with
     :meth:`connect`; :meth:`publish` then calls it directly (no serialisation, no executor
     round trip) and still publishes on the topic for recorders and other processes. The
-    receiving node must then not subscribe to that topic itself (its ``wired_inputs``).
+    receiving node must then not subscribe to that topic itself (its ``wired_inputs``). While
+    sinks are connected, the DDS write is skipped when the topic has no subscriber (nobody could
+    observe it; a recorder or another process subscribing makes it happen again).
 
-    Publishers may refill one preallocated message every cycle: a sink must copy what it keeps
-    before returning and must not modify the message. A sink must also never publish back into
-    the emitting node synchronously in a way that loops (the plant records a command and steps
-    from its own loop, never from inside the callback chain).
+    A node may also publish serialized bytes (:meth:`publish_cdr`, what the arm_sim nodes do:
+    rclpy's message conversion costs several times the DDS write). Sinks connected with
+    ``raw=True`` accept CDR bytes *or* message objects and get what was published; the others
+    get a message object (built once per publish by the ``build`` callable, or deserialized).
+
+    Convention for in-process delivery: a producer never mutates a message (or a field
+    object) it has published; a sink that keeps something past its call copies it unless the
+    producer documents fresh objects.
     """
 
     def __init__(self, publisher: Any) -> None:
         self.publisher = publisher
         self._sinks: list[Callable[[Any], None]] = []
+        self._raw: list[bool] = []
 
-    def connect(self, sink: Callable[[Any], None]) -> None:
+    @property
+    def connected(self) -> bool:
+        """True when in-process sinks are connected."""
+        return bool(self._sinks)
+
+    def connect(self, sink: Callable[[Any], None], *, raw: bool = False) -> None:
         """Deliver every published message to ``sink`` in-process as well."""
         self._sinks.append(sink)
+        self._raw.append(bool(raw))
+
+    def _to_topic(self, msg: Any) -> None:
+        # With in-process sinks the DDS copy only serves other subscribers (a recorder, another
+        # process): skip the write (tens of microseconds) while there are none.
+        if not self._sinks or self.publisher.get_subscription_count() > 0:
+            self.publisher.publish(msg)
 
     def publish(self, msg: Any) -> None:
-        """Publish ``msg`` on the topic, then hand it to the in-process sinks."""
-        self.publisher.publish(msg)
-        for sink in self._sinks:
-            sink(msg)
+        """Publish ``msg`` (a message object or CDR bytes) on the topic, then to the sinks."""
+        self._to_topic(msg)
+        if self._sinks:
+            obj = None
+            for sink, raw in zip(self._sinks, self._raw, strict=True):
+                if raw or not is_cdr(msg):
+                    sink(msg)
+                else:
+                    if obj is None:
+                        from rclpy.serialization import deserialize_message
+
+                        obj = deserialize_message(bytes(msg), self.publisher.msg_type)
+                    sink(obj)
+
+    def publish_cdr(self, data: bytes, build: Callable[[], Any] | None = None) -> None:
+        """Publish CDR bytes; raw sinks get them, the others ``build()`` (once)."""
+        self._to_topic(data)
+        if self._sinks:
+            obj = None
+            for sink, raw in zip(self._sinks, self._raw, strict=True):
+                if raw:
+                    sink(data)
+                else:
+                    if obj is None:
+                        if build is not None:
+                            obj = build()
+                        else:
+                            from rclpy.serialization import deserialize_message
+
+                            obj = deserialize_message(data, self.publisher.msg_type)
+                    sink(obj)
+
+
+# ---------------------------------------------------------------------------------------------
+# Node plumbing: QoS, descriptors, stamp sequencing, counters, executors, the spin loop
+# ---------------------------------------------------------------------------------------------
+
+#: The lockstep data path (joint states, reference, commands): reliable, keep last 10, volatile.
+#: Lockstep never has more than one message in flight per topic, so nothing is ever dropped.
+QOS_DATA = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+#: Publishers of the data path: the same, with a deep writer history. Nodes in the loop never
+#: have more than one message in flight, but a passive reader (a recorder, a test's capture) may
+#: fall behind a fast lockstep run; a reliable writer re-sends only what its history still
+#: holds, so 1000 samples (1 s at 1 kHz) let such a reader catch up without losing any.
+QOS_DATA_PUB = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+#: ``/clock``: reliable as well (the reference node is driven by it in lockstep).
+QOS_CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+#: ``/plant/status`` and ``~/counters``: latched (transient local, last message kept).
+QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def steady_clock() -> Clock:
+    """Return a steady (monotonic wall) clock, for timers that run while sim time stands."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def descriptor(description: str, *, read_only: bool = False,
+               fp: tuple[float, float] | None = None, ir: tuple[int, int] | None = None,
+               constraints: str = '') -> ParameterDescriptor:
+    """Return a ``ParameterDescriptor`` (``fp``: FloatingPointRange, ``ir``: IntegerRange).
+
+    The ranges are what ``ros2 param describe`` shows and what rclpy enforces before the node's
+    own on-set validation (which goes through the core's config dataclasses).
+    """
+    d = ParameterDescriptor(description=description, read_only=read_only,
+                            additional_constraints=constraints)
+    if fp is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(fp[0]),
+                                                     to_value=float(fp[1]), step=0.0)]
+    if ir is not None:
+        d.integer_range = [IntegerRange(from_value=int(ir[0]), to_value=int(ir[1]), step=1)]
+    return d
+
+
+class StepSequencer:
+    """Map the stamps of a stream to steps ``k = t / h`` that must come in order 0, 1, 2, ...
+
+    For the streaming stages (output disturbance, sensor noise), whose value at step ``k``
+    depends on the steps before it. :meth:`classify` says what to do with a stamp:
+
+    * ``('new', k, skipped)``: the next step (``skipped`` > 0 when a gap of at most
+      ``max_gap`` steps was jumped: the caller advances its generator through them);
+    * ``('repeat', k, 0)``: the last step again (the plant's start-up re-publish): re-send;
+    * raises :class:`Rejected` for a stamp off the ``h`` grid, going backwards, or jumping
+      ahead by more than ``max_gap`` steps.
+
+    The first stamp must be step 0 (or within ``max_gap`` of it).
+    """
+
+    def __init__(self, h: float, max_gap: int = 0) -> None:
+        if not (isinstance(h, (int, float)) and math.isfinite(h) and h * NS_PER_S >= 1.0):
+            raise ValueError(f'h = {h!r} s must be finite and at least 1 ns')
+        if isinstance(max_gap, bool) or not isinstance(max_gap, int) or max_gap < 0:
+            raise ValueError(f'max_gap = {max_gap!r} must be an integer >= 0')
+        self.h = float(h)
+        self.max_gap = max_gap
+        self.last_k: int | None = None
+
+    def step_of(self, ns: int) -> int:
+        """Return ``k`` with ``step_ns(k, h) == ns``, else raise :class:`Rejected`."""
+        k = round(ns / (self.h * NS_PER_S))
+        if step_ns(k, self.h) != ns:
+            raise Rejected('rejected_offgrid',
+                           f'stamp {ns} ns is not on the grid k * h, h = {self.h:g} s')
+        return k
+
+    def reset(self) -> None:
+        """Forget the last step: the next stamp must be step 0 again."""
+        self.last_k = None
+
+    def classify(self, ns: int) -> tuple[str, int, int]:
+        """Classify stamp ``ns`` (see the class docstring) and advance on ``'new'``."""
+        k = self.step_of(ns)
+        last = self.last_k
+        expected = 0 if last is None else last + 1
+        if last is not None and k == last:
+            return 'repeat', k, 0
+        if k < expected:
+            raise Rejected('rejected_out_of_order',
+                           f'step {k} (stamp {ns} ns) is older than the last processed step '
+                           f'{last}')
+        gap = k - expected
+        if gap > self.max_gap:
+            raise Rejected('rejected_gap',
+                           f'step {k} (stamp {ns} ns) jumps {gap} steps ahead of the expected '
+                           f'step {expected} (max_gap = {self.max_gap}); the stream lost '
+                           'messages or restarted')
+        self.last_k = k
+        return 'new', k, gap
+
+
+class CountersPublisher:
+    """``~/counters`` (``fost_msgs/NodeCounters``, latched) at a wall-clock period and on demand.
+
+    Parameters
+    ----------
+    node
+        The rclpy node.
+    counters
+        Its :class:`Counters`.
+    period
+        Publishing period (s of steady wall time); 0 publishes only on demand.
+    extra
+        Optional callable returning more ``{name: value}`` pairs (e.g. latency percentiles),
+        merged into the message.
+
+    """
+
+    def __init__(self, node: Any, counters: Counters, period: float = 1.0,
+                 extra: Callable[[], dict[str, int]] | None = None) -> None:
+        from fost_msgs.msg import NodeCounters
+
+        self._node = node
+        self._counters = counters
+        self._extra = extra
+        self._pub = node.create_publisher(NodeCounters, '~/counters', QOS_LATCHED)
+        self.timer = (node.create_timer(period, self.publish, clock=steady_clock())
+                      if period > 0 else None)
+        self.publish()  # latched: also tells a supervisor that the node is up
+
+    def publish_final(self, timeout: float = 0.5) -> None:
+        """Publish now and wait (at most ``timeout`` s) until the readers have it (at exit)."""
+        self.publish()
+        from rclpy.duration import Duration
+
+        try:
+            self._pub.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9)))
+        except Exception:  # noqa: BLE001 - context already shut down
+            pass
+
+    def publish(self) -> None:
+        """Publish the current values now (no-op once the node's context is shut down)."""
+        if not self._node.context.ok():
+            return
+        msg = self._counters.to_msg(self._node.get_fully_qualified_name(),
+                                    self._node.get_clock().now().to_msg())
+        if self._extra is not None:
+            for name, value in self._extra().items():
+                msg.names.append(name)
+                msg.values.append(max(0, int(value)))
+        try:
+            self._pub.publish(msg)
+        except Exception:  # noqa: BLE001 - context torn down between the check and the call
+            pass
+
+
+def wait_acked(outlets: Iterable[Outlet | None], timeout: float = 2.0) -> bool:
+    """Wait until every reliable reader acknowledged all data of ``outlets`` (``timeout`` s).
+
+    A node calls it before declaring a run over (or exiting), so that a slow passive reader (a
+    recorder) is not left without the tail of the run when the writer goes away.
+    """
+    from rclpy.duration import Duration
+
+    deadline = time.monotonic() + timeout
+    ok = True
+    for o in outlets:
+        if o is None:
+            continue
+        left = max(0.0, deadline - time.monotonic())
+        try:
+            ok = o.publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and ok
+        except Exception:  # noqa: BLE001 - context already shut down
+            return False
+    return ok
+
+
+class ExitRequest:
+    """A node's request to end the process with an exit code (the worst code wins)."""
+
+    def __init__(self) -> None:
+        self.code: int | None = None
+        self.reason = ''
+        self._listeners: list[Callable[[int], None]] = []
+
+    def request(self, code: int, reason: str = '') -> None:
+        """Ask the spin loop to stop; ``code`` != 0 marks a failure."""
+        if self.code is None or code > self.code:
+            self.code = int(code)
+            self.reason = reason
+        for cb in list(self._listeners):
+            cb(self.code)
+
+    def add_listener(self, cb: Callable[[int], None]) -> None:
+        """Call ``cb(code)`` when an exit is requested (immediately if it already was)."""
+        self._listeners.append(cb)
+        if self.code is not None:
+            cb(self.code)
+
+
+#: Executors :func:`make_executor` builds.
+EXECUTORS = ('events', 'single')
+
+
+def make_executor(kind: str | None = None, context: Any = None) -> Any:
+    """Return an executor: ``'events'`` or ``'single'`` (default: ``$FOST_EXECUTOR``, events).
+
+    ``events`` is ``rclpy.experimental.EventsExecutor`` (C++ event queue): about 10x less
+    overhead per callback than the ``SingleThreadedExecutor`` here (``scripts/bench_graph``);
+    it does not support guard conditions (the nodes use none) and must be spun with a timeout
+    (:func:`run_nodes` does).
+    """
+    kind = kind or os.environ.get('FOST_EXECUTOR', 'events') or 'events'
+    if kind not in EXECUTORS:
+        raise ValueError(f'executor = {kind!r} is not one of {EXECUTORS} (FOST_EXECUTOR)')
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    from rclpy.executors import SingleThreadedExecutor
+
+    return SingleThreadedExecutor(context=context)
+
+
+class _StopFlag:
+    """SIGINT/SIGTERM handler: remember the signal; a second one raises KeyboardInterrupt."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+
+
+def run_nodes(nodes: Iterable[Any], *, executor: Any = None, slice_s: float = 0.1,
+              handle_signals: bool = True) -> int:
+    """Spin ``nodes`` under one executor until SIGINT/SIGTERM or a node's exit request.
+
+    Nodes may carry an ``exit_request`` (:class:`ExitRequest`) and a ``close()`` method (final
+    counters, stop threads); ``close()`` is called for each before returning, while the context
+    is still valid (call ``rclpy.init(..., signal_handler_options=SignalHandlerOptions.NO)`` so
+    that rclpy does not shut the context down on the signal first). The nodes are not destroyed.
+
+    Returns
+    -------
+    int
+        The highest exit code requested by a node (0 when stopped by a signal).
+
+    """
+    nodes = list(nodes)
+    if not nodes:
+        raise ValueError('run_nodes needs at least one node')
+    context = nodes[0].context
+    ex = executor if executor is not None else make_executor(context=context)
+    for n in nodes:
+        ex.add_node(n)
+    stop = _StopFlag()
+    previous: dict[int, Any] = {}
+    if handle_signals:
+        for s in (signal.SIGINT, signal.SIGTERM):
+            previous[s] = signal.signal(s, stop)
+    requests = [n.exit_request for n in nodes if isinstance(getattr(n, 'exit_request', None),
+                                                              ExitRequest)]
+    try:
+        while stop.signum is None and context.ok():
+            if any(r.code is not None for r in requests):
+                break
+            ex.spin_once(timeout_sec=slice_s)
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+        for n in nodes:
+            close = getattr(n, 'close', None)
+            if callable(close):
+                try:
+                    close()
+                except Exception as exc:  # noqa: BLE001 - report, keep closing the others
+                    print(f'{n.get_name()}: error while closing: {exc!r}', file=sys.stderr)
+        for n in nodes:
+            try:
+                ex.remove_node(n)
+            except Exception:  # noqa: BLE001
+                pass
+        try:
+            ex.shutdown(timeout_sec=1.0)
+        except Exception:  # noqa: BLE001
+            pass
+    codes = [r.code for r in requests if r.code is not None]
+    return max(codes) if codes else 0
+
+
+# ---------------------------------------------------------------------------------------------
+# CDR: raw (serialized) messages on the data path
+# ---------------------------------------------------------------------------------------------
+#
+# rclpy spends ~40 us turning a JointState into CDR and ~70-90 us turning CDR into a message
+# object (two cores shared with other work, scripts/bench_graph); publishing bytes costs ~10 us.
+# The graph's nodes therefore subscribe with ``raw=True`` and publish bytes, encoded and decoded
+# here with ``struct`` for the three types of the data path. Format: XCDR1 little endian as
+# Fast DDS writes it (4-byte encapsulation header 00 01 00 00, then fields aligned to their
+# size relative to the end of that header; strings are uint32 length incl. NUL + bytes + NUL;
+# sequences are uint32 count + elements). Padding is written as zeros and ignored when read.
+
+import struct as _struct  # noqa: E402
+
+_ENCAP_LE = b'\x00\x01\x00\x00'
+_U32 = _struct.Struct('<I')
+_STAMP = _struct.Struct('<iI')
+_CLOCK = _struct.Struct('<4siI')
+
+
+class _Layout:
+    """A fixed CDR layout as one ``struct.Struct``; ``const`` are the non-data field values."""
+
+    def __init__(self) -> None:
+        self.fmt = ['<']
+        self.offset = 0  # relative to the stream origin (after the encapsulation header)
+        self.const: list[Any] = []
+        self.const_index: list[int] = []
+        self.n_fields = 0
+
+    def align(self, n: int) -> None:
+        pad = (-self.offset) % n
+        if pad:
+            self.fmt.append(f'{pad}x')
+            self.offset += pad
+
+    def field(self, code: str, size: int, const: Any = None, n: int = 1) -> None:
+        self.align(size)
+        self.fmt.append(f'{n}{code}' if n != 1 else code)
+        if const is not None:
+            self.const.append(const)
+            self.const_index.append(self.n_fields)
+        self.n_fields += n if code != 's' else 1
+        self.offset += size * n
+
+    def string(self, text: str) -> None:
+        raw = text.encode('utf8') + b'\x00'
+        self.field('I', 4, len(raw))
+        self.fmt.append(f'{len(raw)}s')
+        self.const.append(raw)
+        self.const_index.append(self.n_fields)
+        self.n_fields += 1
+        self.offset += len(raw)
+
+    def build(self) -> _struct.Struct:
+        return _struct.Struct(''.join(self.fmt))
+
+
+class JointStateCodec:
+    """Encode/decode ``sensor_msgs/JointState`` CDR for fixed names and array lengths.
+
+    :meth:`encode` packs one message with a single ``struct`` call (about 1 us);
+    :meth:`decode` takes that fast path when the bytes have this layout, else parses any
+    JointState (names, frame id and lengths of its own). Both return / take
+    :class:`JointStateData`.
+    """
+
+    def __init__(self, names: Sequence[str], n_velocity: int | None = None,
+                 n_effort: int | None = None, frame_id: str = '') -> None:
+        self.names = tuple(str(n) for n in names)
+        n = len(self.names)
+        self.n = (n, n if n_velocity is None else n_velocity, n if n_effort is None else n_effort)
+        lay = _Layout()
+        lay.field('i', 4)  # stamp.sec
+        lay.field('I', 4)  # stamp.nanosec
+        lay.string(frame_id)
+        lay.field('I', 4, n)
+        for name in self.names:
+            lay.string(name)
+        self._data_at: list[int] = []
+        for count in self.n:
+            lay.field('I', 4, count)
+            self._data_at.append(lay.n_fields)
+            if count:
+                lay.field('d', 8, None, count)
+        self.frame_id = frame_id
+        self._struct = lay.build()
+        self.size = 4 + self._struct.size
+        self._const = tuple(lay.const)
+        self._const_index = tuple(lay.const_index)
+        self._template: list[Any] = [None] * lay.n_fields
+        for i, v in zip(self._const_index, self._const, strict=True):
+            self._template[i] = v
+
+    def encode(self, stamp_ns: int, position: Sequence[float], velocity: Sequence[float] = (),
+               effort: Sequence[float] = ()) -> bytes:
+        """CDR bytes of a JointState stamped ``stamp_ns`` with this codec's names."""
+        vals = self._template.copy()
+        vals[0], vals[1] = divmod(int(stamp_ns), NS_PER_S)
+        for at, seq, count in zip(self._data_at, (position, velocity, effort), self.n,
+                                  strict=True):
+            if len(seq) != count:
+                raise ValueError(f'{len(seq)} values for a JointState layout of {count}')
+            vals[at:at + count] = [float(x) for x in seq]
+        return _ENCAP_LE + self._struct.pack(*vals)
+
+    def decode(self, data: bytes) -> JointStateData:
+        """Parse CDR bytes (any JointState); raise :class:`Rejected` if they are malformed."""
+        if len(data) >= self.size and data[:4] == _ENCAP_LE:
+            vals = self._struct.unpack_from(data, 4)
+            if all(vals[i] == c for i, c in zip(self._const_index, self._const, strict=True)):
+                a, b, c = self._data_at
+                na, nb, nc = self.n
+                return JointStateData(vals[0] * NS_PER_S + vals[1], self.names,
+                                      vals[a:a + na], vals[b:b + nb], vals[c:c + nc])
+        return decode_joint_state(data)
+
+
+class JointStateData:
+    """A decoded JointState: ``stamp_ns`` and the tuples of its fields.
+
+    ``name``, ``position``, ``velocity``, ``effort`` are named as in the message, so
+    :func:`validate_joint_state` takes it.
+    """
+
+    __slots__ = ('effort', 'name', 'position', 'stamp_ns', 'velocity')
+
+    def __init__(self, stamp_ns: int, name: Sequence[str], position: Sequence[float],
+                 velocity: Sequence[float], effort: Sequence[float]) -> None:
+        self.stamp_ns = int(stamp_ns)
+        self.name = tuple(name)
+        self.position = tuple(position)
+        self.velocity = tuple(velocity)
+        self.effort = tuple(effort)
+
+    @classmethod
+    def from_msg(cls, msg: Any) -> JointStateData:
+        """From a ``sensor_msgs/JointState`` object."""
+        return cls(stamp_to_ns(msg.header.stamp), msg.name, msg.position, msg.velocity,
+                   msg.effort)
+
+    @classmethod
+    def of(cls, msg: Any) -> JointStateData:
+        """From CDR bytes or a message object (the input handlers take both)."""
+        if isinstance(msg, (bytes, bytearray, memoryview)):
+            return decode_joint_state(bytes(msg))
+        if isinstance(msg, JointStateData):
+            return msg
+        return cls.from_msg(msg)
+
+    def to_msg(self) -> Any:
+        """Return a new ``sensor_msgs/JointState`` object."""
+        from sensor_msgs.msg import JointState
+
+        m = JointState()
+        ns_to_stamp(self.stamp_ns, m.header.stamp)
+        m.name = list(self.name)
+        m.position = list(self.position)
+        m.velocity = list(self.velocity)
+        m.effort = list(self.effort)
+        return m
+
+
+class _Reader:
+    __slots__ = ('data', 'o')
+
+    def __init__(self, data: bytes) -> None:
+        if len(data) < 4 or data[:4] != _ENCAP_LE:
+            raise Rejected('rejected_encoding',
+                           f'not little-endian CDR (header {bytes(data[:4]).hex()})')
+        self.data = data
+        self.o = 4
+
+    def align(self, n: int) -> None:
+        self.o += (-(self.o - 4)) % n
+
+    def u32(self) -> int:
+        self.align(4)
+        v = _U32.unpack_from(self.data, self.o)[0]
+        self.o += 4
+        return v
+
+    def string(self) -> str:
+        n = self.u32()
+        if n < 1 or self.o + n > len(self.data):
+            raise Rejected('rejected_encoding', f'bad CDR string length {n}')
+        s = self.data[self.o:self.o + n - 1].decode('utf8', 'replace')
+        self.o += n
+        return s
+
+    def doubles(self) -> tuple[float, ...]:
+        n = self.u32()
+        if n:
+            self.align(8)
+        end = self.o + 8 * n
+        if end > len(self.data):
+            raise Rejected('rejected_encoding', f'CDR sequence of {n} doubles overruns the data')
+        v = _struct.unpack_from(f'<{n}d', self.data, self.o)
+        self.o = end
+        return v
+
+
+def decode_joint_state(data: bytes) -> JointStateData:
+    """Parse the CDR bytes of any ``sensor_msgs/JointState`` (raise :class:`Rejected`)."""
+    try:
+        r = _Reader(data)
+        sec, nsec = _STAMP.unpack_from(data, 4)
+        r.o = 12
+        r.string()  # frame_id
+        names = [r.string() for _ in range(r.u32())]
+        return JointStateData(sec * NS_PER_S + nsec, names, r.doubles(), r.doubles(),
+                              r.doubles())
+    except _struct.error as exc:
+        raise Rejected('rejected_encoding', f'truncated JointState CDR: {exc}') from None
+
+
+def encode_clock(stamp_ns: int) -> bytes:
+    """CDR bytes of a ``rosgraph_msgs/Clock`` at ``stamp_ns``."""
+    sec, nsec = divmod(int(stamp_ns), NS_PER_S)
+    return _CLOCK.pack(_ENCAP_LE, sec, nsec)
+
+
+def clock_ns(msg: Any) -> int:
+    """Stamp (ns) of a ``rosgraph_msgs/Clock`` given as CDR bytes or as a message object."""
+    if isinstance(msg, (bytes, bytearray, memoryview)):
+        data = bytes(msg)
+        if len(data) < 12 or data[:4] != _ENCAP_LE:
+            raise Rejected('rejected_encoding', 'not a little-endian CDR Clock')
+        sec, nsec = _STAMP.unpack_from(data, 4)
+        return sec * NS_PER_S + nsec
+    return stamp_to_ns(msg.clock)
+
+
+_COMMAND_STRUCTS: dict[tuple[int, int], tuple[_struct.Struct, list[Any]]] = {}
+
+
+def encode_command_cdr(values: Sequence[float], stamp_ns: int | None) -> bytes:
+    """CDR bytes of the effort command :func:`encode_command` builds (same tag convention)."""
+    n = len(values)
+    if stamp_ns is None:
+        key, label = (n, -1), b''
+    else:
+        sec, nsec = divmod(int(stamp_ns), NS_PER_S)
+        label = f'joints@{sec}.{nsec:09d}'.encode() + b'\x00'
+        key = (n, len(label))
+    entry = _COMMAND_STRUCTS.get(key)
+    if entry is None:
+        lay = _Layout()
+        if stamp_ns is None:
+            lay.field('I', 4, 0)  # no dims
+        else:
+            lay.field('I', 4, 1)
+            lay.field('I', 4, len(label))
+            lay.fmt.append(f'{len(label)}s')
+            lay.n_fields += 1
+            lay.offset += len(label)
+            lay.field('I', 4, n)  # size
+            lay.field('I', 4, n)  # stride
+        lay.field('I', 4, 0)  # data_offset
+        lay.field('I', 4, n)
+        if n:
+            lay.field('d', 8, None, n)
+        entry = (lay.build(), [])
+        _COMMAND_STRUCTS[key] = entry
+    st = entry[0]
+    if stamp_ns is None:
+        return _ENCAP_LE + st.pack(0, 0, n, *[float(v) for v in values])
+    return _ENCAP_LE + st.pack(1, len(label), label, n, n, 0, n, *[float(v) for v in values])
+
+
+def decode_command(msg: Any) -> tuple[tuple[float, ...], int | None]:
+    """``(values, tag_ns or None)`` of a command given as CDR bytes or a message object."""
+    if not isinstance(msg, (bytes, bytearray, memoryview)):
+        return tuple(msg.data), command_stamp_ns(msg)
+    data = bytes(msg)
+    try:
+        r = _Reader(data)
+        tag: int | None = None
+        ndim = r.u32()
+        for i in range(ndim):
+            label = r.string()
+            r.u32()
+            r.u32()
+            if i == 0:
+                m = _TAG.match(label)
+                if m is not None:
+                    tag = int(m.group(1)) * NS_PER_S + int(m.group(2))
+        r.u32()  # data_offset
+        return r.doubles(), tag
+    except _struct.error as exc:
+        raise Rejected('rejected_encoding', f'truncated Float64MultiArray CDR: {exc}') from None
+
+
+def check_values(values: Sequence[float], n: int, what: str = 'command') -> tuple[float, ...]:
+    """Return ``values`` as a tuple of ``n`` finite floats, else raise :class:`Rejected`.
+
+    The rejection keys are those of :func:`validate_command`.
+    """
+    if len(values) != n:
+        raise Rejected('rejected_length', f'{what} has {len(values)} values, expected {n} '
+                       '(one per joint)')
+    vals = tuple(float(v) for v in values)
+    if not all(map(math.isfinite, vals)):
+        raise Rejected('rejected_nonfinite', f'{what} has non-finite values {list(vals)}')
+    return vals
+
+
+def is_cdr(msg: Any) -> bool:
+    """Return True for serialized message bytes (a raw subscription's or outlet's)."""
+    return isinstance(msg, (bytes, bytearray, memoryview))

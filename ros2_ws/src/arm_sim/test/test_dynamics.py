@@ -143,7 +143,7 @@ def test_potential_energy_matches_gravity_gradient():
         np.testing.assert_allclose(gravity(q, NOMINAL), grad, rtol=0, atol=1e-8)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(
     q=st.lists(st.floats(-10.0, 10.0), min_size=3, max_size=3),
     m=st.lists(st.floats(1e-3, 10.0), min_size=3, max_size=3),
@@ -154,8 +154,11 @@ def test_mass_matrix_symmetric_positive_definite(q, m, ll):
     p = ArmParams(*m, *ll)
     d = mass_matrix(q, p)
     # Printed D12 (eq. 3) and D21 (eq. 5) are algebraically equal but grouped differently, so
-    # they may differ in the last bits.
-    np.testing.assert_allclose(d, d.T, rtol=0, atol=4 * np.finfo(float).eps * np.abs(d).max())
+    # they may differ in the last bits: each entry is a sum of terms of size up to
+    # M (l1 + l2 + l3)^2 (M the total mass), which cancel when the arm folds back, so the
+    # rounding bound scales with that, not with max|D|.
+    scale = sum(m) * sum(ll) ** 2
+    np.testing.assert_allclose(d, d.T, rtol=0, atol=16 * np.finfo(float).eps * scale)
     np.linalg.cholesky(d)  # raises LinAlgError unless positive definite
     assert np.linalg.eigvalsh(d)[0] > 0.0
 

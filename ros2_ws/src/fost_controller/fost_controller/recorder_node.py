@@ -1,4 +1,4 @@
-"""Recorder: write the arm graph's topics to a self-describing rosbag2 (MCAP or SQLite3).
+r"""Recorder: write the arm graph's topics to a self-describing rosbag2 (MCAP or SQLite3).
 
 ``rosbag2``/``ros2 bag`` are not installable next to the ROS 2 wheels, so the project records
 with rclpy + rosbags: every subscription is ``raw=True`` (the callback receives the CDR bytes
@@ -20,6 +20,9 @@ topics : string array
     in the graph, which is polled every ``poll_period`` seconds.
 storage : str
     ``mcap`` (default) or ``sqlite3``.
+compression : str
+    ``none`` (default) or ``zstd``: MCAP chunks (storage-level) or SQLite3 messages
+    (message-level) compressed with zstd; about 3x smaller, read by rosbags and by ``mcap``.
 run_config : str
     JSON object describing the run (controller type, gains, study, case, seed, revision, ...).
     Stored as the bag's ``custom_data['run_config']`` in ``metadata.yaml`` and as
@@ -34,6 +37,9 @@ poll_period : float
     Graph polling period for topics that appear later (s, default 0.5; > 0).
 counters_period : float
     Period of ``~/counters`` (``fost_msgs/NodeCounters``, s, default 1.0; > 0).
+executor : str
+    ``events`` (default: rclpy's C++ ``rclpy.experimental.EventsExecutor``, which keeps up with
+    the graph's message rate on a shared core) or ``single`` (``SingleThreadedExecutor``).
 
 Message time
 ------------
@@ -55,6 +61,7 @@ delivered (until ``0.2 s`` without a message, at most ``2 s``) and the writer is
 ``SIGKILL`` cannot be handled: the bag then has no ``metadata.yaml`` and the MCAP file no
 summary, and only its completed 1 MiB chunks are on disk (see :mod:`fost_controller.analysis.bag`,
 which reports such a bag as truncated).
+
 """
 
 from __future__ import annotations
@@ -76,6 +83,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import get_types_from_msg
 
 from fost_controller.analysis.typestore import project_typestore
@@ -151,11 +159,13 @@ class RecorderNode(Node):
         output = self.declare_parameter('output', '').value
         topics = self.declare_parameter('topics', DEFAULT_TOPICS).value
         storage = self.declare_parameter('storage', 'mcap').value
+        compression = self.declare_parameter('compression', 'none').value
         run_config = self.declare_parameter('run_config', '{}').value
         run_config_file = self.declare_parameter('run_config_file', '').value
         depth = self.declare_parameter('qos_depth', 1000).value
         poll = self.declare_parameter('poll_period', 0.5).value
         counters_period = self.declare_parameter('counters_period', 1.0).value
+        executor_kind = self.declare_parameter('executor', 'events').value
 
         if not output:
             raise RecorderError('parameter output (bag directory) is required, got ""')
@@ -167,6 +177,11 @@ class RecorderNode(Node):
             )
         if storage not in STORAGES:
             raise RecorderError(f'storage must be one of {sorted(STORAGES)}, got {storage!r}')
+        if compression not in ('none', 'zstd'):
+            raise RecorderError(f'compression must be none or zstd, got {compression!r}')
+        if executor_kind not in ('events', 'single'):
+            raise RecorderError(f'executor must be events or single, got {executor_kind!r}')
+        self.executor_kind = str(executor_kind)
         if not isinstance(depth, int) or depth < 1:
             raise RecorderError(f'qos_depth must be an integer >= 1, got {depth!r}')
         for pname, pval in (('poll_period', poll), ('counters_period', counters_period)):
@@ -194,6 +209,10 @@ class RecorderNode(Node):
 
         self._typestore = project_typestore()
         self._writer = Writer(self.output, version=9, storage_plugin=STORAGES[storage])
+        if compression == 'zstd':
+            self._writer.set_compression(
+                CompressionMode.STORAGE if storage == 'mcap' else CompressionMode.MESSAGE,
+                CompressionFormat.ZSTD)
         self._writer.open()
         try:
             config_text = json.dumps(config, indent=2, sort_keys=True)
@@ -222,7 +241,7 @@ class RecorderNode(Node):
         return _import_msg_class(msgtype)
 
     def _ensure_type(self, msgtype: str) -> None:
-        """Register ``msgtype`` in the typestore from its installed ``.msg`` if rosbags lacks it."""
+        """Register ``msgtype`` from its installed ``.msg`` file if the typestore lacks it."""
         if msgtype in self._typestore.fielddefs:
             return
         from ament_index_python.packages import get_package_share_directory
@@ -268,7 +287,8 @@ class RecorderNode(Node):
             entry = self._topics.get(topic)
             if entry is None:
                 if len(types) > 1:
-                    self.get_logger().warning(f'{topic} has several types {types}; using {types[0]}')
+                    self.get_logger().warning(
+                        f'{topic} has several types {types}; using {types[0]}')
                 self._subscribe(topic, types[0], self._offered_reliability(topic))
             elif entry.msgtype not in types:
                 self.get_logger().warning(
@@ -297,7 +317,8 @@ class RecorderNode(Node):
             self._writer.write(entry.connection, self.get_clock().now().nanoseconds, data)
         except Exception as exc:  # noqa: BLE001 - count, log, keep recording the rest
             self._write_errors += 1
-            self.get_logger().error(f'writing {entry.name} failed: {exc}', throttle_duration_sec=1.0)
+            self.get_logger().error(f'writing {entry.name} failed: {exc}',
+                                    throttle_duration_sec=1.0)
             return
         entry.written += 1
         self.last_write = time.monotonic()
@@ -351,8 +372,20 @@ class _StopFlag:
         self.signum = signum
 
 
-def spin_until_stopped(node: RecorderNode, executor: SingleThreadedExecutor,
-                       stop: _StopFlag) -> None:
+def make_executor(kind: str) -> Any:
+    """Return the executor of the recorder.
+
+    ``'events'``: rclpy's C++ ``EventsExecutor`` (several times less overhead per message);
+    ``'single'``: the Python ``SingleThreadedExecutor``.
+    """
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def spin_until_stopped(node: RecorderNode, executor: Any, stop: _StopFlag) -> None:
     """Spin until ``stop`` is set or the context shuts down, then drain delivered messages."""
     while stop.signum is None and rclpy.ok(context=node.context):
         executor.spin_once(timeout_sec=0.1)
@@ -382,7 +415,7 @@ def main(args: list[str] | None = None) -> None:
             print(f'recorder_node: error: {exc}', file=sys.stderr)
             code = 2
         if node is not None:
-            executor = SingleThreadedExecutor()
+            executor = make_executor(node.executor_kind)
             executor.add_node(node)
             try:
                 spin_until_stopped(node, executor, stop)

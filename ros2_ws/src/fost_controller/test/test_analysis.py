@@ -21,13 +21,12 @@ import pytest
 
 rosbags = pytest.importorskip('rosbags')
 
-from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: E402
-
 from fost_controller.analysis import BagError, load_paper_tables, paper_row, read_bag  # noqa: E402
 from fost_controller.analysis.cli import main as analyze_main  # noqa: E402
 from fost_controller.analysis.report import improvements, run_row  # noqa: E402
 from fost_controller.analysis.run import RunData, run_from_episode  # noqa: E402
 from fost_controller.analysis.typestore import project_typestore  # noqa: E402
+from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[4]
 NS = 1_000_000_000
@@ -42,7 +41,7 @@ def write_synthetic_bag(path: Path, *, n: int = 1000, h: float = 1e-3, err1: flo
                         ramp: float = 0.01, const2: float = 2.0, final_state: bool = True,
                         storage: StoragePlugin = StoragePlugin.MCAP,
                         run_config: dict | None = None) -> None:
-    """A run of ``n`` steps: ``theta_1 = r_1 - err1``; ``tau_1,k = ramp k``, ``tau_2 = const2``."""
+    """Write a run of ``n`` steps: ``theta_1 = r_1 - err1``, ``tau_1,k = ramp k``, tau_2 = c."""
     ts = project_typestore()
     T = ts.types
     header = T['std_msgs/msg/Header']
@@ -150,7 +149,9 @@ def test_last_tau_falls_back_to_command(tmp_path: Path) -> None:
 def test_paper_tables_load() -> None:
     """The paper data has every IAE row of the long-form csv, tracking OBFs and Table 16."""
     rows = load_paper_tables()
-    src = (Path('/work/shared/paper/paper_iae_tables.csv'))
+    src = next((p for p in (ROOT.parent / 'shared' / 'paper' / 'paper_iae_tables.csv',
+                            Path('/work/shared/paper/paper_iae_tables.csv')) if p.is_file()),
+               Path('/nonexistent'))
     assert len([r for r in rows if r.study != 'trajectory_tracking']) == 135
     assert paper_row('tracking', None, 'FOSTFPID').obf == pytest.approx(0.0022)
     assert paper_row('tracking', 0.0, 'iostfpid').obf == pytest.approx(0.0340)
@@ -243,45 +244,106 @@ def test_run_from_episode_like_object() -> None:
     assert run.arm == {'m3': 0.115} and run.controller == 'fofpid'
 
 
+def _run_study_module():
+    sys.path.insert(0, str(ROOT / 'scripts' / 'lib'))
+    try:
+        import run_study
+    finally:
+        sys.path.pop(0)
+    return run_study
+
+
+def test_gains_files_in_the_tuner_format_load(tmp_path: Path) -> None:
+    """run_study reads nested and flattened joint gains ('lambda' -> lam); a bad file is named."""
+    rs = _run_study_module()
+    (tmp_path / 'fofpid.yaml').write_text(
+        'fost_controller:\n  ros__parameters:\n    controller_type: fofpid\n' + ''.join(
+            f'    joint{j}:\n      kp: {j}.0\n      kd: 0.5\n      kupd: 2.0\n      kupi: 3.0\n'
+            f'      mu: 0.5\n      lambda: 0.{j}\n' for j in (1, 2, 3)))
+    (tmp_path / 'iostfpid.yaml').write_text(
+        'fost_controller:\n  ros__parameters:\n' + ''.join(
+            f'    joint{j}.{k}: {v}\n' for j in (1, 2, 3)
+            for k, v in (('kp', 1.0), ('kd', 2.0), ('kupd', 3.0), ('kupi', 4.0), ('mu', 1.0),
+                         ('lambda', 1.0))))
+    (tmp_path / 'fostfpid.yaml').write_text('fost_controller: {ros__parameters: {joint1: {}}}\n')
+    gains, src = rs.load_gains('fofpid', tmp_path)
+    assert src.endswith('fofpid.yaml') and [g.lam for g in gains] == [0.1, 0.2, 0.3]
+    assert gains[2].kp == 3.0
+    gains, _ = rs.load_gains('iostfpid', tmp_path)
+    assert gains[1].kupi == 4.0
+    with pytest.raises(rs.StudyError, match='fostfpid.yaml: not a gains params file'):
+        rs.load_gains('fostfpid', tmp_path)
+    from fost_controller.core.simulator import DEFAULT_GAINS
+
+    gains, src = rs.load_gains('fofpid', tmp_path / 'nowhere')
+    assert gains == tuple(DEFAULT_GAINS) and src == 'simulator.DEFAULT_GAINS'
+    written = rs.write_params(DEFAULT_GAINS, 'fofpid', tmp_path / 'p' / 'fofpid.yaml')
+    assert rs.load_gains('fofpid', written.parent)[0] == tuple(DEFAULT_GAINS)
+
+
+def test_run_study_offline_writes_the_analysis(tmp_path: Path) -> None:
+    """run_study --offline runs a short tracking case and writes the CSV, Markdown and JSON."""
+    rs = _run_study_module()
+    out = tmp_path / 'out'
+    code = rs.main(['tracking', '--offline', '--controllers', 'fostfpid', '--duration', '0.2',
+                    '--params-dir', str(tmp_path / 'none'), '--no-figures', '--out', str(out)])
+    assert code == 0
+    doc = json.loads((out / 'summary.json').read_text())
+    (row,) = doc['rows']
+    assert row['controller'] == 'fostfpid' and row['n_steps'] == 200
+    assert row['paper_obf'] == pytest.approx(0.0022) and doc['mode'] == 'offline'
+    assert 'tracking_T0.2' in (out / 'summary.md').read_text()
+    assert rs.main(['tracking', '--controllers', 'pid', '--offline', '--out', str(out)]) == 2
+
+
 def _graph_ready() -> str | None:
     if not (ROOT / 'scripts' / 'run_graph').is_file():
-        return 'scripts/run_graph does not exist yet'
-    try:
-        from fost_controller.core import simulator  # noqa: F401
-    except ImportError as exc:
-        return f'fost_controller.core.simulator not importable: {exc}'
+        return 'scripts/run_graph (the node graph runner) does not exist yet'
     install = ROOT / 'ros2_ws' / 'install'
-    for pkg, exe in (('fost_controller', 'controller_node'), ('fost_controller', 'recorder_node')):
-        if not (install / pkg / 'lib' / pkg / exe).is_file():
+    for exe in ('controller_node', 'recorder_node'):
+        if not (install / 'fost_controller' / 'lib' / 'fost_controller' / exe).is_file():
             return f'{exe} not built (run scripts/setup)'
     return None
 
 
 @pytest.mark.skipif(_graph_ready() is not None, reason=str(_graph_ready()))
 def test_graph_and_offline_agree_on_one_case(tmp_path: Path) -> None:
-    """A 1 s tracking case recorded from the lockstep graph matches the offline simulator."""
-    from dataclasses import replace
-
+    """A 0.5 s tracking run recorded from the lockstep graph equals simulate(engine='kernel')."""
+    sys.path.insert(0, str(ROOT / 'scripts' / 'lib'))
+    try:
+        from run_study import write_params
+    finally:
+        sys.path.pop(0)
     from fost_controller.core import simulator
 
-    case = next(c for c in simulator.study_cases('tracking'))
-    case = replace(case, duration=1.0)
-    bag = tmp_path / 'bag'
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(int(os.environ.get('ROS_DOMAIN_ID', '42')) % 100)}
-    cmd = [str(ROOT / 'scripts' / 'run_graph'), '--study', 'tracking', '--magnitude',
-           str(case.magnitude), '--controller', 'fostfpid', '--duration', '1.0',
-           '--record', str(bag)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    case = simulator.StudyCase('tracking', 0.0, 0, 0.5, 1e-3)
+    params = write_params(simulator.DEFAULT_GAINS, 'fostfpid', tmp_path / 'fostfpid.yaml')
+    logs = []
+    for attempt in range(2):  # one retry: this test is about the numbers, not start-up races
+        bag = tmp_path / f'bag{attempt}'
+        cmd = [str(ROOT / 'scripts' / 'run_graph'), '--study', 'tracking', '--magnitude', '0.0',
+               '--controller', 'fostfpid', '--params-file', str(params), '--duration', '0.5',
+               '--record', str(bag)]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=150, env=os.environ)
+        logs.append(proc.stdout[-1500:] + proc.stderr[-2500:])
+        if proc.returncode == 0:
+            break
+    assert proc.returncode == 0, '\n----\n'.join(logs)
     graph = read_bag(bag)
-    res = simulator.simulate(simulator.DEFAULT_GAINS['fostfpid'], case,
-                             simulator.SimConfig(controller_type='fostfpid')
-                             if hasattr(simulator, 'SimConfig') else None, engine='kernel')
+    res = simulator.simulate(simulator.DEFAULT_GAINS, case, simulator.SimulationConfig(),
+                             engine='kernel', controller_type='fostfpid')
     off = run_from_episode(res, controller='fostfpid', case=case)
-    assert graph.n == off.n
+    assert graph.status == 'FINISHED' and graph.n == off.n == 500
+    np.testing.assert_allclose(graph.t, off.t, atol=1e-12)
+    np.testing.assert_allclose(graph.r, off.r, atol=1e-12)
     np.testing.assert_allclose(graph.theta, off.theta, atol=1e-9)
+    np.testing.assert_allclose(graph.u, off.u, atol=1e-9)
     np.testing.assert_allclose(graph.tau, off.tau, atol=1e-9)
-    assert float(graph.metrics().obf) == pytest.approx(float(off.metrics().obf), rel=1e-6)
+    for name in ('e', 'alpha', 'U', 'integral'):
+        np.testing.assert_allclose(graph.internals[name], off.internals[name], atol=1e-9)
+    gm, om = graph.metrics(), off.metrics()
+    np.testing.assert_allclose(gm.iae, om.iae, rtol=1e-7, atol=1e-12)
+    np.testing.assert_allclose(gm.iacco, om.iacco, rtol=1e-7, atol=1e-12)
 
 
 if __name__ == '__main__':  # pragma: no cover

@@ -130,7 +130,7 @@ def test_layer1_is_odd() -> None:
     assert layer.evaluate(0.0, 0.0) == pytest.approx(0.0, abs=1e-15)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(st.floats(-1e6, 1e6), st.floats(-1e6, 1e6))
 def test_outputs_inside_universes(e: float, de: float) -> None:
     """U lies in [-1, 1] and alpha in [0, 1] for any finite input (inputs saturate)."""

@@ -29,7 +29,7 @@ def _near_negative_integer(order: float) -> bool:
     return order < 0 and 0 < abs(order - round(order)) < 0.01
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(
     st.one_of(
         st.floats(min_value=-2.0, max_value=2.0, allow_nan=False).filter(
@@ -240,3 +240,12 @@ def test_gl_weights_validates() -> None:
         gl_weights(-2.01, 10)
     with pytest.raises(ValueError, match='memory'):
         gl_weights(0.5, 0)
+
+
+def test_subnormal_sample_time_rejected() -> None:
+    """A sample time below H_MIN (where h**-order would overflow to inf) is a ValueError."""
+    from fost_controller.core.gl import H_MIN, GLOperator
+
+    with pytest.raises(ValueError, match='h must be finite and >= 1e-09'):
+        GLOperator([0.5], h=5e-324)
+    assert np.isfinite(GLOperator([0.99], h=H_MIN).scale).all()

@@ -133,7 +133,7 @@ N = 400
 
 @pytest.fixture(scope='module')
 def recorded(tmp_path_factory) -> Path:
-    """A bag of N steps published by the test node, the recorder stopped with SIGINT."""
+    """Record a bag of N steps published by the test node, the recorder stopped with SIGINT."""
     bag = tmp_path_factory.mktemp('rec') / 'bag'
     proc = start_recorder(bag)
     pub = Publisher()
@@ -269,3 +269,95 @@ def test_sigterm_and_existing_output(tmp_path: Path) -> None:
     _, err = again.communicate(timeout=30)
     assert again.returncode == 2
     assert 'exists already; refusing to overwrite' in err and 'Traceback' not in err
+
+
+def test_replayed_offline_episode_reads_back_exactly(tmp_path: Path) -> None:
+    """An offline episode published with the graph's topics and stamps is read back bit-exact."""
+    import numpy as np
+    from fost_controller.analysis import read_bag
+    from fost_controller.analysis.run import run_from_episode
+    from fost_controller.core import simulator as sim
+    from fost_msgs.msg import ControllerState, JointControllerState, RunStatus
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    case = sim.StudyCase('input_disturbance', -2.5, 0, 0.5, 1e-3)
+    res = sim.simulate(sim.DEFAULT_GAINS, case, sim.SimulationConfig(), controller_type='fofpid')
+    off = run_from_episode(res, controller='fofpid', case=case)
+    c_all = res.u + np.broadcast_to(
+        np.asarray(case.input_disturbance().at_step(np.arange(case.n_steps), case.h)).reshape(
+            case.n_steps, -1), res.u.shape)
+    bag = tmp_path / 'bag'
+    proc = start_recorder(bag)
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('replay', context=ctx)
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    pubs = {t: node.create_publisher(JointState, t, qos) for t in
+            ('/joint_states', '/reference', '/joint_states/disturbed', '/joint_states/measured')}
+    cmd = {t: node.create_publisher(Float64MultiArray, t, qos) for t in
+           ('/fost_controller/commands', '/fost_controller/commands/disturbed')}
+    state = node.create_publisher(ControllerState, '/fost_controller/state', qos)
+    clock = node.create_publisher(Clock, '/clock', qos)
+    status = node.create_publisher(RunStatus, '/plant/status', QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    everyone = [*pubs.values(), *cmd.values(), state, clock, status]
+    try:
+        t0 = time.monotonic()
+        while any(p.get_subscription_count() == 0 for p in everyone):
+            assert time.monotonic() - t0 < 20 and proc.poll() is None, 'recorder not up'
+            time.sleep(0.05)
+        time.sleep(0.5)
+        n = case.n_steps
+        for k in range(n + 1):
+            c = Clock()
+            c.clock.sec, c.clock.nanosec = divmod(k * 1_000_000, 1_000_000_000)
+            clock.publish(c)
+            eff = res.tau[k - 1] if k else np.zeros(3)
+            pos = res.theta[min(k, n - 1)]  # state N is not logged offline: any value
+            m = JointState(name=JOINTS, position=pos.tolist(), velocity=[0.0] * 3,
+                           effort=eff.tolist())
+            m.header.stamp = c.clock
+            pubs['/joint_states'].publish(m)
+            if k == n:
+                break
+            for topic, v in (('/reference', res.r[k]), ('/joint_states/disturbed', res.y[k]),
+                             ('/joint_states/measured', res.y[k])):
+                m = JointState(name=JOINTS, position=v.tolist())
+                m.header.stamp = c.clock
+                pubs[topic].publish(m)
+            tag = [MultiArrayDimension(label=f'joints@{c.clock.sec}.{c.clock.nanosec:09d}',
+                                       size=3, stride=3)]
+            for topic, v in (('/fost_controller/commands', res.u[k]),
+                             ('/fost_controller/commands/disturbed', c_all[k])):
+                m = Float64MultiArray(data=v.tolist())
+                m.layout.dim = tag
+                cmd[topic].publish(m)
+            s = ControllerState(controller_type='fofpid', cycle=k, joints=[
+                JointControllerState(name=j, error=res.e[k, i], error_derivative=res.de[k, i],
+                                     fuzzy_e=res.E[k, i], fuzzy_de=res.DE[k, i],
+                                     layer1_output=res.U[k, i], alpha=res.alpha[k, i],
+                                     integral=res.integral[k, i], effort=res.u[k, i])
+                for i, j in enumerate(JOINTS)])
+            s.header.stamp = c.clock
+            state.publish(s)
+            time.sleep(0.0002)
+        status.publish(RunStatus(state=1, steps=n, sim_time=n * case.h))
+        time.sleep(0.3)
+        err = stop(proc)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err[-2000:]
+    run = read_bag(bag)
+    assert run.n == off.n and run.status == 'FINISHED'
+    np.testing.assert_allclose(run.t, off.t, rtol=0, atol=1e-15)  # ns stamps vs k h
+    for name in ('r', 'theta', 'y', 'u', 'tau'):
+        np.testing.assert_array_equal(getattr(run, name), getattr(off, name), err_msg=name)
+    for name in ('e', 'de', 'E', 'DE', 'U', 'alpha', 'integral'):
+        np.testing.assert_array_equal(run.internals[name], off.internals[name], err_msg=name)
+    assert float(run.metrics().obf) == res.obf

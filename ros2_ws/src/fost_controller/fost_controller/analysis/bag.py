@@ -6,8 +6,9 @@ message definitions stored in the bag itself (the recorder writes them for every
 
 Alignment (``docs/design.md``): step ``k`` is the stamp ``t_k`` carried by
 ``/joint_states`` (``theta_k``, effort ``tau_{k-1}``) and ``/reference`` (``r_k``); the
-measurement ``y_k`` is ``/joint_states/measured`` with that stamp (else ``/joint_states/disturbed``,
-else ``theta_k`` when the graph has no disturbance/noise stage); the command ``u_k`` is the
+measurement ``y_k`` is ``/joint_states/measured`` with that stamp (else
+``/joint_states/disturbed``, else ``theta_k``: the graph of a study without an output
+disturbance or noise stage feeds ``/joint_states`` to the controller); the command ``u_k`` is the
 ``/fost_controller/commands`` message tagged ``joints@<sec>.<nanosec>`` = ``t_k``; the
 controller internals are ``/fost_controller/state`` with stamp ``t_k``. The applied torque is
 ``tau_k = effort`` of the joint state at ``t_{k+1}``; for the last step, when the plant did not
@@ -65,6 +66,7 @@ def resolve_bag(path: str | Path) -> Path:
     BagError
         Missing path, a directory without ``metadata.yaml`` (truncated or not a bag), a file
         that is not a bag's storage file.
+
     """
     p = Path(path).expanduser()
     if not p.exists():
@@ -79,16 +81,19 @@ def resolve_bag(path: str | Path) -> Path:
         storage = sorted(p.glob('*.mcap')) + sorted(p.glob('*.db3'))
         if storage:
             sizes = ', '.join(f'{s.name} {s.stat().st_size} B' for s in storage)
+            hint = (' The messages of its completed chunks can be read with '
+                    'mcap.stream_reader.StreamReader.' if any(s.suffix == '.mcap' for s in storage)
+                    else '')
             raise BagError(
                 f'{p}: truncated bag: no metadata.yaml beside {sizes} (the recorder did not '
-                'close it: killed, or still running?)'
+                f'close it: killed, or still running?).{hint}'
             )
         raise BagError(f'{p}: not a rosbag2 bag (no metadata.yaml, no .mcap/.db3 file)')
     return p
 
 
 def read_run_config(bag: Path) -> dict[str, Any]:
-    """The run configuration stored with a bag (``run_config.json``, else ``custom_data``)."""
+    """Return the run configuration of a bag (``run_config.json``, else ``custom_data``)."""
     f = bag / 'run_config.json'
     if f.is_file():
         try:
@@ -192,6 +197,19 @@ def _read_messages(bag: Path) -> tuple[dict[str, dict[int, Any]], dict[str, Any]
     return data, extra
 
 
+def _case_id(study: Any, magnitude: float | None, seed: Any, config: dict[str, Any]) -> str | None:
+    """``StudyCase(...).case_id`` of the run configuration, or None if it names no valid case."""
+    if not isinstance(study, str) or magnitude is None:
+        return None
+    try:
+        from fost_controller.core.simulator import StudyCase
+
+        kw = {k: config[k] for k in ('duration', 'h') if isinstance(config.get(k), (int, float))}
+        return StudyCase(study, magnitude, int(seed or 0), **kw).case_id
+    except Exception:  # noqa: BLE001 - an unknown study or odd values: no id
+        return None
+
+
 def read_bag(path: str | Path) -> RunData:
     """Read a recorded run into :class:`RunData` (see the module docstring for the alignment).
 
@@ -199,6 +217,7 @@ def read_bag(path: str | Path) -> RunData:
     ------
     BagError
         The path is not a complete bag, or it lacks the topics a run needs.
+
     """
     bag = resolve_bag(path)
     config = read_run_config(bag)
@@ -234,7 +253,8 @@ def read_bag(path: str | Path) -> RunData:
     if gaps.size:
         k = int(gaps[0])
         raise BagError(f'{bag}: steps are not evenly spaced at h = {h:g} s: step {k} has stamp '
-                       f'{t_ns[k] / _NS:.9f} s, expected {expected[k] / _NS:.9f} s (messages lost)')
+                       f'{t_ns[k] / _NS:.9f} s, expected {expected[k] / _NS:.9f} s '
+                       '(messages lost)')
     missing_u = [s for s in steps if s not in data['command']]
     if missing_u:
         raise BagError(f'{bag}: {len(missing_u)} of {len(steps)} steps have no tagged command '
@@ -251,8 +271,9 @@ def read_bag(path: str | Path) -> RunData:
         y = rows('disturbed')
         notes.append('no /joint_states/measured: y = /joint_states/disturbed')
     else:
-        y = theta.copy()
-        notes.append('no measured/disturbed joint states: y = theta (no disturbance stages)')
+        y = theta.copy()  # the graph of this study has no output-disturbance or noise stage
+        if config.get('study') in ('output_disturbance', 'noise'):
+            notes.append('no measured/disturbed joint states: y = theta')
     u = np.stack([data['command'][s] for s in steps])
     limit = float(config.get('effort_limit', 200.0))
     tau = np.empty_like(u)
@@ -275,11 +296,11 @@ def read_bag(path: str | Path) -> RunData:
         notes.append(f'tau = clip({src0}, +-{limit:g}) at {len(fallback)} step(s) from k = {k0} '
                      '(no later joint state with effort)')
     internals: dict[str, np.ndarray] = {}
-    if all(s in data['controller_state'] for s in steps):
+    cs = data['controller_state']
+    if all(s in cs for s in steps):
         for field_name, key in _JCS_FIELDS.items():
             internals[key] = np.stack([
-                _ordered(data['controller_state'][s][0], data['controller_state'][s][1][field_name],
-                         joints) for s in steps])
+                _ordered(cs[s][0], cs[s][1][field_name], joints) for s in steps])
     elif data['controller_state']:
         notes.append('controller state missing for some steps: internals not extracted')
     if extra['duplicates']:
@@ -299,8 +320,9 @@ def read_bag(path: str | Path) -> RunData:
     if not arm and study == 'mass' and magnitude is not None:
         arm = {'m3': magnitude}
     seed = config.get('seed')
+    case_id = config.get('case_id') or _case_id(study, magnitude, seed, config)
     return RunData(
         t=t_ns / _NS, r=r, theta=theta, y=y, u=u, tau=tau, h=h, controller=controller,
         internals=internals, joint_names=tuple(joints), study=study, magnitude=magnitude,
-        case_id=config.get('case_id'), seed=None if seed is None else int(seed), arm=arm,
+        case_id=case_id, seed=None if seed is None else int(seed), arm=arm,
         source=str(bag), config=config, status=status_name, notes=notes)

@@ -29,6 +29,7 @@ def expand_bags(paths: Sequence[str | Path]) -> list[Path]:
     ------
     BagError
         A path that is neither a bag nor a directory holding bags.
+
     """
     out: list[Path] = []
     for p in map(Path, paths):

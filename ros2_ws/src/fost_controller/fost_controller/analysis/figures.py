@@ -11,7 +11,8 @@ Per case (the runs of one study case, one per controller):
   ``U`` and self-tuning gain ``alpha`` over time per link (Figs. 19-21), where recorded.
 
 Per study with several cases: ``obf_vs_<study>.png`` — OBF against the study magnitude, ours
-(solid) and the paper's (dashed, where it survives) on the same axes (Figs. 23, 24, 30, 38, 44).
+(solid) and the paper's (dashed, where it survives) on the same axes (Figs. 23, 24, 30, 38, 44);
+``iae_vs_<study>.png`` the same for the total IAE (the paper's IAE tables all survive).
 """
 
 from __future__ import annotations
@@ -74,11 +75,11 @@ def _per_link(runs: Sequence[RunData], title: str, ylabel: str, values: Any, pat
               reference: bool = False) -> Path:
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     for i, ax in enumerate(axes):
-        if reference:
-            ax.plot(runs[0].t, runs[0].r[:, i], 'k--', lw=1.2, label='reference')
         for run in runs:
             ax.plot(run.t, values(run)[:, i], lw=1.0, color=_COLORS.get(run.controller),
                     label=_label(run))
+        if reference:
+            ax.plot(runs[0].t, runs[0].r[:, i], 'k--', lw=1.0, label='reference', zorder=3)
         ax.set_ylabel(f'link {i + 1}: {ylabel}')
         ax.grid(True, alpha=0.3)
     axes[0].set_title(title)
@@ -102,10 +103,10 @@ def case_figures(runs: Sequence[RunData], out: Path) -> list[Path]:
     ]
     fig, ax = plt.subplots(figsize=(6, 6))
     _, ref = runs[0].end_effector()
-    ax.plot(ref[:, 0], ref[:, 1], 'k--', lw=1.2, label='reference')
     for run in runs:
         xy, _ = run.end_effector()
         ax.plot(xy[:, 0], xy[:, 1], lw=1.0, color=_COLORS.get(run.controller), label=_label(run))
+    ax.plot(ref[:, 0], ref[:, 1], 'k--', lw=1.0, label='reference', zorder=3)
     ax.set_xlabel('X (m)')
     ax.set_ylabel('Y (m)')
     ax.set_aspect('equal', adjustable='datalim')
@@ -165,7 +166,11 @@ def _paper(paper: Any, run: RunData) -> Any:
 
 
 def study_figures(rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
-    """``obf_vs_<study>.png`` for every study with two or more cases in ``rows``."""
+    """``obf_vs_<study>.png`` and ``iae_vs_<study>.png`` for every study with >= 2 cases.
+
+    Ours solid, the paper's dashed (OBF only where its table survives: Table 16; IAE = IAE_1 +
+    IAE_2 + IAE_3 of Tables 7, 9, 11, 13, 15).
+    """
     by_study: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         if r['study'] and r['magnitude'] is not None:
@@ -175,32 +180,36 @@ def study_figures(rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
     for study, srows in by_study.items():
         if len({r['magnitude'] for r in srows}) < 2:
             continue
-        fig, ax = plt.subplots(figsize=(8, 5))
         mags = sorted({r['magnitude'] for r in srows})
-        for ctrl in CONTROLLER_ORDER:
-            pts = sorted((r['magnitude'], r['obf']) for r in srows if r['controller'] == ctrl)
-            if pts:
-                ax.plot(*zip(*pts, strict=True), 'o-', color=_COLORS[ctrl],
-                        label=f'{_LABELS[ctrl]} (ours)')
-            ppts = []
-            for m in mags:
-                name = paper_study(study, m)
-                for p in paper:
-                    if (p.study == name and p.controller == ctrl and p.x is not None
-                            and math.isclose(p.x, m) and math.isfinite(p.obf)):
-                        ppts.append((m, p.obf))
-            if ppts:
-                ax.plot(*zip(*ppts, strict=True), 's--', color=_COLORS[ctrl], alpha=0.6,
-                        label=f'{_LABELS[ctrl]} (paper)')
-        vals = [r['obf'] for r in srows if r['obf'] > 0]
-        if vals and max(vals) / min(vals) > 50:
-            ax.set_yscale('log')
-        ax.set_xlabel(_X_LABEL.get(study, 'magnitude'))
-        ax.set_ylabel('OBF')
-        ax.set_title(f'OBF vs. magnitude — {study.replace("_", " ")}')
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-        files.append(_save(fig, out / f'obf_vs_{_slug(study)}.png'))
+        for metric, ylabel in (('obf', 'OBF'), ('iae', 'IAE = IAE1 + IAE2 + IAE3 (rad·s)')):
+            fig, ax = plt.subplots(figsize=(8, 5))
+            for ctrl in CONTROLLER_ORDER:
+                pts = sorted((r['magnitude'], r[metric]) for r in srows
+                             if r['controller'] == ctrl)
+                if pts:
+                    ax.plot(*zip(*pts, strict=True), 'o-', color=_COLORS[ctrl],
+                            label=f'{_LABELS[ctrl]} (ours)')
+                ppts = []
+                for m in mags:
+                    name = paper_study(study, m)
+                    for p in paper:
+                        if (p.study == name and p.controller == ctrl and p.x is not None
+                                and math.isclose(p.x, m)):
+                            v = p.obf if metric == 'obf' else p.iae_total
+                            if math.isfinite(v):
+                                ppts.append((m, v))
+                if ppts:
+                    ax.plot(*zip(*ppts, strict=True), 's--', color=_COLORS[ctrl], alpha=0.6,
+                            label=f'{_LABELS[ctrl]} (paper)')
+            vals = [r[metric] for r in srows if r[metric] > 0]
+            if vals and max(vals) / min(vals) > 50:
+                ax.set_yscale('log')
+            ax.set_xlabel(_X_LABEL.get(study, 'magnitude'))
+            ax.set_ylabel(ylabel)
+            ax.set_title(f'{metric.upper()} vs. magnitude — {study.replace("_", " ")}')
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=8)
+            files.append(_save(fig, out / f'{metric}_vs_{_slug(study)}.png'))
     return files
 
 

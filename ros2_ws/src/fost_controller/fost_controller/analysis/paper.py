@@ -103,7 +103,7 @@ def _load(path: str) -> tuple[PaperRow, ...]:
 
 
 def paper_study(study: str, magnitude: float | None) -> str | None:
-    """The paper's table name for a project study/case (None if the paper has no table).
+    """Return the paper's table name for a project study/case (None if it has no table).
 
     ``tracking -> trajectory_tracking``, ``input_disturbance -> input_disturbance_positive`` or
     ``_negative`` by the sign of the magnitude, ``output_disturbance``, ``noise ->
@@ -121,7 +121,7 @@ def paper_study(study: str, magnitude: float | None) -> str | None:
 
 def paper_row(study: str | None, magnitude: float | None, controller: str,
               rows: tuple[PaperRow, ...] | None = None) -> PaperRow | None:
-    """The paper's row for a project case, or None when the paper has none."""
+    """Return the paper's row for a project case, or None when the paper has none."""
     if study is None:
         return None
     name = paper_study(study, magnitude)

@@ -50,7 +50,7 @@ def _f(x: float) -> float | None:
 
 
 def run_row(run: RunData, paper: Sequence[PaperRow] | None = None) -> dict[str, Any]:
-    """The table row of one run (None where there is no number)."""
+    """Return the table row of one run (None where there is no number)."""
     m = run.metrics()
     pr = paper_row(run.study, run.magnitude, run.controller,
                    tuple(paper) if paper is not None else load_paper_tables())
@@ -108,7 +108,7 @@ def _g(x: Any, digits: int = 4) -> str:
 
 
 def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
-    """A Markdown table: ours (per-link IAE, IACCO, OBF) and the paper's beside."""
+    """Return a Markdown table: ours (per-link IAE, IACCO, OBF) and the paper's beside."""
     head = ('| study | case | controller | IAE1 | IAE2 | IAE3 | IACCO | OBF '
             '| paper IAE1 | paper IAE2 | paper IAE3 | paper OBF |')
     lines = [head, '|' + '---|' * 12]
@@ -186,7 +186,7 @@ def write_json(rows: Sequence[dict[str, Any]], path: Path, **extra: Any) -> None
 
 
 def print_table(rows: Sequence[dict[str, Any]]) -> str:
-    """A fixed-width text table for the terminal: per-link IAE, IACCO, OBF, paper OBF."""
+    """Return a fixed-width text table for the terminal: per-link IAE, IACCO, OBF, paper OBF."""
     hdr = (f'{"study":<19}{"case":<26}{"controller":<10}{"IAE1":>11}{"IAE2":>11}{"IAE3":>11}'
            f'{"IACCO":>11}{"OBF":>11}{"paper OBF":>11}')
     lines = [hdr, '-' * len(hdr)]

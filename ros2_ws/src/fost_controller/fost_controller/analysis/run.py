@@ -48,6 +48,7 @@ class RunData:
     config : the run configuration (bag ``run_config.json``)
     status : ``FINISHED`` | ``FAILED`` | ``RUNNING`` | ``unknown``
     notes : warnings met while extracting the run
+
     """
 
     t: Array
@@ -119,8 +120,10 @@ def _case_attrs(case: Any) -> dict[str, Any]:
 def run_from_episode(result: Any, *, controller: str, case: Any = None, h: float | None = None,
                      arm: dict[str, float] | None = None,
                      config: dict[str, Any] | None = None) -> RunData:
-    """Wrap an offline ``EpisodeResult`` (fields ``t, r, theta, y, u, tau, e, de, E, DE, U,
-    alpha, integral``) as :class:`RunData`.
+    """Wrap an offline ``EpisodeResult`` as :class:`RunData`.
+
+    The result needs the fields ``t, r, theta, y, u, tau`` and may have ``e, de, E, DE, U,
+    alpha, integral``.
 
     Parameters
     ----------
@@ -136,6 +139,7 @@ def run_from_episode(result: Any, *, controller: str, case: Any = None, h: float
         ArmParams fields; default: paper values, with ``m3 = magnitude`` for the mass study.
     config : dict, optional
         Run configuration to carry along (gains, ...).
+
     """
     if case is None:
         case = getattr(result, 'case', None)

@@ -29,6 +29,7 @@ def fost_msgs_dir() -> Path:
     ------
     FileNotFoundError
         Neither the installed share directory nor the source tree has them.
+
     """
     candidates: list[Path] = []
     try:
@@ -54,7 +55,7 @@ def fost_msgs_dir() -> Path:
 
 
 def message_types_from_dir(msg_dir: Path, package: str) -> dict[str, object]:
-    """Parse every ``<Name>.msg`` of ``msg_dir`` as ``<package>/msg/<Name>`` (rosbags typesdict)."""
+    """Parse every ``<Name>.msg`` of ``msg_dir`` as ``<package>/msg/<Name>`` (a typesdict)."""
     types: dict[str, object] = {}
     for path in sorted(msg_dir.glob('*.msg')):
         types.update(get_types_from_msg(path.read_text(encoding='utf8'),
@@ -69,6 +70,7 @@ def project_typestore(msg_dir: Path | None = None) -> Typestore:
     ----------
     msg_dir : Path, optional
         Where the ``fost_msgs`` ``.msg`` files are; default :func:`fost_msgs_dir`.
+
     """
     store = get_typestore(Stores.ROS2_JAZZY)
     store.register(message_types_from_dir(msg_dir or fost_msgs_dir(), 'fost_msgs'))

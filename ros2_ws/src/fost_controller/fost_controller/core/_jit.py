@@ -55,11 +55,37 @@ import numpy as np
 
 try:
     from numba import njit as _numba_njit
+    from numba import types as _nb_types
+    from numba.core import cgutils as _nb_cgutils
+    from numba.core.config import DISABLE_JIT as _NB_DISABLE_JIT
+    from numba.extending import intrinsic as _nb_intrinsic
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - exercised only where numba is absent
     _numba_njit = None
     HAVE_NUMBA = False
+    _NB_DISABLE_JIT = True
+
+
+def _no_nrt_option() -> dict[str, bool]:
+    """``{'_nrt': False}`` where numba has that (internal, long-standing) option, else ``{}``.
+
+    A kernel compiled without the numba runtime emits no reference counting (otherwise every
+    array argument whose last use numba cannot pair up costs an atomic ``NRT_incref`` /
+    ``NRT_decref`` call per invocation: ~20 per controller step, ~10 % of its time) and fails
+    to compile if it ever allocates. Without the option the kernels are the same, only slower.
+    """
+    if not HAVE_NUMBA:
+        return {}
+    try:
+        from numba.core.cpu import CPUTargetOptions
+    except ImportError:  # pragma: no cover - numba reorganised
+        return {}
+    return {'_nrt': False} if hasattr(CPUTargetOptions, '_nrt') else {}
+
+
+#: Extra ``njit`` options of the allocation-free hot kernels.
+_HOT = _no_nrt_option()
 
 __all__ = [
     'HAVE_NUMBA',
@@ -104,6 +130,45 @@ def njit(*args: Any, **kwargs: Any) -> Any:
         return func
 
     return _identity
+
+
+def _stack_f64(n: int) -> Any:
+    """Uninitialised float64 scratch of ``n`` elements (``n`` a literal int) on the stack.
+
+    Compiled: an ``alloca`` in the entry block of the calling kernel, typed as a raw pointer
+    (``p[k]`` loads/stores, no bounds or negative-index handling, nothing allocated on the heap,
+    private to the calling thread). It lives until the *calling function* returns, so only use
+    it in the function that calls it (or in helpers inlined into it with ``inline='always'``).
+    Plain Python (no numba, or ``NUMBA_DISABLE_JIT=1``): a numpy array of zeros.
+    """
+    return np.zeros(n)
+
+
+def _stack_i64(n: int) -> Any:
+    """Like :func:`_stack_f64`, for int64 scratch."""
+    return np.zeros(n, dtype=np.int64)
+
+
+if HAVE_NUMBA and not _NB_DISABLE_JIT:
+
+    def _make_stack_intrinsic(nbtype: Any) -> Any:
+        @_nb_intrinsic
+        def _stack(typingctx: Any, n: Any) -> Any:
+            if not isinstance(n, _nb_types.IntegerLiteral):
+                return None
+            size = n.literal_value
+
+            def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+                ty = context.get_value_type(nbtype)
+                count = context.get_constant(_nb_types.intp, size)
+                return _nb_cgutils.alloca_once(builder, ty, size=count)
+
+            return _nb_types.CPointer(nbtype)(n), codegen
+
+        return _stack
+
+    _stack_f64 = _make_stack_intrinsic(_nb_types.float64)  # noqa: F811
+    _stack_i64 = _make_stack_intrinsic(_nb_types.int64)  # noqa: F811
 
 
 # Controller kinds (the ``kind`` argument of the kernels).
@@ -153,27 +218,135 @@ def gl_weights_row(order: float, w: np.ndarray, i: int) -> None:
         w[i, j] = acc
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline='always')
+def _u(k: int) -> Any:
+    """``k`` (known to be >= 0) as an unsigned index: numba then skips negative-index fix-ups."""
+    return np.uint64(k)
+
+
+#: Largest block numpy's pairwise summation adds with 8 accumulators (``PW_BLOCKSIZE``).
+_PW_BLOCK = 128
+
+
+@njit(cache=True, nogil=True, inline='always')
+def _ring(t: int, n: int) -> int:
+    """``t % n`` for ``-n <= t < n``, branch free: ``t + n`` if ``t < 0`` else ``t``."""
+    return t + ((t >> 63) & n)
+
+
+@njit(cache=True, nogil=True, inline='always')
+def _gl_leaf(w: np.ndarray, buf: np.ndarray, i: int, p: int, j0: int, m: int) -> float:
+    """Sum of ``a_j = w[i, j] * buf[i, (p - j) % L]`` over ``j0 <= j < j0 + m`` (``m <= 128``).
+
+    Same order of additions as numpy's ``pairwise_sum`` on a block of ``m`` elements: for
+    ``m < 8`` a plain sum from 0; else eight accumulators ``r_q`` (``j - j0 = q mod 8``),
+    combined as ``((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))``, then the last
+    ``m mod 8`` terms one by one. The accumulators start at ``-0.0`` (``-0.0 + x == x`` for
+    every ``x``, so this equals numpy's ``r_q = a_q`` start, signed zeros included). The ring
+    is read block by block: a block of 8 contiguous samples takes no per-element index work;
+    only the one block that wraps around the end of the ring wraps each index
+    (:func:`_ring`). The block loop has a fixed trip count.
+    """
+    n = buf.shape[1]
+    if m < 8:
+        res = 0.0
+        for j in range(j0, j0 + m):
+            res += w[i, _u(j)] * buf[i, _u(_ring(p - j, n))]
+        return res
+    r0 = -0.0
+    r1 = -0.0
+    r2 = -0.0
+    r3 = -0.0
+    r4 = -0.0
+    r5 = -0.0
+    r6 = -0.0
+    r7 = -0.0
+    stop = j0 + m - m % 8
+    for jb in range(j0, stop, 8):
+        k = p - jb  # ring index of term jb, before wrapping; -L < k < L
+        if k >= 7 or k < 0:
+            # The block's 8 samples are contiguous in the ring (descending from kb).
+            kb = _ring(k, n)
+            r0 += w[i, _u(jb)] * buf[i, _u(kb)]
+            r1 += w[i, _u(jb + 1)] * buf[i, _u(kb - 1)]
+            r2 += w[i, _u(jb + 2)] * buf[i, _u(kb - 2)]
+            r3 += w[i, _u(jb + 3)] * buf[i, _u(kb - 3)]
+            r4 += w[i, _u(jb + 4)] * buf[i, _u(kb - 4)]
+            r5 += w[i, _u(jb + 5)] * buf[i, _u(kb - 5)]
+            r6 += w[i, _u(jb + 6)] * buf[i, _u(kb - 6)]
+            r7 += w[i, _u(jb + 7)] * buf[i, _u(kb - 7)]
+        else:
+            # The (at most one) block that wraps around the end of the ring.
+            r0 += w[i, _u(jb)] * buf[i, _u(k)]
+            r1 += w[i, _u(jb + 1)] * buf[i, _u(_ring(k - 1, n))]
+            r2 += w[i, _u(jb + 2)] * buf[i, _u(_ring(k - 2, n))]
+            r3 += w[i, _u(jb + 3)] * buf[i, _u(_ring(k - 3, n))]
+            r4 += w[i, _u(jb + 4)] * buf[i, _u(_ring(k - 4, n))]
+            r5 += w[i, _u(jb + 5)] * buf[i, _u(_ring(k - 5, n))]
+            r6 += w[i, _u(jb + 6)] * buf[i, _u(_ring(k - 6, n))]
+            r7 += w[i, _u(jb + 7)] * buf[i, _u(_ring(k - 7, n))]
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for j in range(stop, j0 + m):
+        res += w[i, _u(j)] * buf[i, _u(_ring(p - j, n))]
+    return res
+
+
+@njit(cache=True, nogil=True, inline='always')
 def gl_dot(w: np.ndarray, buf: np.ndarray, i: int, p: int) -> float:
     """Unscaled GL sum ``sum_{j<L} w[i, j] * buf[i, (p - j) % L]`` of row ``i``.
 
     ``p`` is the ring index of the newest sample (already written). Multiply by ``h**-order``
-    to get eq. 20.
+    to get eq. 20. The terms are added in numpy's pairwise order (what
+    :meth:`fost_controller.core.gl.GLOperator.update` does with ``np.sum``): blocks of at most
+    128 terms summed by :func:`_gl_leaf`, and for ``L > 128`` numpy's recursive halving
+    ``pw(a, n) = pw(a, n2) + pw(a + n2, n - n2)``, ``n2 = n // 2`` rounded down to a multiple
+    of 8, replayed here with an explicit stack. The result is therefore bit-identical to the
+    numpy reference; the eight independent accumulators also make it ~3x faster than one
+    sequential sum (which is latency-bound on the dependent additions).
+    Compiled ``inline='always'``; allocates nothing.
     """
     n = buf.shape[1]
-    acc = 0.0
-    j = 0
-    k = p
-    while k >= 0:
-        acc += w[i, j] * buf[i, k]
-        j += 1
-        k -= 1
-    k = n - 1
-    while j < n:
-        acc += w[i, j] * buf[i, k]
-        j += 1
-        k -= 1
-    return acc
+    if n <= _PW_BLOCK:
+        return _gl_leaf(w, buf, i, p, 0, n)
+    # Explicit-stack replay of numpy's recursion for L > 128.
+    # Frame f covers terms [fj[f], fj[f] + fm[f]); fs[f] counts its children already pushed.
+    fj = _stack_i64(64)
+    fm = _stack_i64(64)
+    fs = _stack_i64(64)
+    vals = _stack_f64(64)
+    top = 0
+    nv = 0
+    fj[0] = 0
+    fm[0] = n
+    fs[0] = 0
+    while top >= 0:
+        j0 = fj[top]
+        m = fm[top]
+        if m <= _PW_BLOCK:
+            vals[nv] = _gl_leaf(w, buf, i, p, j0, m)
+            nv += 1
+            top -= 1
+        else:
+            half = m // 2
+            half -= half % 8
+            stage = fs[top]
+            if stage == 0:
+                fs[top] = 1
+                top += 1
+                fj[top] = j0
+                fm[top] = half
+                fs[top] = 0
+            elif stage == 1:
+                fs[top] = 2
+                top += 1
+                fj[top] = j0 + half
+                fm[top] = m - half
+                fs[top] = 0
+            else:
+                nv -= 1
+                vals[nv - 1] = vals[nv - 1] + vals[nv]
+                top -= 1
+    return vals[0]
 
 
 @njit(cache=True, nogil=True, inline='always')
@@ -258,7 +431,132 @@ def mamdani_eval(
     return mid
 
 
-@njit(cache=True, nogil=True)
+#: Output-grid points per pass of the fused centroid (stack scratch per layer).
+_GRID_CHUNK = 128
+
+
+@njit(cache=True, nogil=True, inline='always')
+def _fuzzy_pair(
+    x_e: float,
+    x_de: float,
+    two: bool,
+    fz_cin: np.ndarray,
+    fz_kin: np.ndarray,
+    fz_grd: np.ndarray,
+    fz_mf: np.ndarray,
+    fz_rul: np.ndarray,
+    fz_mid: np.ndarray,
+) -> tuple[float, float]:
+    """Crisp outputs ``(U, alpha)`` of layers I and II for saturated inputs ``(x_e, x_de)``.
+
+    The same arithmetic as :func:`mamdani_eval` on each layer (hence bit-identical results),
+    organised for speed; ``alpha`` is 1 unless ``two``. T must be 7 (the rule tables are
+    7 x 7; :class:`~.controllers.ControllerConfig` enforces it), any grid size M works.
+
+    * The 14 Gaussian memberships are computed once for both layers when their input centres
+      and widths are equal (always, for a :class:`~.controllers.ControllerConfig`), and so is
+      each rule strength ``min(mu_E, mu_DE)``; only the rule -> output-term scatter (branch
+      free ``max``) differs per layer.
+    * Aggregation ``m_j = max_k min(s_k, mu_k(y_j))`` runs with the grid index innermost and
+      the strengths in registers, a loop LLVM vectorises (min/max are exact, so lane order is
+      irrelevant), writing ``m`` to stack scratch in chunks of :data:`_GRID_CHUNK` points.
+    * One pass then adds ``sum y_j m_j`` and ``sum m_j`` of both layers in grid order (the
+      same sequential order as :func:`mamdani_eval`), four independent chains interleaved.
+
+    Scratch is on the stack (:func:`_stack_f64`); nothing is allocated.
+    """
+    if fz_mf.shape[1] != 7 or fz_cin.shape[1] != 7 or fz_rul.shape[1] != 7:
+        raise ValueError('controller_step needs fuzzy tables of 7 terms (7 x 7 rules)')
+    nm = fz_mf.shape[2]
+    nl = 2 if two else 1
+    mid0 = fz_mid[0]
+    mid1 = fz_mid[1]
+    mu = _stack_f64(32)  # [0:8] mu_E, [8:16] mu_DE of layer I; [16:32] the same, layer II
+    st = _stack_f64(16)  # [0:8] term strengths of layer I, [8:16] of layer II
+    agg = _stack_f64(256)  # 2 * _GRID_CHUNK: aggregated MF of one grid chunk, per layer
+    sep = fz_kin[1] != fz_kin[0]
+    for a in range(7):
+        sep = sep or fz_cin[1, a] != fz_cin[0, a]
+    o2 = 16 if sep else 0  # where layer II's memberships are
+    for lay in range(nl if sep else 1):
+        kin = fz_kin[lay]
+        for a in range(7):
+            d = x_e - fz_cin[lay, a]
+            mu[16 * lay + a] = math.exp(-(d * d) * kin)
+            d = x_de - fz_cin[lay, a]
+            mu[16 * lay + 8 + a] = math.exp(-(d * d) * kin)
+    for k in range(16):
+        st[k] = 0.0
+    for b in range(7):
+        mb = mu[8 + b]
+        for a in range(7):
+            ma = mu[a]
+            fire = ma if ma < mb else mb
+            k = fz_rul[0, b, a] & 7
+            c = st[k]
+            st[k] = fire if fire > c else c
+            if two:
+                if sep:
+                    ma = mu[o2 + a]
+                    mb2 = mu[o2 + 8 + b]
+                    fire = ma if ma < mb2 else mb2
+                k = 8 + (fz_rul[1, b, a] & 7)
+                c = st[k]
+                st[k] = fire if fire > c else c
+    lay2 = nl - 1  # FOFPID: the second pair of sums repeats layer I (off the critical path)
+    num0 = 0.0
+    den0 = 0.0
+    num1 = 0.0
+    den1 = 0.0
+    for c0 in range(0, nm, _GRID_CHUNK):
+        c1 = c0 + _GRID_CHUNK if c0 + _GRID_CHUNK < nm else nm
+        for lay in range(nl):
+            s0 = st[8 * lay]
+            s1 = st[8 * lay + 1]
+            s2 = st[8 * lay + 2]
+            s3 = st[8 * lay + 3]
+            s4 = st[8 * lay + 4]
+            s5 = st[8 * lay + 5]
+            s6 = st[8 * lay + 6]
+            base = _GRID_CHUNK * lay - c0
+            for j in range(c0, c1):
+                v = fz_mf[lay, 0, _u(j)]
+                m = s0 if s0 < v else v  # = max(0, .) of it: strengths, MFs are >= 0
+                v = fz_mf[lay, 1, _u(j)]
+                v = s1 if s1 < v else v
+                m = v if v > m else m
+                v = fz_mf[lay, 2, _u(j)]
+                v = s2 if s2 < v else v
+                m = v if v > m else m
+                v = fz_mf[lay, 3, _u(j)]
+                v = s3 if s3 < v else v
+                m = v if v > m else m
+                v = fz_mf[lay, 4, _u(j)]
+                v = s4 if s4 < v else v
+                m = v if v > m else m
+                v = fz_mf[lay, 5, _u(j)]
+                v = s5 if s5 < v else v
+                m = v if v > m else m
+                v = fz_mf[lay, 6, _u(j)]
+                v = s6 if s6 < v else v
+                m = v if v > m else m
+                agg[base + j] = m
+        base2 = _GRID_CHUNK * lay2 - c0
+        for j in range(c0, c1):
+            m = agg[j - c0]
+            num0 += fz_grd[0, _u(j)] * m
+            den0 += m
+            m = agg[base2 + j]
+            num1 += fz_grd[lay2, _u(j)] * m
+            den1 += m
+    u_f = num0 / den0 if den0 > 0.0 else mid0
+    alpha = 1.0
+    if two:
+        alpha = num1 / den1 if den1 > 0.0 else mid1
+    return u_f, alpha
+
+
+@njit(cache=True, nogil=True, error_model='numpy', **_HOT)
 def controller_step(
     i: int,
     r: float,
@@ -290,6 +588,14 @@ def controller_step(
 
     ``r`` and ``y`` (rad) must be finite: this kernel does not check (see
     :func:`controller_step_all`). ``u`` is the unsaturated controller output (N·m).
+
+    Both GL sums use :func:`gl_dot` (numpy's pairwise order: bit-identical to
+    :class:`~.gl.GLOperator`); both fuzzy layers are evaluated together by
+    :func:`_fuzzy_pair` (bit-identical to :func:`mamdani_eval` per layer). ``work`` is not
+    used (the scratch is on the stack); it stays in the signature for :class:`Packed` layout
+    compatibility. Compiled with ``error_model='numpy'`` (every division is guarded, so no
+    ``ZeroDivisionError`` check is needed) and written so that numba emits no reference
+    counting: no array views, and every array's last use lies outside conditional branches.
     """
     n_mem = ebuf.shape[1]
     p = pos[i]
@@ -300,26 +606,9 @@ def controller_step(
     up = fz_uin[1]
     x_e = sat(gains[i, 0] * e, lo, up)
     x_de = sat(gains[i, 1] * de, lo, up)
-    u_f = mamdani_eval(
-        x_e, x_de, lo, up, fz_cin[0], fz_kin[0], fz_grd[0], fz_mf[0], fz_rul[0], fz_mid[0], work, i
+    u_f, alpha = _fuzzy_pair(
+        x_e, x_de, kind != KIND_FOFPID, fz_cin, fz_kin, fz_grd, fz_mf, fz_rul, fz_mid
     )
-    if kind == KIND_FOFPID:
-        alpha = 1.0
-    else:
-        alpha = mamdani_eval(
-            x_e,
-            x_de,
-            lo,
-            up,
-            fz_cin[1],
-            fz_kin[1],
-            fz_grd[1],
-            fz_mf[1],
-            fz_rul[1],
-            fz_mid[1],
-            work,
-            i,
-        )
     ubuf[i, p] = u_f
     integral = hi[i] * gl_dot(wi, ubuf, i, p)
     u = alpha * (gains[i, 2] * u_f + gains[i, 3] * integral)
@@ -338,7 +627,7 @@ def controller_step(
     return u
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy', **_HOT)
 def controller_step_all(
     r: np.ndarray,
     y: np.ndarray,

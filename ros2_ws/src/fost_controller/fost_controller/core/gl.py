@@ -53,13 +53,18 @@ def validate_memory(memory: object, name: str = 'memory') -> int:
     return int(memory)
 
 
+#: Smallest accepted sample time (s). Below it ``h**-order`` of the GL scale can overflow
+#: (h = 5e-324 gives inf), and no controller runs faster than a nanosecond anyway.
+H_MIN = 1e-9
+
+
 def validate_h(h: object, name: str = 'h') -> float:
-    """Return ``h`` (s) as a float, or raise ``ValueError`` unless finite and > 0."""
+    """Return ``h`` (s) as a float, or raise ``ValueError`` unless finite and in [H_MIN, inf)."""
     if isinstance(h, bool) or not isinstance(h, Real):
-        raise ValueError(f'{name} must be a finite real number > 0 (s), got {h!r}')
+        raise ValueError(f'{name} must be a finite real number >= {H_MIN:g} (s), got {h!r}')
     value = float(h)
-    if not math.isfinite(value) or value <= 0.0:
-        raise ValueError(f'{name} must be finite and > 0 (s), got {value!r}')
+    if not math.isfinite(value) or value < H_MIN:
+        raise ValueError(f'{name} must be finite and >= {H_MIN:g} (s), got {value!r}')
     return value
 
 

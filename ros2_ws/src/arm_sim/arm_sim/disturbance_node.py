@@ -1,0 +1,312 @@
+"""ROS 2 node of the disturbances: input eq. 48 (step 6) and output eq. 49 (step 3).
+
+Two independent paths, each enabled by a read-only parameter:
+
+input path (``input_enabled``)
+    ``/fost_controller/commands`` -> ``/fost_controller/commands/disturbed``:
+    ``c_k = u_k + d(t_k)`` with ``d = InputDisturbance.at_step(k, h)``
+    (:class:`arm_sim.signals.InputDisturbance`: ``A`` on all joints for
+    ``input_t_on <= t < input_t_off``). ``k`` comes from the command's lockstep tag
+    (:func:`arm_sim.graph_io.command_stamp_ns`), which is passed on unchanged. An untagged
+    command (a plain ros2_control controller, realtime) is disturbed at the node's clock
+    (``/clock`` under ``use_sim_time``) and forwarded untagged (counted ``untagged``).
+output path (``output_enabled``)
+    ``/joint_states`` -> ``/joint_states/disturbed``: ``y'_k = theta_k + od_k`` with
+    ``od_k = OutputDisturbance.sample(k)`` (:class:`arm_sim.signals.OutputDisturbance`, the
+    gated pulse train through ``1/(tau s + 1)``, same value on all joints), stamps, names,
+    velocity and effort passed on. ``k = round(t / h)`` from the stamp. The filter is
+    streaming: steps must come in order (:class:`arm_sim.graph_io.StepSequencer`); a repeated
+    stamp (the plant's start-up re-publish of state 0) is answered with the same value, a stamp
+    going backwards or jumping ahead by more than ``max_gap`` steps is rejected with a reason.
+    A gap of at most ``max_gap`` steps (realtime, a lost message) advances the filter through
+    the missing steps, so the value stays that of the stamp.
+
+An amplitude of 0 is exactly transparent (adding 0.0 changes no bit, the simulator adds it too).
+Invalid inputs (wrong length, NaN/inf, unknown joints) are rejected, counted and not forwarded.
+
+Parameters: ``joints``, ``h``, ``max_gap``, ``input_enabled``, ``output_enabled`` (read-only);
+``input_amplitude`` (N·m), ``input_t_on``, ``input_t_off`` (s) live, validated through
+:class:`~arm_sim.signals.InputDisturbanceConfig`; ``output_amplitude`` (rad),
+``output_period`` (s), ``output_duty`` (fraction), ``output_t_on`` (s), ``output_tau_filter``
+(s), read-only (the filter state depends on them), validated through
+:class:`~arm_sim.signals.OutputDisturbanceConfig`.
+
+Composition: ``wired_inputs`` may hold ``'commands'`` and ``'joint_states'``; the container then
+calls :meth:`DisturbanceNode.on_command` / :meth:`DisturbanceNode.on_joint_state` and connects
+to :attr:`DisturbanceNode.commands_out` / :attr:`DisturbanceNode.joint_states_out`. Every
+outgoing message is a new object.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Collection
+from typing import Any
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from arm_sim.graph_io import (
+    NS_PER_S,
+    QOS_DATA,
+    QOS_DATA_PUB,
+    Counters,
+    CountersPublisher,
+    ExitRequest,
+    JointStateCodec,
+    JointStateData,
+    Outlet,
+    Rejected,
+    StepSequencer,
+    check_values,
+    decode_command,
+    descriptor,
+    encode_command,
+    encode_command_cdr,
+    run_nodes,
+    validate_joint_state,
+    wait_acked,
+)
+from arm_sim.signals import (
+    InputDisturbance,
+    InputDisturbanceConfig,
+    OutputDisturbance,
+    OutputDisturbanceConfig,
+)
+
+__all__ = ['WIRABLE_INPUTS', 'DisturbanceNode', 'main']
+
+WIRABLE_INPUTS = ('commands', 'joint_states')
+_COUNTER_NAMES = (
+    'commands', 'untagged', 'states', 'repeated_states', 'gap_steps', 'rejected_length',
+    'rejected_nonfinite', 'rejected_names', 'rejected_offgrid', 'rejected_out_of_order',
+    'rejected_gap', 'rejected_encoding',
+)
+_INPUT_LIVE = ('input_amplitude', 'input_t_on', 'input_t_off')
+
+
+class DisturbanceNode(Node):
+    """Adds the input disturbance to the commands and the output disturbance to the states.
+
+    Parameters
+    ----------
+    wired_inputs : collection of str
+        Inputs (``'commands'``, ``'joint_states'``) a container delivers in-process.
+    **node_kwargs
+        Passed to :class:`rclpy.node.Node` (``node_name`` defaults to ``'disturbance'``).
+
+    """
+
+    #: The input handlers accept CDR bytes as well as message objects.
+    cdr_inputs = True
+
+    def __init__(self, *, wired_inputs: Collection[str] = (), **node_kwargs: Any) -> None:
+        wired = set(wired_inputs)
+        if wired - set(WIRABLE_INPUTS):
+            raise ValueError(f'wired_inputs {sorted(wired - set(WIRABLE_INPUTS))} not in '
+                             f'{WIRABLE_INPUTS}')
+        super().__init__(node_kwargs.pop('node_name', 'disturbance'), **node_kwargs)
+        self.exit_request = ExitRequest()
+        self._counters = Counters(self.get_logger(), _COUNTER_NAMES)
+        inf = math.inf
+
+        def dp(name: str, default: Any, text: str, ro: bool = False,
+               fp: tuple[float, float] | None = None, ir: tuple[int, int] | None = None) -> Any:
+            return self.declare_parameter(name, default,
+                                          descriptor(text, read_only=ro, fp=fp, ir=ir)).value
+
+        joints = list(dp('joints', ['joint1', 'joint2', 'joint3'],
+                         'Joint names (commands are ordered so; states are matched by name).',
+                         True))
+        h = dp('h', 1e-3, 'Step h (s): k = round(t / h); signals evaluated at k * h.', True,
+               fp=(0.0, 1.0))
+        max_gap = dp('max_gap', 0, 'Output path: largest forward jump (steps) of the state '
+                     'stamps bridged by advancing the filter; larger jumps are rejected. 0 in '
+                     'lockstep (every step arrives), e.g. 1000 in realtime.', True,
+                     ir=(0, 2**31 - 1))
+        self._input_enabled = bool(dp('input_enabled', True, 'Disturb the command path '
+                                      '(eq. 48).', True))
+        self._output_enabled = bool(dp('output_enabled', True, 'Disturb the measurement path '
+                                       '(eq. 49).', True))
+        ia = dp('input_amplitude', 0.0, 'Eq. 48 amplitude A (N*m, either sign; paper '
+                '+-0.5 ... +-5), added to all joints for input_t_on <= t < input_t_off.',
+                fp=(-inf, inf))
+        ion = dp('input_t_on', 2.0, 'Eq. 48 switch-on time (s), >= 0.', fp=(0.0, inf))
+        ioff = dp('input_t_off', 6.0, 'Eq. 48 switch-off time (s), >= input_t_on.', fp=(0.0, inf))
+        oa = dp('output_amplitude', 0.0, 'Eq. 49 pulse amplitude A (rad; paper 0.05 ... 0.5).',
+                True, fp=(-inf, inf))
+        oper = dp('output_period', 4.0, 'Eq. 49 pulse period (s), > 0.', True, fp=(0.0, inf))
+        oduty = dp('output_duty', 0.75, 'Eq. 49 duty cycle (fraction of the period high).', True,
+                   fp=(0.0, 1.0))
+        oon = dp('output_t_on', 1.0, 'Eq. 49 gate-on time (s), >= 0.', True, fp=(0.0, inf))
+        otau = dp('output_tau_filter', 1.0, 'Eq. 49 filter time constant tau of 1/(tau s + 1) '
+                  '(s), > 0.', True, fp=(0.0, inf))
+        try:
+            if len(joints) != 3 or len(set(joints)) != 3:
+                raise ValueError(f'joints = {joints!r}: 3 distinct joint names expected')
+            self._in_cfg = InputDisturbanceConfig(ia, ion, ioff)
+            out_cfg = OutputDisturbanceConfig(oa, oper, oduty, oon, otau, h)
+            self._seq = StepSequencer(h, max_gap)
+        except ValueError:
+            self.destroy_node()
+            raise
+        self._joints = joints
+        self._h = float(h)
+        self._input = InputDisturbance.from_config(self._in_cfg)
+        self._output = OutputDisturbance.from_config(out_cfg)
+        self._last_od: np.ndarray | None = None
+        self._codecs: dict[tuple[Any, ...], JointStateCodec] = {}
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._post_set_parameters)
+
+        self.commands_out: Outlet | None = None
+        self.joint_states_out: Outlet | None = None
+        if self._input_enabled:
+            self.commands_out = Outlet(self.create_publisher(
+                Float64MultiArray, '/fost_controller/commands/disturbed', QOS_DATA_PUB))
+            if 'commands' not in wired:
+                self.create_subscription(Float64MultiArray, '/fost_controller/commands',
+                                         self.on_command, QOS_DATA, raw=True)
+        if self._output_enabled:
+            self.joint_states_out = Outlet(self.create_publisher(
+                JointState, '/joint_states/disturbed', QOS_DATA_PUB))
+            if 'joint_states' not in wired:
+                self.create_subscription(JointState, '/joint_states', self.on_joint_state,
+                                         QOS_DATA, raw=True)
+        self.counters_publisher = CountersPublisher(self, self._counters, 1.0)
+        self.get_logger().info(
+            f'input path {"on" if self._input_enabled else "off"} ({self._in_cfg}), output path '
+            f'{"on" if self._output_enabled else "off"} ({out_cfg}), wired {sorted(wired)}')
+
+    # ------------------------------------------------------------------ parameters
+    def _candidate(self, params: list[Parameter]) -> InputDisturbanceConfig:
+        c = {'input_amplitude': self._in_cfg.amplitude, 'input_t_on': self._in_cfg.t_on,
+             'input_t_off': self._in_cfg.t_off}
+        for p in params:
+            if p.name in _INPUT_LIVE:
+                c[p.name] = p.value
+        return InputDisturbanceConfig(c['input_amplitude'], c['input_t_on'], c['input_t_off'])
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        try:
+            self._candidate(params)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _post_set_parameters(self, params: list[Parameter]) -> None:
+        if any(p.name in _INPUT_LIVE for p in params):
+            self._in_cfg = self._candidate(params)
+            self._input = InputDisturbance.from_config(self._in_cfg)
+            self.get_logger().info(f'input disturbance now {self._in_cfg}')
+
+    # ------------------------------------------------------------------ command path
+    def on_command(self, msg: Float64MultiArray | bytes) -> None:
+        """Add ``d(t_k)`` (eq. 48) to a command; forward it with its tag unchanged."""
+        if self.commands_out is None:
+            return
+        try:
+            values, tag = decode_command(msg)
+            u = np.array(check_values(values, len(self._joints)))
+        except Rejected as exc:
+            self._counters.reject(exc.key, f'command: {exc}')
+            return
+        if tag is None:
+            self._counters.inc('untagged')
+            d = self._input.value(self.get_clock().now().nanoseconds / NS_PER_S)
+        else:
+            k = round(tag / (self._h * NS_PER_S))
+            d = self._input.at_step(k, self._h)
+        self._counters.inc('commands')
+        c = (u + d).tolist()
+        self.commands_out.publish_cdr(encode_command_cdr(c, tag), lambda: encode_command(c, tag))
+
+    # ------------------------------------------------------------------ measurement path
+    def on_joint_state(self, msg: JointState | bytes) -> None:
+        """Add ``od_k`` (eq. 49) to a joint state's positions; forward it, stamp unchanged."""
+        if self.joint_states_out is None:
+            return
+        try:
+            data = self._decode(msg)
+            validate_joint_state(data, self._joints)
+            kind, k, gap = self._seq.classify(data.stamp_ns)
+        except Rejected as exc:
+            self._counters.reject(exc.key, f'joint state: {exc}')
+            return
+        if kind == 'repeat':
+            self._counters.inc('repeated_states')
+            od = self._last_od
+        else:
+            for j in range(k - gap, k):  # bridge a tolerated gap (max_gap)
+                self._output.sample(j)
+            if gap:
+                self._counters.inc('gap_steps', gap)
+            od = self._output.sample(k)
+            self._last_od = od
+        self._counters.inc('states')
+        out = JointStateData(data.stamp_ns, data.name,
+                             (np.asarray(data.position, dtype=np.float64) + od).tolist(),
+                             data.velocity, data.effort)
+        self.joint_states_out.publish_cdr(self._codec_for(out).encode(
+            out.stamp_ns, out.position, out.velocity, out.effort), out.to_msg)
+
+    def _decode(self, msg: Any) -> JointStateData:
+        if isinstance(msg, (bytes, bytearray, memoryview)):
+            return self._codec_for(None).decode(bytes(msg))
+        return JointStateData.of(msg)
+
+    def _codec_for(self, d: JointStateData | None) -> JointStateCodec:
+        """Return a codec for ``d``'s names and lengths (the plant's layout for None)."""
+        key = ((tuple(self._joints), 3, 3) if d is None
+               else (d.name, len(d.velocity), len(d.effort)))
+        codec = self._codecs.get(key)
+        if codec is None:
+            codec = self._codecs[key] = JointStateCodec(key[0], key[1], key[2])
+        return codec
+
+    # ------------------------------------------------------------------ diagnostics
+    def publish_counters(self) -> None:
+        """Publish ``~/counters`` now."""
+        self.counters_publisher.publish()
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """A snapshot of the node's counters."""
+        return self._counters.as_dict()
+
+    def close(self) -> None:
+        """Let the readers catch up (at most 0.5 s), then publish the final counters."""
+        wait_acked((self.commands_out, self.joint_states_out), 0.5)
+        self.counters_publisher.publish_final(0.5)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the disturbance node until SIGINT/SIGTERM (exit 2 on a configuration error)."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node: DisturbanceNode | None = None
+    code = 0
+    try:
+        node = DisturbanceNode()
+        code = run_nodes([node])
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f'disturbance_node: configuration error: {exc}', file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

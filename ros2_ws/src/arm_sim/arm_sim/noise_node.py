@@ -1,0 +1,279 @@
+"""ROS 2 node of the sensor noise, eq. 50 (step 4 of ``docs/design.md``).
+
+``/joint_states/disturbed`` (``y'_k``) and ``/reference`` (``r_k``) are paired by identical stamp
+(:class:`arm_sim.graph_io.StampPairer`) and ``y_k = y'_k + r_k * per * rand_k`` goes out on
+``/joint_states/measured`` (stamp, names, velocity and effort passed on), with the noise from
+:class:`arm_sim.signals.SensorNoise` (``rand_k = rng.uniform(-1, 1, 3)``, seeded ``seed``).
+Exactly one draw per step, also at ``per = 0``, so the stream is the same in every case of a
+study and equals the offline simulator's. Steps must come in order
+(:class:`arm_sim.graph_io.StepSequencer`): a repeated stamp (the plant's start-up re-publish)
+is answered with the same draw; a stamp going backwards or jumping ahead by more than
+``max_gap`` steps is rejected with a reason; a tolerated gap consumes the missing steps' draws.
+
+Parameters: ``joints``, ``h``, ``seed`` (integer >= 0), ``max_gap`` (read-only); ``per``
+(fraction of the reference, >= 0) live, validated through
+:class:`~arm_sim.signals.SensorNoiseConfig` (the generator keeps its state across a change).
+
+Composition: ``wired_inputs`` may hold ``'joint_states'`` and ``'reference'``
+(:meth:`NoiseNode.on_joint_state`, :meth:`NoiseNode.on_reference`); the output is
+:attr:`NoiseNode.joint_states_out`. Every outgoing message is a new object.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Collection
+from typing import Any
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
+
+from arm_sim.graph_io import (
+    QOS_DATA,
+    QOS_DATA_PUB,
+    Counters,
+    CountersPublisher,
+    ExitRequest,
+    JointStateCodec,
+    JointStateData,
+    Outlet,
+    Rejected,
+    StampPairer,
+    StepSequencer,
+    descriptor,
+    run_nodes,
+    validate_joint_state,
+    wait_acked,
+)
+from arm_sim.signals import SensorNoise, SensorNoiseConfig
+
+__all__ = ['WIRABLE_INPUTS', 'NoiseNode', 'main']
+
+WIRABLE_INPUTS = ('joint_states', 'reference')
+_COUNTER_NAMES = (
+    'states', 'repeated_states', 'repeated_references', 'gap_steps', 'unpaired_dropped',
+    'rejected_length', 'rejected_nonfinite', 'rejected_names', 'rejected_offgrid',
+    'rejected_out_of_order', 'rejected_gap', 'rejected_encoding',
+)
+
+
+class NoiseNode(Node):
+    """Adds reference-proportional uniform noise to the joint positions (eq. 50).
+
+    Parameters
+    ----------
+    wired_inputs : collection of str
+        Inputs (``'joint_states'``, ``'reference'``) a container delivers in-process.
+    **node_kwargs
+        Passed to :class:`rclpy.node.Node` (``node_name`` defaults to ``'noise'``).
+
+    """
+
+    #: The input handlers accept CDR bytes as well as message objects.
+    cdr_inputs = True
+
+    def __init__(self, *, wired_inputs: Collection[str] = (), **node_kwargs: Any) -> None:
+        wired = set(wired_inputs)
+        if wired - set(WIRABLE_INPUTS):
+            raise ValueError(f'wired_inputs {sorted(wired - set(WIRABLE_INPUTS))} not in '
+                             f'{WIRABLE_INPUTS}')
+        super().__init__(node_kwargs.pop('node_name', 'noise'), **node_kwargs)
+        self.exit_request = ExitRequest()
+        self._counters = Counters(self.get_logger(), _COUNTER_NAMES)
+        joints = list(self.declare_parameter('joints', ['joint1', 'joint2', 'joint3'], descriptor(
+            'Joint names (inputs are matched by name).', read_only=True)).value)
+        h = self.declare_parameter('h', 1e-3, descriptor(
+            'Step h (s) of the stamps: k = round(t / h).', read_only=True, fp=(0.0, 1.0))).value
+        per = self.declare_parameter('per', 0.0, descriptor(
+            'Noise level per (fraction of the reference, >= 0; paper 0.001 ... 0.010): '
+            'y = y\' + r * per * U(-1, 1).', fp=(0.0, 1e6))).value
+        seed = self.declare_parameter('seed', 0, descriptor(
+            'Seed of numpy.random.default_rng (integer >= 0): runs are repeatable.',
+            read_only=True, ir=(0, 2**63 - 1))).value
+        max_gap = self.declare_parameter('max_gap', 0, descriptor(
+            'Largest forward jump (steps) of the stamps bridged by drawing the missing steps; '
+            'larger jumps are rejected. 0 in lockstep.', read_only=True,
+            ir=(0, 2**31 - 1))).value
+        try:
+            if len(joints) != 3 or len(set(joints)) != 3:
+                raise ValueError(f'joints = {joints!r}: 3 distinct joint names expected')
+            self._cfg = SensorNoiseConfig(per, seed)
+            self._seq = StepSequencer(h, max_gap)
+        except ValueError:
+            self.destroy_node()
+            raise
+        self._joints = joints
+        self._rng = np.random.default_rng(seed)
+        self._noise = SensorNoise.from_config(self._cfg, self._rng)
+        self._last_noise: np.ndarray | None = None
+        self._codecs: dict[tuple[Any, ...], JointStateCodec] = {}
+        self._ref_codec = JointStateCodec(joints, n_velocity=3, n_effort=0)
+        self._pairer: StampPairer[JointStateData, np.ndarray] = StampPairer(
+            capacity=64, on_drop=self._on_drop)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._post_set_parameters)
+        self.joint_states_out = Outlet(self.create_publisher(
+            JointState, '/joint_states/measured', QOS_DATA_PUB))
+        if 'joint_states' not in wired:
+            self.create_subscription(JointState, '/joint_states/disturbed', self.on_joint_state,
+                                     QOS_DATA, raw=True)
+        if 'reference' not in wired:
+            self.create_subscription(JointState, '/reference', self.on_reference, QOS_DATA,
+                                     raw=True)
+        self.counters_publisher = CountersPublisher(self, self._counters, 1.0)
+        self.get_logger().info(f'sensor noise {self._cfg}, wired {sorted(wired)}')
+
+    # ------------------------------------------------------------------ parameters
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        try:
+            for p in params:
+                if p.name == 'per':
+                    SensorNoiseConfig(p.value, self._cfg.seed)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _post_set_parameters(self, params: list[Parameter]) -> None:
+        for p in params:
+            if p.name == 'per':
+                self._cfg = SensorNoiseConfig(p.value, self._cfg.seed)
+                self._noise = SensorNoise.from_config(self._cfg, self._rng)  # same stream
+                self.get_logger().info(f'sensor noise now {self._cfg}')
+
+    # ------------------------------------------------------------------ inputs
+    def on_joint_state(self, msg: JointState | bytes) -> None:
+        """Offer a disturbed joint state ``y'_k``; publishes ``y_k`` once ``r_k`` is there."""
+        try:
+            msg = self._decode(msg, None)
+            validate_joint_state(msg, self._joints)
+        except Rejected as exc:
+            self._counters.reject(exc.key, f'joint state: {exc}')
+            return
+        ns = msg.stamp_ns
+        if self._seq.last_k is not None and self._last_noise is not None:
+            try:
+                if self._seq.step_of(ns) == self._seq.last_k:
+                    self._counters.inc('repeated_states')
+                    self._emit(msg, self._last_noise)
+                    return
+            except Rejected as exc:
+                self._counters.reject(exc.key, f'joint state: {exc}')
+                return
+        pair = self._pairer.add_a(ns, msg)
+        if pair is not None:
+            self._process(ns, *pair)
+
+    def on_reference(self, msg: JointState | bytes) -> None:
+        """Offer a reference ``r_k``."""
+        try:
+            data = self._decode(msg, self._ref_codec)
+            r, _ = validate_joint_state(data, self._joints)
+        except Rejected as exc:
+            self._counters.reject(exc.key, f'reference: {exc}')
+            return
+        ns = data.stamp_ns
+        last = self._seq.last_k
+        if last is not None:
+            try:
+                if self._seq.step_of(ns) <= last:
+                    self._counters.inc('repeated_references')
+                    return
+            except Rejected as exc:
+                self._counters.reject(exc.key, f'reference: {exc}')
+                return
+        pair = self._pairer.add_b(ns, np.array(r))
+        if pair is not None:
+            self._process(ns, *pair)
+
+    def _on_drop(self, ns: int, which: str) -> None:
+        stream = 'joint state' if which == 'a' else 'reference'
+        self._counters.reject('unpaired_dropped', f'{stream} stamped {ns} ns found no partner')
+
+    def _process(self, ns: int, msg: JointStateData, r: np.ndarray) -> None:
+        try:
+            kind, k, gap = self._seq.classify(ns)
+        except Rejected as exc:
+            self._counters.reject(exc.key, f'joint state: {exc}')
+            return
+        if kind == 'repeat':  # only reached when the first state repeats before any output
+            noise = self._last_noise if self._last_noise is not None else self._noise.sample(r)
+        else:
+            for _ in range(gap):  # a tolerated gap consumes the missing steps' draws
+                self._noise.sample(r)
+            if gap:
+                self._counters.inc('gap_steps', gap)
+            noise = self._noise.sample(r)
+        self._last_noise = noise
+        self._emit(msg, noise)
+
+    def _emit(self, msg: JointStateData, noise: np.ndarray) -> None:
+        names = msg.name
+        pos = np.asarray(msg.position, dtype=np.float64)
+        if list(names) != self._joints:  # noise is per joint: add it in the message's order
+            index = {n: i for i, n in enumerate(self._joints)}
+            noise = noise[[index[n] for n in names]]
+        out = JointStateData(msg.stamp_ns, names, (pos + noise).tolist(), msg.velocity,
+                             msg.effort)
+        self._counters.inc('states')
+        codec = self._codec_for(out)
+        self.joint_states_out.publish_cdr(
+            codec.encode(out.stamp_ns, out.position, out.velocity, out.effort), out.to_msg)
+
+    def _decode(self, msg: Any, codec: JointStateCodec | None) -> JointStateData:
+        if isinstance(msg, (bytes, bytearray, memoryview)):
+            return (codec or self._codec_for(None)).decode(bytes(msg))
+        return JointStateData.of(msg)
+
+    def _codec_for(self, d: JointStateData | None) -> JointStateCodec:
+        """Return a codec for ``d``'s names and lengths (the plant's layout for None)."""
+        key = ((tuple(self._joints), 3, 3) if d is None
+               else (d.name, len(d.velocity), len(d.effort)))
+        codec = self._codecs.get(key)
+        if codec is None:
+            codec = self._codecs[key] = JointStateCodec(key[0], key[1], key[2])
+        return codec
+
+    # ------------------------------------------------------------------ diagnostics
+    def publish_counters(self) -> None:
+        """Publish ``~/counters`` now."""
+        self.counters_publisher.publish()
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """A snapshot of the node's counters."""
+        return self._counters.as_dict()
+
+    def close(self) -> None:
+        """Let the readers catch up (at most 0.5 s), then publish the final counters."""
+        wait_acked((self.joint_states_out,), 0.5)
+        self.counters_publisher.publish_final(0.5)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the noise node until SIGINT/SIGTERM (exit 2 on a configuration error)."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node: NoiseNode | None = None
+    code = 0
+    try:
+        node = NoiseNode()
+        code = run_nodes([node])
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f'noise_node: configuration error: {exc}', file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

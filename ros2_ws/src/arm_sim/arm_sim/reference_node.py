@@ -1,0 +1,217 @@
+"""ROS 2 node of the reference trajectory, eqs. 43-45 (step 2 of ``docs/design.md``).
+
+For every ``/clock`` tick ``t_k`` it receives, the node publishes ``/reference``
+(``sensor_msgs/JointState``) stamped ``t_k``: position ``r_k = Reference.at_step(k, h)``
+(``A sin(2 pi f t + phi_i)``, rad, from :class:`arm_sim.signals.Reference`) and velocity
+``dr/dt = A 2 pi f cos(2 pi f t + phi_i)`` (rad/s, the derivative of eqs. 43-45). ``k`` is the
+tick's step ``round(t / h)`` and the time fed to the core is ``k * h``, exactly as in the offline
+simulator; a tick off the ``h`` grid is answered at its own time and counted (``offgrid``).
+A repeated tick (the plant's start-up re-publish of state 0) is answered again (the reference
+is a pure function of time).
+
+Parameters: ``joints`` (read-only), ``h`` (s, read-only), ``amplitude`` (rad, >= 0),
+``frequency_hz`` (Hz, >= 0), ``phases`` (rad, 3 values); the last three can be changed live,
+validated through :class:`arm_sim.signals.ReferenceConfig`.
+
+In a composed process the container may deliver ``/clock`` in-process
+(``wired_inputs=('clock',)``, :meth:`ReferenceNode.on_clock`) and connect to
+:attr:`ReferenceNode.reference_out`. Each message is a new object (sinks may keep it).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Collection
+from typing import Any
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from arm_sim.graph_io import (
+    NS_PER_S,
+    QOS_CLOCK,
+    QOS_DATA_PUB,
+    Counters,
+    CountersPublisher,
+    ExitRequest,
+    JointStateCodec,
+    JointStateData,
+    Outlet,
+    Rejected,
+    clock_ns,
+    descriptor,
+    run_nodes,
+    step_ns,
+    wait_acked,
+)
+from arm_sim.signals import Reference, ReferenceConfig
+
+__all__ = ['WIRABLE_INPUTS', 'ReferenceNode', 'main']
+
+WIRABLE_INPUTS = ('clock',)
+_COUNTER_NAMES = ('published', 'offgrid', 'repeated_ticks', 'backwards_ticks',
+                  'rejected_encoding')
+_LIVE = ('amplitude', 'frequency_hz', 'phases')
+
+
+class ReferenceNode(Node):
+    """Publishes the reference ``r(t_k)`` for every ``/clock`` tick.
+
+    Parameters
+    ----------
+    wired_inputs : collection of str
+        ``('clock',)`` when a container delivers ``/clock`` through :meth:`on_clock`.
+    **node_kwargs
+        Passed to :class:`rclpy.node.Node` (``node_name`` defaults to ``'reference'``).
+
+    """
+
+    #: The input handler accepts CDR bytes as well as message objects.
+    cdr_inputs = True
+
+    def __init__(self, *, wired_inputs: Collection[str] = (), **node_kwargs: Any) -> None:
+        wired = set(wired_inputs)
+        if wired - set(WIRABLE_INPUTS):
+            raise ValueError(f'wired_inputs {sorted(wired - set(WIRABLE_INPUTS))} not in '
+                             f'{WIRABLE_INPUTS}')
+        super().__init__(node_kwargs.pop('node_name', 'reference'), **node_kwargs)
+        self.exit_request = ExitRequest()
+        self._counters = Counters(self.get_logger(), _COUNTER_NAMES)
+        inf = math.inf
+        joints = list(self.declare_parameter('joints', ['joint1', 'joint2', 'joint3'], descriptor(
+            'Joint names of the published reference, one per phase.', read_only=True)).value)
+        h = self.declare_parameter('h', 1e-3, descriptor(
+            'Step h (s) of the clock ticks: k = round(t / h), r evaluated at k * h.',
+            read_only=True, fp=(0.0, 1.0))).value
+        amplitude = self.declare_parameter('amplitude', 1.0, descriptor(
+            'Amplitude A (rad) of eqs. 43-45, >= 0.', fp=(0.0, inf))).value
+        frequency = self.declare_parameter('frequency_hz', 0.1, descriptor(
+            'Frequency f (Hz), >= 0; the paper has 0.2 pi rad/s = 0.1 Hz.', fp=(0.0, inf))).value
+        phases = self.declare_parameter('phases', [0.0, -math.pi / 4.0, -math.pi / 2.0],
+                                        descriptor('Phases phi_i (rad) of joints 1-3 '
+                                                   '(paper: 0, -pi/4, -pi/2).')).value
+        try:
+            if len(joints) != 3 or len(set(joints)) != 3:
+                raise ValueError(f'joints = {joints!r}: 3 distinct joint names expected')
+            if not (isinstance(h, float) and math.isfinite(h) and h > 0.0):
+                raise ValueError(f'h = {h!r} is out of range; valid range: finite > 0 (s)')
+            self._config = ReferenceConfig(amplitude, frequency, tuple(phases))
+        except ValueError:
+            self.destroy_node()
+            raise
+        self._joints = joints
+        self._h = float(h)
+        self._ref = Reference(self._config)
+        self._last_ns: int | None = None
+        self._codec = JointStateCodec(joints, n_velocity=3, n_effort=0)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._post_set_parameters)
+        self.reference_out = Outlet(self.create_publisher(JointState, '/reference', QOS_DATA_PUB))
+        if 'clock' not in wired:
+            self.create_subscription(Clock, '/clock', self.on_clock, QOS_CLOCK, raw=True)
+        self.counters_publisher = CountersPublisher(self, self._counters, 1.0)
+        self.get_logger().info(f'reference {self._config} on joints {joints}, h = {h:g} s')
+
+    # ------------------------------------------------------------------ parameters
+    def _candidate(self, params: list[Parameter]) -> ReferenceConfig:
+        c = {'amplitude': self._config.amplitude, 'frequency_hz': self._config.frequency_hz,
+             'phases': self._config.phases}
+        for p in params:
+            if p.name in _LIVE:
+                c[p.name] = tuple(p.value) if p.name == 'phases' else p.value
+        return ReferenceConfig(c['amplitude'], c['frequency_hz'], c['phases'])
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        try:
+            self._candidate(params)
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _post_set_parameters(self, params: list[Parameter]) -> None:
+        if any(p.name in _LIVE for p in params):
+            self._config = self._candidate(params)
+            self._ref = Reference(self._config)
+            self.get_logger().info(f'reference now {self._config}')
+
+    # ------------------------------------------------------------------ values
+    def values(self, ns: int) -> tuple[np.ndarray, np.ndarray, bool]:
+        """``(r, dr/dt, on_grid)`` at stamp ``ns``: the core at ``k * h`` (or at ``t``)."""
+        h = self._h
+        k = round(ns / (h * NS_PER_S))
+        on_grid = step_ns(k, h) == ns
+        t = k * h if on_grid else ns / NS_PER_S
+        r = self._ref.at_step(k, h) if on_grid else self._ref.value(t)
+        c = self._config
+        w = c.omega
+        rdot = c.amplitude * w * np.cos(w * t + np.asarray(c.phases))
+        return r, rdot, on_grid
+
+    def on_clock(self, msg: Clock | bytes) -> None:
+        """Publish the reference stamped with this ``/clock`` tick (CDR bytes or message)."""
+        try:
+            ns = clock_ns(msg)
+        except Rejected as exc:
+            self._counters.reject(exc.key, str(exc))
+            return
+        last = self._last_ns
+        if last is not None:
+            if ns == last:
+                self._counters.inc('repeated_ticks')
+            elif ns < last:
+                self._counters.inc('backwards_ticks')
+        self._last_ns = ns
+        r, rdot, on_grid = self.values(ns)
+        if not on_grid:
+            self._counters.inc('offgrid')
+        pos, vel = r.tolist(), rdot.tolist()
+        self._counters.inc('published')
+        self.reference_out.publish_cdr(
+            self._codec.encode(ns, pos, vel),
+            lambda: JointStateData(ns, self._joints, pos, vel, ()).to_msg())
+
+    def publish_counters(self) -> None:
+        """Publish ``~/counters`` now."""
+        self.counters_publisher.publish()
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """A snapshot of the node's counters."""
+        return self._counters.as_dict()
+
+    def close(self) -> None:
+        """Let the readers catch up (at most 0.5 s), then publish the final counters."""
+        wait_acked((self.reference_out,), 0.5)
+        self.counters_publisher.publish_final(0.5)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the reference node until SIGINT/SIGTERM (exit 2 on a configuration error)."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node: ReferenceNode | None = None
+    code = 0
+    try:
+        node = ReferenceNode()
+        code = run_nodes([node])
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f'reference_node: configuration error: {exc}', file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

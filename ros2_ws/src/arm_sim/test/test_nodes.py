@@ -1,0 +1,502 @@
+"""The arm_sim nodes with real rclpy, in-process: a private Context, one executor, a helper node.
+
+* Plant: the lockstep protocol over DDS (state 0, a tagged command, state 1 equal to an
+  independent numpy RK4 step), rejected commands (untagged, stale tag, NaN, wrong length) are
+  counted and never advance the state, FINISHED after ``duration``, FAILED on divergence and on
+  a lockstep timeout, the start-up re-publish of state 0, parameter validation, and the
+  in-process path (a command delivered inside the plant's own publish is stepped after it).
+* Disturbance: amplitude 0 is bit-exact pass-through on both paths; eq. 48 and eq. 49 against
+  closed forms; repeated, out-of-order and jumping stamps.
+* Noise: eq. 50 against ``default_rng(seed).uniform(-1, 1, (N, 3))`` drawn in the test, one draw
+  per step also at ``per = 0``, repeated stamps re-send the same draw, two nodes with one seed
+  agree.
+* Reference: ``/clock`` ticks in, ``A sin(2 pi f t + phi)`` and its derivative out (math.sin).
+
+The handlers take CDR bytes or message objects; DDS tests go through the real subscriptions
+(raw), handler tests call them directly with outlet sinks capturing the output.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from arm_sim.disturbance_node import DisturbanceNode  # noqa: E402
+from arm_sim.dynamics import ArmParams, rk4_step_numpy  # noqa: E402
+from arm_sim.graph_io import (  # noqa: E402
+    QOS_LATCHED,
+    JointStateCodec,
+    JointStateData,
+    command_stamp_ns,
+    decode_command,
+    encode_command,
+    encode_command_cdr,
+    make_executor,
+    stamp_to_ns,
+)
+from arm_sim.noise_node import NoiseNode  # noqa: E402
+from arm_sim.plant_node import PlantNode  # noqa: E402
+from arm_sim.reference_node import ReferenceNode  # noqa: E402
+from fost_msgs.msg import NodeCounters, RunStatus  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+pytestmark = pytest.mark.graph
+
+JOINTS = ['joint1', 'joint2', 'joint3']
+H = 1e-3
+H_NS = 1_000_000
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+PHASES = (0.0, -math.pi / 4.0, -math.pi / 2.0)
+
+
+class Harness:
+    """Nodes under test plus a helper node on one executor in a private Context."""
+
+    def __init__(self) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.helper = rclpy.create_node('arm_sim_test_helper', context=self.context)
+        self.executor = make_executor('events', context=self.context)
+        self.executor.add_node(self.helper)
+        self.nodes: list[Any] = []
+
+    def add(self, cls: type, overrides: dict[str, Any] | None = None, **kw: Any) -> Any:
+        """Create a node of ``cls`` with parameter overrides and spin it."""
+        params = [Parameter(k, value=v) for k, v in (overrides or {}).items()]
+        node = cls(context=self.context, parameter_overrides=params, **kw)
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def spin_until(self, done: Callable[[], bool], timeout: float = 5.0) -> bool:
+        """Spin until ``done()`` or ``timeout`` s of wall time; return ``done()``."""
+        deadline = time.monotonic() + timeout
+        while not done() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
+        return done()
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin for ``seconds``."""
+        self.spin_until(lambda: False, seconds)
+
+    def close(self) -> None:
+        """Destroy the nodes and shut the context down."""
+        for n in self.nodes:
+            close = getattr(n, 'close', None)
+            if close is not None:
+                close()
+        self.executor.shutdown(timeout_sec=1.0)
+        for n in self.nodes:
+            n.destroy_node()
+        self.helper.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def harness() -> Iterator[Harness]:
+    """Yield a fresh harness, closed at teardown."""
+    h = Harness()
+    yield h
+    h.close()
+
+
+def reference_q0() -> np.ndarray:
+    """r(0) of the paper's reference, computed with math.sin."""
+    return np.array([math.sin(p) for p in PHASES])
+
+
+def joint_state(ns: int, pos: list[float], vel: list[float] | None = None,
+                eff: list[float] | None = None, names: list[str] = JOINTS) -> JointState:
+    """Return a JointState message object."""
+    m = JointState(name=list(names), position=[float(v) for v in pos])
+    if vel is not None:
+        m.velocity = [float(v) for v in vel]
+    if eff is not None:
+        m.effort = [float(v) for v in eff]
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+    return m
+
+
+class PlantClient:
+    """The helper's side of the lockstep protocol: states in, commands out."""
+
+    def __init__(self, h: Harness, topic: str) -> None:
+        self.h = h
+        self.states: list[JointState] = []
+        self.status: list[RunStatus] = []
+        self.counters: list[NodeCounters] = []
+        h.helper.create_subscription(JointState, '/joint_states', self.states.append, RELIABLE)
+        h.helper.create_subscription(RunStatus, '/plant/status', self.status.append,
+                                     QOS_LATCHED)
+        h.helper.create_subscription(NodeCounters, '/plant/counters', self.counters.append,
+                                     QOS_LATCHED)
+        self.pub = h.helper.create_publisher(Float64MultiArray, topic, RELIABLE)
+
+    def send(self, values: list[float], tag_ns: int | None) -> None:
+        """Publish a command (tagged with ``tag_ns`` unless None)."""
+        self.pub.publish(encode_command(values, tag_ns))
+
+    def wait_states(self, n: int, timeout: float = 5.0) -> bool:
+        """Spin until ``n`` joint states have arrived."""
+        return self.h.spin_until(lambda: len(self.states) >= n, timeout)
+
+
+def plant_params(**kw: Any) -> dict[str, Any]:
+    """Plant overrides for a test: lockstep, short, waiting for the helper's subscription."""
+    p = {'mode': 'lockstep', 'duration': 0.0, 'wait_for_subscribers': 1,
+         'republish_period': 5.0}
+    p.update(kw)
+    return p
+
+
+# ------------------------------------------------------------------------------ plant
+def test_plant_lockstep_protocol(harness: Harness) -> None:
+    """State 0, command tagged t_0, state 1 = numpy RK4; bad commands do not step."""
+    topic = '/test_plant_protocol/commands'
+    client = PlantClient(harness, topic)
+    plant = harness.add(PlantNode, plant_params(commands_topic=topic))
+    assert client.wait_states(1), 'state 0 not published'
+    s0 = client.states[0]
+    assert stamp_to_ns(s0.header.stamp) == 0
+    assert list(s0.name) == JOINTS
+    np.testing.assert_array_equal(s0.position, reference_q0())  # start on the reference
+    assert list(s0.velocity) == [0.0, 0.0, 0.0] and list(s0.effort) == [0.0, 0.0, 0.0]
+
+    harness.spin_for(0.2)  # let the command path match (state 0 may be re-published)
+    n0 = len(client.states)
+    tau = [1.5, -2.0, 0.25]
+    client.send(tau, 0)
+    assert client.wait_states(n0 + 1)
+    s1 = client.states[-1]
+    assert stamp_to_ns(s1.header.stamp) == H_NS
+    x1 = rk4_step_numpy(np.r_[reference_q0(), np.zeros(3)], np.array(tau), H, ArmParams())
+    np.testing.assert_allclose(s1.position, x1[:3], rtol=0, atol=1e-13)
+    np.testing.assert_allclose(s1.velocity, x1[3:], rtol=0, atol=1e-12)
+    assert list(s1.effort) == tau  # effort of state k+1 is the torque applied over step k
+
+    bad = [([1.0, 2.0, 3.0], None), ([1.0, 2.0, 3.0], 0), ([math.nan, 0.0, 0.0], H_NS),
+           ([1.0, 2.0], H_NS), ([math.inf, 0.0, 0.0], H_NS)]
+    for values, tag in bad:
+        client.send(values, tag)
+    harness.spin_until(lambda: sum(plant.counters[k] for k in (
+        'rejected_untagged', 'rejected_stale', 'rejected_nonfinite', 'rejected_length')) >= 5)
+    harness.spin_for(0.1)
+    c = plant.counters
+    assert c['rejected_untagged'] == 1 and c['rejected_stale'] == 1
+    assert c['rejected_nonfinite'] == 2 and c['rejected_length'] == 1
+    assert plant.plant.k == 1 and len(client.states) == n0 + 1  # not advanced
+    client.send([0.0, 0.0, 0.0], H_NS)
+    assert client.wait_states(n0 + 2)
+    assert stamp_to_ns(client.states[-1].header.stamp) == 2 * H_NS
+    assert plant.counters['steps'] == 2 and plant.counters['accepted'] == 2
+
+
+def test_plant_finishes_after_duration(harness: Harness) -> None:
+    """With duration 3 ms the plant publishes states 0..3 and a latched FINISHED, steps 3."""
+    topic = '/test_plant_finish/commands'
+    client = PlantClient(harness, topic)
+    plant = harness.add(PlantNode, plant_params(commands_topic=topic, duration=0.003))
+    assert client.wait_states(1)
+    harness.spin_for(0.2)
+    for k in range(3):
+        n = len(client.states)
+        client.send([0.0, 0.0, 0.0], k * H_NS)
+        assert client.wait_states(n + 1)
+    assert harness.spin_until(lambda: any(s.state == RunStatus.FINISHED for s in client.status))
+    fin = [s for s in client.status if s.state == RunStatus.FINISHED][-1]
+    assert fin.steps == 3 and fin.sim_time == pytest.approx(0.003)
+    assert stamp_to_ns(client.states[-1].header.stamp) == 3 * H_NS
+    assert plant.run_state == RunStatus.FINISHED
+    client.send([0.0, 0.0, 0.0], 3 * H_NS)  # an answer to the final state is not a step
+    harness.spin_until(lambda: plant.counters['after_finish'] >= 1)
+    assert plant.plant.k == 3 and plant.exit_request.code is None
+
+
+def test_plant_fails_on_divergence(harness: Harness) -> None:
+    """PlantDivergedError ends the run FAILED with the reason and an exit request (code 1)."""
+    topic = '/test_plant_diverge/commands'
+    client = PlantClient(harness, topic)
+    plant = harness.add(PlantNode, plant_params(commands_topic=topic, max_velocity=1e-3))
+    assert client.wait_states(1)
+    harness.spin_for(0.2)
+    client.send([200.0, 200.0, 200.0], 0)
+    assert harness.spin_until(lambda: any(s.state == RunStatus.FAILED for s in client.status))
+    failed = [s for s in client.status if s.state == RunStatus.FAILED][-1]
+    assert 'diverged' in failed.detail
+    assert harness.spin_until(lambda: plant.exit_request.code == 1, 3.0)
+
+
+def test_plant_lockstep_timeout_fails(harness: Harness) -> None:
+    """No answer within lockstep_timeout after the loop started: FAILED naming the step."""
+    topic = '/test_plant_timeout/commands'
+    client = PlantClient(harness, topic)
+    harness.add(PlantNode, plant_params(commands_topic=topic, lockstep_timeout=0.3))
+    assert client.wait_states(1)
+    harness.spin_for(0.2)
+    client.send([0.0, 0.0, 0.0], 0)
+    assert harness.spin_until(lambda: any(s.state == RunStatus.FAILED for s in client.status))
+    detail = [s for s in client.status if s.state == RunStatus.FAILED][-1].detail
+    assert 'lockstep' in detail and 't_1' in detail
+
+
+def test_plant_republishes_state0_until_answered(harness: Harness) -> None:
+    """State 0 is re-published every republish_period until the first command arrives."""
+    topic = '/test_plant_republish/commands'
+    client = PlantClient(harness, topic)
+    plant = harness.add(PlantNode, plant_params(commands_topic=topic, republish_period=0.1))
+    assert client.wait_states(3, 3.0)
+    assert all(stamp_to_ns(s.header.stamp) == 0 for s in client.states)
+    assert plant.counters['republished_state0'] >= 2 and plant.plant.k == 0
+
+
+def test_plant_parameters_validated(harness: Harness) -> None:
+    """m3 <= 0 and bad options are refused with a reason; read-only ones cannot change; g can."""
+    plant = harness.add(PlantNode, plant_params(commands_topic='/test_plant_params/commands'))
+    bad = plant.set_parameters([Parameter('m3', value=0.0)])[0]
+    assert not bad.successful and 'm3' in bad.reason
+    bad = plant.set_parameters([Parameter('command_timeout_policy', value='brake')])[0]
+    assert not bad.successful and 'command_timeout_policy' in bad.reason
+    assert not plant.set_parameters([Parameter('h', value=2e-3)])[0].successful  # read-only
+    assert plant.set_parameters([Parameter('g', value=9.81)])[0].successful
+    assert plant.plant.params.g == 9.81
+    with pytest.raises(ValueError, match='duration'):
+        PlantNode(context=harness.context, parameter_overrides=[
+            Parameter('duration', value=0.0105)], node_name='plant_bad_duration')
+    with pytest.raises(ValueError, match='mode'):
+        PlantNode(context=harness.context, parameter_overrides=[
+            Parameter('mode', value='fast')], node_name='plant_bad_mode')
+
+
+def test_plant_never_steps_inside_its_own_publish(harness: Harness) -> None:
+    """In-process answers arrive inside the publish; the plant loops, it does not recurse."""
+    plant = harness.add(PlantNode, plant_params(duration=0.5, wait_for_subscribers=0),
+                        wired_inputs=('commands',))
+    depth: list[int] = []
+    import inspect
+
+    def answer(data: bytes) -> None:
+        state = plant._codec.decode(data)
+        depth.append(len(inspect.stack(0)))
+        plant.on_command(encode_command_cdr([0.1, 0.0, -0.1], state.stamp_ns))
+
+    plant.joint_states_out.connect(answer, raw=True)
+    plant.start()
+    assert harness.spin_until(lambda: plant.run_state == RunStatus.FINISHED, 20.0)
+    assert plant.plant.k == 500 and len(depth) == 501
+    assert max(depth) - min(depth) <= 4, 'the call stack grew with the steps'
+
+
+# ------------------------------------------------------------------------------ disturbance
+def captured(outlet: Any) -> list[Any]:
+    """Connect a raw sink to ``outlet``; return the list it fills."""
+    out: list[Any] = []
+    outlet.connect(out.append, raw=True)
+    return out
+
+
+def test_disturbance_amplitude_zero_is_bit_exact(harness: Harness) -> None:
+    """With both amplitudes 0, positions, velocity, effort, stamps and tags pass unchanged."""
+    node = harness.add(DisturbanceNode, {}, wired_inputs=('commands', 'joint_states'))
+    cmds, states = captured(node.commands_out), captured(node.joint_states_out)
+    rng = np.random.default_rng(3)
+    codec = JointStateCodec(JOINTS)
+    for k in range(5):
+        u = rng.normal(size=3) * 50.0
+        u[0] = -0.0 if k == 2 else u[0]
+        node.on_command(encode_command(u, k * H_NS))  # a message object...
+        pos, vel, eff = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+        node.on_joint_state(codec.encode(k * H_NS, pos, vel, eff))  # ...and CDR bytes
+        values, tag = decode_command(cmds[-1])
+        assert tag == k * H_NS
+        assert np.array_equal(values, u)  # -0.0 + 0.0 == 0.0 compares equal, as in the sim
+        d = codec.decode(states[-1])
+        assert d.stamp_ns == k * H_NS and d.name == tuple(JOINTS)
+        assert np.array_equal(d.position, pos) and d.velocity == tuple(vel)
+        assert d.effort == tuple(eff)
+    assert node.counters['commands'] == 5 and node.counters['states'] == 5
+
+
+def test_disturbance_input_pulse_eq48(harness: Harness) -> None:
+    """Eq. 48: c = u + A on [t_on, t_off), u elsewhere; the tag picks t = k h."""
+    node = harness.add(DisturbanceNode, {'input_amplitude': -2.5, 'input_t_on': 0.002,
+                                         'input_t_off': 0.004, 'output_enabled': False},
+                       wired_inputs=('commands',))
+    assert node.joint_states_out is None
+    cmds = captured(node.commands_out)
+    for k in range(6):
+        node.on_command(encode_command_cdr([1.0, 2.0, 3.0], k * H_NS))
+    got = [decode_command(c)[0] for c in cmds]
+    want = [(1.0, 2.0, 3.0) if k < 2 or k >= 4 else (-1.5, -0.5, 0.5) for k in range(6)]
+    assert got == want
+
+
+def test_disturbance_output_filter_eq49(harness: Harness) -> None:
+    """od_k = A (1 - exp(-(k - k_on) h / tau)) in the first high phase (exact discretisation)."""
+    node = harness.add(DisturbanceNode, {'output_amplitude': 0.5, 'output_t_on': 0.003,
+                                         'output_tau_filter': 0.01, 'input_enabled': False},
+                       wired_inputs=('joint_states',))
+    states = captured(node.joint_states_out)
+    codec = JointStateCodec(JOINTS)
+    for k in range(20):
+        node.on_joint_state(codec.encode(k * H_NS, [0.0, 1.0, -1.0], [0.0] * 3, [0.0] * 3))
+    od = np.array([codec.decode(s).position[0] for s in states])
+    k = np.arange(20)
+    want = np.where(k <= 3, 0.0, 0.5 * (1.0 - np.exp(-(k - 3) * H / 0.01)))
+    np.testing.assert_allclose(od, want, rtol=0, atol=1e-14)
+    d = codec.decode(states[-1])
+    assert d.position[1] == 1.0 + od[-1] and d.position[2] == -1.0 + od[-1]
+
+
+def test_disturbance_stream_order(harness: Harness) -> None:
+    """A repeated stamp re-sends the same value; backwards and jumping stamps are rejected."""
+    node = harness.add(DisturbanceNode, {'output_amplitude': 0.3, 'output_t_on': 0.0,
+                                         'output_tau_filter': 0.005},
+                       wired_inputs=('joint_states', 'commands'))
+    states = captured(node.joint_states_out)
+    codec = JointStateCodec(JOINTS)
+
+    def send(k: int) -> None:
+        node.on_joint_state(codec.encode(k * H_NS, [0.0] * 3, [0.0] * 3, [0.0] * 3))
+
+    for k in (0, 1, 2, 2):
+        send(k)
+    assert len(states) == 4 and states[3] == states[2]
+    send(1)
+    send(5)
+    node.on_joint_state(codec.encode(2_500_500, [0.0] * 3, [0.0] * 3, [0.0] * 3))  # off grid
+    assert len(states) == 4
+    c = node.counters
+    assert c['repeated_states'] == 1 and c['rejected_out_of_order'] == 1
+    assert c['rejected_gap'] == 1 and c['rejected_offgrid'] == 1
+    node.on_command(encode_command([math.nan, 0.0, 0.0], 0))
+    node.on_command(encode_command([0.0, 0.0], 0))
+    assert node.counters['rejected_nonfinite'] == 1 and node.counters['rejected_length'] == 1
+
+
+def test_disturbance_parameters_validated(harness: Harness) -> None:
+    """input_t_off < input_t_on is refused (InputDisturbanceConfig); amplitude can change live."""
+    node = harness.add(DisturbanceNode, {})
+    res = node.set_parameters([Parameter('input_t_off', value=1.0)])[0]
+    assert not res.successful and 't_off' in res.reason
+    assert node.set_parameters([Parameter('input_amplitude', value=4.0)])[0].successful
+    assert not node.set_parameters([Parameter('output_amplitude', value=1.0)])[0].successful
+
+
+# ------------------------------------------------------------------------------ noise
+def noise_inputs(k: int) -> tuple[list[float], list[float]]:
+    """y'_k and r_k of step k for the noise tests."""
+    r = [math.sin(0.2 * math.pi * k * H + p) for p in PHASES]
+    y = [0.9 * v + 0.01 for v in r]
+    return y, r
+
+
+def run_noise(node: NoiseNode, steps: range) -> list[tuple[float, ...]]:
+    """Feed steps (reference first or second alternately); return the measured positions."""
+    out = captured(node.joint_states_out)
+    state_codec, ref_codec = JointStateCodec(JOINTS), JointStateCodec(JOINTS, 3, 0)
+    for k in steps:
+        y, r = noise_inputs(k)
+        js = state_codec.encode(k * H_NS, y, [0.0] * 3, [0.0] * 3)
+        ref = ref_codec.encode(k * H_NS, r, [0.0] * 3)
+        if k % 2:
+            node.on_reference(ref)
+            node.on_joint_state(js)
+        else:
+            node.on_joint_state(js)
+            node.on_reference(ref)
+    return [state_codec.decode(m).position for m in out]
+
+
+def test_noise_eq50_seeded(harness: Harness) -> None:
+    """Eq. 50: y = y' + r * per * U(-1, 1), the stream drawn 3 per step in the test."""
+    node = harness.add(NoiseNode, {'per': 0.01, 'seed': 7},
+                       wired_inputs=('joint_states', 'reference'))
+    got = np.array(run_noise(node, range(50)))
+    u = np.random.default_rng(7).uniform(-1.0, 1.0, (50, 3))
+    want = np.array([np.array(noise_inputs(k)[0]) + np.array(noise_inputs(k)[1]) * 0.01 * u[k]
+                     for k in range(50)])
+    np.testing.assert_array_equal(got, want)
+    twin = harness.add(NoiseNode, {'per': 0.01, 'seed': 7}, node_name='noise_twin',
+                       wired_inputs=('joint_states', 'reference'))
+    assert run_noise(twin, range(50)) == [tuple(r) for r in got]
+
+
+def test_noise_draws_at_per_zero(harness: Harness) -> None:
+    """Per = 0 is the identity but still draws: switching per on later keeps the stream."""
+    node = harness.add(NoiseNode, {'per': 0.0, 'seed': 11},
+                       wired_inputs=('joint_states', 'reference'))
+    got = run_noise(node, range(10))
+    assert got == [tuple(noise_inputs(k)[0]) for k in range(10)]
+    assert node.set_parameters([Parameter('per', value=0.005)])[0].successful
+    later = np.array(run_noise(node, range(10, 12)))
+    u = np.random.default_rng(11).uniform(-1.0, 1.0, (12, 3))
+    want = [np.array(noise_inputs(k)[0]) + np.array(noise_inputs(k)[1]) * 0.005 * u[k]
+            for k in (10, 11)]
+    np.testing.assert_array_equal(later, np.array(want))
+
+
+def test_noise_repeated_stamp_resends_the_same_draw(harness: Harness) -> None:
+    """The plant's re-published state 0 gets the same measurement; no extra draw is taken."""
+    node = harness.add(NoiseNode, {'per': 0.02, 'seed': 5},
+                       wired_inputs=('joint_states', 'reference'))
+    first = run_noise(node, range(1))
+    again = run_noise(node, range(1))
+    rest = run_noise(node, range(1, 3))
+    assert again == first
+    u = np.random.default_rng(5).uniform(-1.0, 1.0, (3, 3))
+    y, r = noise_inputs(2)
+    np.testing.assert_array_equal(rest[-1], np.array(y) + np.array(r) * 0.02 * u[2])
+    assert node.counters['repeated_states'] == 1
+
+
+# ------------------------------------------------------------------------------ reference
+def test_reference_answers_clock_ticks(harness: Harness) -> None:
+    """Each /clock tick t_k gives /reference stamped t_k with A sin(w t + phi), A w cos(...)."""
+    node = harness.add(ReferenceNode, {'amplitude': 0.5, 'frequency_hz': 0.25})
+    refs: list[JointState] = []
+    harness.helper.create_subscription(JointState, '/reference', refs.append, RELIABLE)
+    clock = harness.helper.create_publisher(Clock, '/clock', RELIABLE)
+    assert harness.spin_until(lambda: clock.get_subscription_count() >= 1
+                              and node.reference_out.publisher.get_subscription_count() >= 1)
+    ticks = [0, 1, 2, 1500, 1500]
+    for k in ticks:
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(k * H_NS, 1_000_000_000)
+        clock.publish(msg)
+    assert harness.spin_until(lambda: len(refs) >= len(ticks))
+    w = 2.0 * math.pi * 0.25
+    for k, m in zip(ticks, refs, strict=True):
+        t = k * H
+        assert stamp_to_ns(m.header.stamp) == k * H_NS and list(m.name) == JOINTS
+        np.testing.assert_allclose(m.position, [0.5 * math.sin(w * t + p) for p in PHASES],
+                                   rtol=0, atol=1e-15)
+        np.testing.assert_allclose(m.velocity, [0.5 * w * math.cos(w * t + p) for p in PHASES],
+                                   rtol=0, atol=1e-14)
+    assert node.counters['repeated_ticks'] == 1
+    bad = node.set_parameters([Parameter('phases', value=[0.0, 1.0])])[0]
+    assert not bad.successful and 'phases' in bad.reason
+
+
+def test_handlers_take_message_objects(harness: Harness) -> None:
+    """The CDR-first handlers accept message objects too (what a non-raw producer delivers)."""
+    node = harness.add(DisturbanceNode, {'output_amplitude': 0.0},
+                       wired_inputs=('joint_states', 'commands'))
+    states = captured(node.joint_states_out)
+    node.on_joint_state(joint_state(0, [0.1, 0.2, 0.3], [0.0] * 3, [1.0, 2.0, 3.0]))
+    d = JointStateData.of(states[-1])
+    assert d.position == (0.1, 0.2, 0.3) and d.effort == (1.0, 2.0, 3.0)
+    cmds = captured(node.commands_out)
+    node.on_command(encode_command([4.0, 5.0, 6.0], None))
+    assert decode_command(cmds[-1]) == ((4.0, 5.0, 6.0), None)
+    assert node.counters['untagged'] == 1
+    assert command_stamp_ns(encode_command([0.0], 5)) == 5

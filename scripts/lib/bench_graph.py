@@ -1,0 +1,244 @@
+"""Benchmark the ROS 2 node graph (``scripts/bench_graph``).
+
+Every figure comes from ``scripts/run_graph --json`` runs (the same launcher as the studies):
+
+* ``lockstep_rtf_tracking``: plant + controller + reference, separate processes;
+  ``lockstep_rtf_full``: all five nodes (``--all-stages``: disturbance on both paths and noise,
+  here with ``per = 0.005``), separate processes; the same ``_composed`` (one process, DDS
+  between the nodes) and ``_intra`` (``--composed --intra-process``). Real-time factor =
+  simulated time / wall time from the first answered state to FINISHED.
+* realtime (tracking graph, separate processes): ``realtime_rate_hz`` (cycles / wall),
+  ``realtime_late_pct`` (cycles started more than 0.5 ms after their slot),
+  ``period_jitter_us_p99`` (|period - 1 ms|), ``latency_us_p50`` / ``latency_us_p99`` (wall time
+  from publishing state k to receiving the command tagged t_k at the plant).
+* ``cpu_pct_per_node``: CPU of each process (psutil, user + system) over the full lockstep run,
+  in % of one core; ``cpu_pct_per_node_realtime`` over the realtime run.
+
+Also reported: the machine's load average and CPU count (the figures are lower bounds on a
+shared machine), the round-trip latency in lockstep, and with ``--variants``: the full graph
+with the ``SingleThreadedExecutor`` in the arm_sim nodes, without ``use_sim_time``, and with the
+(unchanged) controller node spun by ``graph_io.run_nodes`` (EventsExecutor) instead of its
+``main``'s ``rclpy.spin``; realtime with the timer loop, intra-process, and that controller.
+``--rt-priority P`` runs the graph processes SCHED_FIFO (as a robot would): on a shared machine
+it separates the graph's own cost from the wait for a CPU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[2]
+RUN_GRAPH = ROOT / 'scripts' / 'run_graph'
+
+#: key -> (comparison, target)
+TARGETS = {
+    'lockstep_rtf_tracking': ('>=', 1.0),
+    'lockstep_rtf_full': ('>=', 1.0),
+    'realtime_rate_hz': ('>=', 990.0),
+    'realtime_late_pct': ('<=', 1.0),
+    'latency_us_p99': ('<=', 1000.0),
+}
+
+
+def run_graph(args: list[str], timeout: float, rt_priority: int) -> dict[str, Any]:
+    """One ``run_graph --json`` run; its summary (``ok`` false and ``failure`` on error)."""
+    cmd = [str(RUN_GRAPH), '--json', '--quiet', *args]
+    if rt_priority:
+        cmd += ['--rt-priority', str(rt_priority)]
+    t0 = time.monotonic()
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
+                              env=os.environ)
+    except subprocess.TimeoutExpired:
+        return {'ok': False, 'failure': f'timeout after {timeout:g} s: {" ".join(cmd)}'}
+    lines = proc.stdout.strip().splitlines()
+    try:
+        summary = json.loads(lines[-1]) if lines else {}
+    except json.JSONDecodeError:
+        summary = {}
+    if not summary:
+        summary = {'ok': False, 'failure': proc.stderr[-1500:]}
+    summary['elapsed_s'] = time.monotonic() - t0
+    summary['cmd'] = ' '.join(cmd[1:])
+    return summary
+
+
+def _cpu(summary: dict[str, Any]) -> dict[str, float | None]:
+    out: dict[str, float | None] = {}
+    for name, n in summary.get('nodes', {}).items():
+        key = n['process'] if n['process'] != name and n['process'] == 'graph_container' else name
+        cpu = n.get('cpu_pct')
+        out[key] = None if cpu is None else round(cpu, 1)
+    return out
+
+
+def bench(ns: argparse.Namespace) -> dict[str, Any]:
+    """Run the variants; return the result object (figures, summaries, failures)."""
+    d = ns.duration if ns.duration is not None else (0.3 if ns.quick else 3.0)
+    rd = ns.realtime_duration if ns.realtime_duration is not None else (
+        1.0 if ns.quick else 5.0)
+    timeout = 120.0 + 60.0 * max(d, rd)
+    track = ['--study', 'tracking', '--duration', repr(d)]
+    full = ['--study', 'noise', '--magnitude', '0.005', '--all-stages', '--duration', repr(d)]
+    variants: dict[str, list[str]] = {
+        'tracking': track, 'full': full,
+        'tracking_composed': [*track, '--composed'], 'full_composed': [*full, '--composed'],
+        'tracking_intra': [*track, '--composed', '--intra-process'],
+        'full_intra': [*full, '--composed', '--intra-process'],
+    }
+    ctrl_events = ['--exe', f'fost_controller={sys.executable} {Path(__file__).resolve()} '
+                   '--controller-events']
+    if ns.variants:
+        variants['full_single_executor'] = [*full, '--executor', 'single']
+        variants['full_no_sim_time'] = [*full, '--no-sim-time']
+        variants['full_controller_events'] = [*full, *ctrl_events]
+        variants['full_controller_events_no_sim_time'] = [*full, *ctrl_events, '--no-sim-time']
+    out: dict[str, Any] = {
+        'quick': bool(ns.quick), 'lockstep_duration_s': d, 'realtime_duration_s': rd,
+        'cpu_count': os.cpu_count(), 'load_average_1min_start': round(os.getloadavg()[0], 2),
+        'rt_priority': ns.rt_priority,
+    }
+    failures: dict[str, str] = {}
+    summaries: dict[str, Any] = {}
+    for name, args in variants.items():
+        s = run_graph(args, timeout, ns.rt_priority)
+        summaries[name] = s
+        print(f'[bench_graph] lockstep {name}: '
+              + (f"rtf {s['rtf']:.3f} ({s['steps']} steps in {s['wall_s']:.2f} s)"
+                 if s.get('ok') else f"FAILED {s.get('failure', '')[:300]}"), file=sys.stderr)
+        if not s.get('ok'):
+            failures[name] = s.get('failure', 'failed')
+        out[f'lockstep_rtf_{name}'] = round(s['rtf'], 4) if s.get('ok') else None
+        if name == 'full':
+            out['cpu_pct_per_node'] = _cpu(s)
+            plant = s.get('nodes', {}).get('plant', {}).get('counters', {})
+            out['lockstep_round_trip_us_p50'] = plant.get('latency_us_p50')
+            out['lockstep_round_trip_us_p99'] = plant.get('latency_us_p99')
+    rt_runs = {'realtime': ['--study', 'tracking', '--mode', 'realtime', '--duration', repr(rd)]}
+    if ns.variants:
+        rt_runs['realtime_timer_loop'] = [*rt_runs['realtime'], '--realtime-loop', 'timer']
+        rt_runs['realtime_intra'] = [*rt_runs['realtime'], '--composed', '--intra-process']
+        rt_runs['realtime_controller_events'] = [*rt_runs['realtime'], *ctrl_events,
+                                                 '--no-sim-time']
+    for name, args in rt_runs.items():
+        s = run_graph(args, timeout, ns.rt_priority)
+        summaries[name] = s
+        c = s.get('nodes', {}).get('plant', {}).get('counters', {})
+        ok = bool(s.get('ok')) and c.get('cycles', 0) > 0
+        if not ok:
+            failures[name] = s.get('failure', 'no cycles')
+        prefix = 'realtime' if name == 'realtime' else name
+        rate = c['cycles'] / (c['wall_us'] / 1e6) if ok and c.get('wall_us') else None
+        late = 100.0 * c['late_cycles'] / c['cycles'] if ok else None
+        fig = {
+            f'{prefix}_rate_hz': None if rate is None else round(rate, 1),
+            f'{prefix}_late_pct': None if late is None else round(late, 3),
+            f'{prefix}_overruns': c.get('overruns') if ok else None,
+            f'{prefix}_stale_commands_pct': (round(100.0 * c['stale_commands'] / c['cycles'], 2)
+                                             if ok else None),
+        }
+        if name == 'realtime':
+            fig.update({'period_jitter_us_p99': c.get('jitter_us_p99') if ok else None,
+                        'latency_us_p50': c.get('latency_us_p50') if ok else None,
+                        'latency_us_p99': c.get('latency_us_p99') if ok else None})
+            out['cpu_pct_per_node_realtime'] = _cpu(s)
+        else:
+            fig.update({f'{prefix}_jitter_us_p99': c.get('jitter_us_p99') if ok else None,
+                        f'{prefix}_latency_us_p50': c.get('latency_us_p50') if ok else None,
+                        f'{prefix}_latency_us_p99': c.get('latency_us_p99') if ok else None})
+        out.update(fig)
+        print(f'[bench_graph] {name}: {fig}', file=sys.stderr)
+    out['load_average_1min_end'] = round(os.getloadavg()[0], 2)
+    out['targets_met'] = {k: _met(out.get(k), *t) for k, t in TARGETS.items()}
+    out['failures'] = failures
+    out['runs'] = {k: {'cmd': v.get('cmd'), 'elapsed_s': round(v.get('elapsed_s', 0.0), 2),
+                       'detail': v.get('detail', '')} for k, v in summaries.items()}
+    return out
+
+
+def _met(value: Any, op: str, target: float) -> bool | None:
+    if value is None:
+        return None
+    return value >= target if op == '>=' else value <= target
+
+
+def print_table(r: dict[str, Any], file: Any = sys.stdout) -> None:
+    """Print the figures as a table, with the targets."""
+    quick = 'quick, ' if r['quick'] else ''
+    print(f"node graph benchmark ({quick}lockstep {r['lockstep_duration_s']:g} s, "
+          f"realtime {r['realtime_duration_s']:g} s; {r['cpu_count']} CPUs, load average "
+          f"{r['load_average_1min_start']} -> {r['load_average_1min_end']}"
+          f"{', SCHED_FIFO ' + str(r['rt_priority']) if r['rt_priority'] else ''})", file=file)
+    print(f"  {'figure':40s} {'value':>12s}  target", file=file)
+    for k, v in r.items():
+        if k.startswith(('lockstep_', 'realtime', 'period_', 'latency_')) and not isinstance(
+                v, (dict, list)) and k not in ('lockstep_duration_s', 'realtime_duration_s'):
+            t = TARGETS.get(k)
+            target = ''
+            if t is not None:
+                met = r['targets_met'][k]
+                target = f"{t[0]} {t[1]:g}  {'ok' if met else ('MISSED' if met is False else '-')}"
+            val = '-' if v is None else (f'{v:.3f}' if isinstance(v, float) else str(v))
+            print(f'  {k:40s} {val:>12s}  {target}', file=file)
+    for label, key in (('CPU % per node (lockstep full)', 'cpu_pct_per_node'),
+                       ('CPU % per node (realtime)', 'cpu_pct_per_node_realtime')):
+        if r.get(key):
+            print(f'  {label}: ' + ', '.join(f'{n} {c}' for n, c in r[key].items()), file=file)
+    for k, v in r['failures'].items():
+        print(f'  FAILED {k}: {v[:400]}', file=file)
+
+
+def controller_events(argv: list[str]) -> int:
+    """Run the unchanged ControllerNode under ``graph_io.run_nodes`` (EventsExecutor).
+
+    An experiment (``--variants``): how much of the graph's cost is the controller process's
+    ``rclpy.spin`` (SingleThreadedExecutor); the node itself is the installed class.
+    """
+    import rclpy
+    from arm_sim.graph_io import run_nodes
+    from fost_controller.controller_node import ControllerNode
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    node = ControllerNode()
+    try:
+        return run_nodes([node])
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of scripts/bench_graph; exit 1 if a run failed (not for missed targets)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ['--controller-events']:
+        return controller_events(['controller_events', *argv[1:]])
+    p = argparse.ArgumentParser(prog='bench_graph', description=__doc__.split('\n')[0])
+    p.add_argument('--quick', action='store_true',
+                   help='short runs (0.3 s lockstep, 1 s realtime)')
+    p.add_argument('--json', action='store_true', help='one JSON object on the last line')
+    p.add_argument('--duration', type=float, default=None, help='lockstep run length (s)')
+    p.add_argument('--realtime-duration', type=float, default=None,
+                   help='realtime run length (s)')
+    p.add_argument('--rt-priority', type=int, default=0,
+                   help='SCHED_FIFO priority of the graph processes (0: normal scheduling)')
+    p.add_argument('--variants', action='store_true',
+                   help='also: single-threaded executor, no use_sim_time, the controller under '
+                        'the EventsExecutor, realtime timer loop and realtime intra-process')
+    ns = p.parse_args(argv)
+    result = bench(ns)
+    print_table(result, sys.stdout if not ns.json else sys.stderr)
+    if ns.json:
+        print(json.dumps(result, sort_keys=True))
+    return 1 if result['failures'] else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,83 @@
+"""Smoke tests of ``scripts/bench_graph`` and ``scripts/run_graph``'s command line.
+
+The bench's quick run must succeed and its JSON must hold every figure (positive finite
+numbers) and the CPU of every node; whether the targets are met is the benchmark's business,
+never a unit test's. ``run_graph --dry-run`` shows the commands: installed executables, one
+parameters file, the remaps of the study.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+FIGURES = (
+    'lockstep_rtf_tracking', 'lockstep_rtf_full',
+    'lockstep_rtf_tracking_composed', 'lockstep_rtf_full_composed',
+    'lockstep_rtf_tracking_intra', 'lockstep_rtf_full_intra',
+    'realtime_rate_hz', 'period_jitter_us_p99', 'latency_us_p50', 'latency_us_p99',
+    'lockstep_round_trip_us_p50',
+)
+
+
+@pytest.mark.slow
+@pytest.mark.graph
+def test_bench_graph_quick_json() -> None:
+    """`scripts/bench_graph --quick --json` exits 0; its last line has every figure."""
+    proc = subprocess.run([str(ROOT / 'scripts' / 'bench_graph'), '--quick', '--json'],
+                          capture_output=True, text=True, timeout=600, check=False, cwd=ROOT,
+                          env=os.environ)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    data = json.loads(proc.stdout.strip().splitlines()[-1])
+    for key in FIGURES:
+        value = data[key]
+        assert isinstance(value, (int, float)) and not isinstance(value, bool), key
+        assert math.isfinite(value) and value > 0, (key, value)
+    late = data['realtime_late_pct']
+    assert isinstance(late, (int, float)) and 0.0 <= late <= 100.0
+    assert set(data['cpu_pct_per_node']) == {'plant', 'reference', 'disturbance', 'noise',
+                                             'fost_controller'}
+    assert all(v is not None and v >= 0 for v in data['cpu_pct_per_node'].values())
+    assert set(data['targets_met']) >= {'lockstep_rtf_tracking', 'lockstep_rtf_full',
+                                        'realtime_late_pct', 'latency_us_p99'}
+    assert data['failures'] == {}
+
+
+def test_run_graph_dry_run_shows_the_processes() -> None:
+    """--dry-run prints one installed executable per node with the study's params and remaps."""
+    proc = subprocess.run([str(ROOT / 'scripts' / 'run_graph'), '--dry-run', '--study', 'noise',
+                           '--magnitude', '0.004', '--record', '/tmp/never_written_bag'],
+                          capture_output=True, text=True, timeout=120, check=False, cwd=ROOT,
+                          env=os.environ)
+    assert proc.returncode == 0, proc.stderr
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith('/')]
+    exes = [Path(ln.split()[0]) for ln in lines]
+    assert [e.name for e in exes] == ['recorder_node', 'reference_node', 'noise_node',
+                                      'controller_node', 'plant_node']
+    for e in exes:  # ros2_ws/install/<pkg>/lib/<pkg>/<exe>, where `ros2 run` looks
+        assert e.parents[1].name == 'lib' and e.parents[3].name == 'install', e
+        assert e.parent.name == e.parents[2].name and e.is_file(), e
+    noise = next(ln for ln in lines if 'noise_node' in ln)
+    assert '-r /joint_states/disturbed:=/joint_states' in noise
+    ctrl = next(ln for ln in lines if 'controller_node' in ln)
+    assert '-r /joint_states:=/joint_states/measured' in ctrl
+    assert all('--params-file' in ln for ln in lines)
+    assert 'per: 0.004' in proc.stdout and 'wait_for_subscribers: 3' in proc.stdout
+
+
+def test_run_graph_rejects_bad_options() -> None:
+    """A magnitude the study cannot take, or --intra-process alone, is a usage error (exit 2)."""
+    for args in (['--study', 'tracking', '--magnitude', '1.0'],
+                 ['--study', 'noise', '--magnitude', '-0.1'],
+                 ['--intra-process']):
+        proc = subprocess.run([str(ROOT / 'scripts' / 'run_graph'), *args], capture_output=True,
+                              text=True, timeout=120, check=False, cwd=ROOT, env=os.environ)
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert 'error' in proc.stderr
