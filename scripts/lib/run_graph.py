@@ -510,6 +510,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.duration < 0 or not math.isfinite(args.duration):
         parser.error(f'--duration {args.duration} must be finite >= 0')
+    for flag, value, low in (('--timeout', args.timeout, 0.0), ('--grace', args.grace, None),
+                             ('--startup-timeout', args.startup_timeout, None)):
+        if value is None:
+            continue
+        ok = math.isfinite(value) and (value >= low if low is not None else value > 0)
+        if not ok:
+            parser.error(f'{flag} {value} must be finite and '
+                         + ('>= 0 (0 = none)' if low is not None else '> 0') + ' (s)')
     try:
         summary = run(args)
     except GraphError as exc:

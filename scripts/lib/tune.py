@@ -801,6 +801,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     executor = _executor(args.executor, workers)
     load_start = machine()['load_average']
     t0 = time.perf_counter()
+    c0 = time.process_time()
     try:
         search = CuckooSearch(objective, bounds, settings, executor=executor,
                               chunks=workers if executor is not None else None)
@@ -823,6 +824,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             executor.shutdown(wait=True, cancel_futures=True)
     progress.close()
     segment_s = time.perf_counter() - t0
+    segment_cpu_s = time.process_time() - c0
 
     x18 = natural_vector(space, result.best_x)
     metrics = resimulate(args.controller, x18, case, config)
@@ -858,6 +860,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         if result.wall_time_s > 0 else None,
         'resumed': bool(args.resume),
         'last_segment_s': segment_s,
+        'last_segment_cpu_s': segment_cpu_s,
+        'last_segment_parallelism': segment_cpu_s / segment_s if segment_s > 0 else None,
         'executor': args.executor if executor is not None else 'serial',
         'workers': workers,
         'machine': mach,

@@ -55,6 +55,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from arm_sim.graph_io import (
+    CONFIG_ERRORS,
     NS_PER_S,
     QOS_DATA,
     QOS_DATA_PUB,
@@ -290,15 +291,16 @@ class DisturbanceNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the disturbance node until SIGINT/SIGTERM (exit 2 on a configuration error)."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: DisturbanceNode | None = None
     code = 0
     try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = DisturbanceNode()
         code = run_nodes([node])
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
+        if node is not None and node.exit_request.code is not None:
+            code = node.exit_request.code  # e.g. a FAILED run stays a failure
+    except CONFIG_ERRORS as exc:  # bad parameter value/type, unreadable params file
         print(f'disturbance_node: configuration error: {exc}', file=sys.stderr)
         code = 2
     finally:

@@ -40,6 +40,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 __all__ = [
+    'CONFIG_ERRORS',
     'EXECUTORS',
     'JointStateCodec',
     'JointStateData',
@@ -599,27 +600,51 @@ def wait_acked(outlets: Iterable[Outlet | None], timeout: float = 2.0) -> bool:
 
 
 class ExitRequest:
-    """A node's request to end the process with an exit code (the worst code wins)."""
+    """A node's exit code for the process (the worst code wins) and its request to stop.
+
+    :meth:`set_code` records the code the process must end with (a FAILED run) without stopping
+    it; :meth:`request` also asks the spin loop (:func:`run_nodes`) to stop.
+    """
 
     def __init__(self) -> None:
         self.code: int | None = None
+        self.requested = False
         self.reason = ''
         self._listeners: list[Callable[[int], None]] = []
 
-    def request(self, code: int, reason: str = '') -> None:
-        """Ask the spin loop to stop; ``code`` != 0 marks a failure."""
+    def set_code(self, code: int, reason: str = '') -> None:
+        """Record ``code`` (!= 0: a failure) for the eventual exit; keep running."""
         if self.code is None or code > self.code:
             self.code = int(code)
             self.reason = reason
+
+    def request(self, code: int, reason: str = '') -> None:
+        """Ask the spin loop to stop; ``code`` != 0 marks a failure."""
+        self.set_code(code, reason)
+        self.requested = True
         for cb in list(self._listeners):
-            cb(self.code)
+            cb(self.code if self.code is not None else code)
 
     def add_listener(self, cb: Callable[[int], None]) -> None:
-        """Call ``cb(code)`` when an exit is requested (immediately if it already was)."""
+        """Call ``cb(code)`` when a stop is requested (immediately if it already was)."""
         self._listeners.append(cb)
-        if self.code is not None:
+        if self.requested and self.code is not None:
             cb(self.code)
 
+
+def _config_errors() -> tuple[type[BaseException], ...]:
+    from rclpy.exceptions import InvalidParameterTypeException, ParameterException
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+
+    return (ValueError, ParameterException, InvalidParameterTypeException,
+            rclpy_implementation.RCLError)
+
+
+#: What a bad configuration raises at start-up: a core config's ValueError, rclpy's parameter
+#: exceptions (wrong type, out of the descriptor's range) and ``RCLError`` (a params file that
+#: is missing or not YAML, raised by ``rclpy.init``). The nodes' ``main`` turns them into one
+#: "configuration error" line and exit code 2.
+CONFIG_ERRORS = _config_errors()
 
 #: Executors :func:`make_executor` builds.
 EXECUTORS = ('events', 'single')
@@ -669,7 +694,8 @@ def run_nodes(nodes: Iterable[Any], *, executor: Any = None, slice_s: float = 0.
     Returns
     -------
     int
-        The highest exit code requested by a node (0 when stopped by a signal).
+        The highest exit code a node recorded or requested (0 for a clean stop by a signal;
+        a plant whose run FAILED returns 1 even when the signal came first).
 
     """
     nodes = list(nodes)
@@ -688,12 +714,10 @@ def run_nodes(nodes: Iterable[Any], *, executor: Any = None, slice_s: float = 0.
                                                               ExitRequest)]
     try:
         while stop.signum is None and context.ok():
-            if any(r.code is not None for r in requests):
+            if any(r.requested for r in requests):
                 break
             ex.spin_once(timeout_sec=slice_s)
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
+    finally:  # a signal arriving while closing only sets the flag (handlers restored last)
         for n in nodes:
             close = getattr(n, 'close', None)
             if callable(close):
@@ -710,6 +734,8 @@ def run_nodes(nodes: Iterable[Any], *, executor: Any = None, slice_s: float = 0.
             ex.shutdown(timeout_sec=1.0)
         except Exception:  # noqa: BLE001
             pass
+        for s, h in previous.items():
+            signal.signal(s, h)
     codes = [r.code for r in requests if r.code is not None]
     return max(codes) if codes else 0
 

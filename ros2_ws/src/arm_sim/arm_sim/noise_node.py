@@ -35,6 +35,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
 from arm_sim.graph_io import (
+    CONFIG_ERRORS,
     QOS_DATA,
     QOS_DATA_PUB,
     Counters,
@@ -257,15 +258,16 @@ class NoiseNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the noise node until SIGINT/SIGTERM (exit 2 on a configuration error)."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: NoiseNode | None = None
     code = 0
     try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = NoiseNode()
         code = run_nodes([node])
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
+        if node is not None and node.exit_request.code is not None:
+            code = node.exit_request.code  # e.g. a FAILED run stays a failure
+    except CONFIG_ERRORS as exc:  # bad parameter value/type, unreadable params file
         print(f'noise_node: configuration error: {exc}', file=sys.stderr)
         code = 2
     finally:

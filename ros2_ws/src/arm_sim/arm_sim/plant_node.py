@@ -70,6 +70,7 @@ from std_msgs.msg import Float64MultiArray
 
 from arm_sim.dynamics import ArmParams, Plant, PlantConfig, PlantDivergedError
 from arm_sim.graph_io import (
+    CONFIG_ERRORS,
     NS_PER_S,
     QOS_DATA,
     QOS_DATA_PUB,
@@ -166,12 +167,14 @@ PARAMETERS: dict[str, tuple[Any, str, bool, tuple[float, float] | None]] = {
 
 _COUNTER_NAMES = (
     'steps', 'accepted', 'rejected_untagged', 'rejected_stale', 'rejected_length',
-    'rejected_nonfinite', 'rejected_range', 'republished_state0', 'after_finish',
-    'late_cycles', 'overruns', 'resyncs', 'stale_commands', 'late_commands', 'timeout_cycles',
+    'rejected_nonfinite', 'rejected_encoding', 'republished_state0', 'after_finish',
+    'rejected_future', 'late_cycles', 'overruns', 'resyncs', 'stale_commands', 'late_commands',
+    'timeout_cycles',
     'untagged_commands',
 )
 _ARM_FIELDS = ('m1', 'm2', 'm3', 'l1', 'l2', 'l3', 'g')
 _RING = 1 << 16  # wall publish times kept for the latency measurement (states)
+_FUTURE_SLACK = 100  # realtime: tags up to this many steps beyond the latest state pass
 _PR_SET_TIMERSLACK = 29
 
 
@@ -534,6 +537,12 @@ class PlantNode(Node):
             self._counters.reject('rejected_stale', f'command tagged {tag} ns is not newer than '
                                   f'the held one ({latest[1]} ns)')
             return
+        newest = step_ns(self._plant.k + _FUTURE_SLACK, self._h)
+        if tag is not None and tag > newest:  # would hold off every genuine command after it
+            self._counters.reject('rejected_future', f'command tagged {tag} ns answers no '
+                                  'published state (the latest is '
+                                  f'{step_ns(self._plant.k, self._h)} ns)')
+            return
         try:
             cmd = np.array(check_values(values, 3))
         except Rejected as exc:
@@ -745,6 +754,7 @@ class PlantNode(Node):
         self._publish_status(RunStatus.FAILED, detail)
         self.publish_counters()
         self.get_logger().error(f'FAILED at step {self._plant.k}: {detail}')
+        self.exit_request.set_code(1, detail)  # the process ends non-zero, whoever stops it
         # linger briefly so that the latched FAILED status reaches the subscribers
         self._exit_later(0.3, 1, detail)
 
@@ -769,15 +779,16 @@ def main(args: list[str] | None = None) -> int:
 
     Returns 0 on a clean stop, 1 when the run FAILED, 2 on a configuration error.
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: PlantNode | None = None
     code = 0
     try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = PlantNode()
         code = run_nodes([node])
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
+        if node is not None and node.exit_request.code is not None:
+            code = node.exit_request.code  # e.g. a FAILED run stays a failure
+    except CONFIG_ERRORS as exc:  # bad parameter value/type, unreadable params file
         print(f'plant_node: configuration error: {exc}', file=sys.stderr)
         code = 2
     finally:

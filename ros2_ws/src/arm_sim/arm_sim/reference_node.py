@@ -36,6 +36,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from arm_sim.graph_io import (
+    CONFIG_ERRORS,
     NS_PER_S,
     QOS_CLOCK,
     QOS_DATA_PUB,
@@ -195,15 +196,16 @@ class ReferenceNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the reference node until SIGINT/SIGTERM (exit 2 on a configuration error)."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: ReferenceNode | None = None
     code = 0
     try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = ReferenceNode()
         code = run_nodes([node])
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
+        if node is not None and node.exit_request.code is not None:
+            code = node.exit_request.code  # e.g. a FAILED run stays a failure
+    except CONFIG_ERRORS as exc:  # bad parameter value/type, unreadable params file
         print(f'reference_node: configuration error: {exc}', file=sys.stderr)
         code = 2
     finally:

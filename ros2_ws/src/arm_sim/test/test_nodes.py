@@ -233,7 +233,8 @@ def test_plant_fails_on_divergence(harness: Harness) -> None:
     assert harness.spin_until(lambda: any(s.state == RunStatus.FAILED for s in client.status))
     failed = [s for s in client.status if s.state == RunStatus.FAILED][-1]
     assert 'diverged' in failed.detail
-    assert harness.spin_until(lambda: plant.exit_request.code == 1, 3.0)
+    assert plant.exit_request.code == 1  # recorded at once: the process will exit 1
+    assert harness.spin_until(lambda: plant.exit_request.requested, 3.0)  # after a linger
 
 
 def test_plant_lockstep_timeout_fails(harness: Harness) -> None:

@@ -64,6 +64,8 @@ MODES = ('lockstep', 'realtime')
 #: Input role -> handler method of the consuming node (in-process delivery).
 HANDLERS = {'commands': 'on_command', 'joint_states': 'on_joint_state',
             'reference': 'on_reference', 'clock': 'on_clock'}
+#: Largest sensor-noise level the noise node accepts (its parameter range).
+NOISE_PER_MAX = 1e6
 #: Realtime mode: largest step gap the streaming stages bridge (a lost message).
 REALTIME_MAX_GAP = 1000
 
@@ -129,6 +131,9 @@ class GraphOptions:
             raise ValueError(f'realtime_loop = {self.realtime_loop!r} is not thread or timer')
         # the study case validates study, magnitude, seed, h and duration (a multiple of h)
         StudyCase(self.study, self.magnitude, self.seed, self.duration or self.h, self.h)
+        if self.study == 'noise' and self.magnitude > NOISE_PER_MAX:
+            raise ValueError(f'magnitude (study noise) = {self.magnitude!r} is out of range; '
+                             f"valid range: 0 ... {NOISE_PER_MAX:g} (the noise node's 'per')")
         if self.gains_file is not None and not Path(self.gains_file).is_file():
             raise ValueError(f'params file {self.gains_file!r} does not exist')
 
@@ -347,7 +352,7 @@ def build_nodes(specs: Sequence[NodeSpec], context: Any) -> list[Any]:
 def main(args: list[str] | None = None) -> int:
     """Run a study's nodes in one process (see the module docstring); exit code 1 on failure."""
     import rclpy
-    from arm_sim.graph_io import make_executor, run_nodes
+    from arm_sim.graph_io import CONFIG_ERRORS, make_executor, run_nodes
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
@@ -373,11 +378,11 @@ def main(args: list[str] | None = None) -> int:
     if ros:
         ctx_args += ros[1:]
     context = rclpy.Context()
-    rclpy.init(args=['graph_container', *ctx_args], context=context,
-               signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[Any] = []
     code = 0
     try:
+        rclpy.init(args=['graph_container', *ctx_args], context=context,
+                   signal_handler_options=SignalHandlerOptions.NO)
         nodes = build_nodes(specs, context)
         wiring = ({s.name: s.wired_inputs for s in specs} if ns.intra_process
                   else 'none (DDS between the nodes)')
@@ -385,8 +390,10 @@ def main(args: list[str] | None = None) -> int:
                                    f'process; in-process wiring {wiring}')
         code = run_nodes(nodes, executor=make_executor(ns.executor, context=context))
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
+        codes = [n.exit_request.code for n in nodes
+                 if getattr(getattr(n, 'exit_request', None), 'code', None) is not None]
+        code = max(codes, default=0)  # e.g. a FAILED run stays a failure
+    except CONFIG_ERRORS as exc:
         print(f'graph_container: configuration error: {exc}', file=sys.stderr)
         code = 2
     finally:

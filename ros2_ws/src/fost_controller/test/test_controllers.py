@@ -3,8 +3,9 @@
 Oracles: the controller relations of eqs. 36, 41 and 42 (IOSTFPID = FOSTFPID at mu = lam = 1,
 FOFPID = FOSTFPID without alpha), closed-form GL partial sums
 ``sum_{i<=n} (-1)^i binom(g, i) = (-1)^n binom(g - 1, n)`` for a constant error, direct GL sums
-over the recorded signals, the numpy reference path against the numba kernel, and the kernel
-run as plain Python (``NUMBA_DISABLE_JIT=1``) against the compiled one.
+over the recorded signals, the numpy reference path against the numba kernel (bit for bit on
+e, de, E, DE: both GL sums add in numpy's pairwise order), and the kernel run as plain Python
+(``NUMBA_DISABLE_JIT=1``) against the compiled one.
 """
 
 from __future__ import annotations
@@ -156,6 +157,33 @@ def test_kernel_equals_numpy_reference(ctype: ControllerType) -> None:
     worst = (np.abs(a - b) / scale).max()
     assert worst <= 1e-12, f'max scaled difference {worst:.3e}'
     assert np.abs(a - b)[:, 4:6].max() <= 1e-12  # U and alpha (in [-1, 1]) absolutely
+
+
+@pytest.mark.parametrize('memory', [5, 100, 300])
+def test_kernel_gl_sums_bit_identical_to_numpy(memory: int) -> None:
+    """e, de, E, DE of the kernel equal the numpy path exactly for L < 8, L = 100 and L > 128.
+
+    gl_dot adds in numpy's pairwise order (eight accumulators per block of at most 128 terms,
+    recursive halving above), the order np.sum uses in GLOperator.update; the rest stays 1e-12.
+    """
+    rng = np.random.default_rng(31)
+    gains = _random_gains(rng, 4)
+    r, y = _random_sequence(rng, 3 * memory + 60, 4)
+    cfg = ControllerConfig('fostfpid', memory=memory)
+    a = _run(FostController(cfg, gains, backend='kernel'), r, y)
+    b = _run(FostController(cfg, gains, backend='numpy'), r, y)
+    np.testing.assert_array_equal(a[:, :4], b[:, :4])
+    scale = np.maximum(1.0, np.abs(b).max(axis=0, keepdims=True))
+    assert (np.abs(a - b) / scale).max() <= 1e-12
+
+
+def test_controller_step_rejects_tables_not_7_terms() -> None:
+    """controller_step raises ValueError on fuzzy tables with other than 7 terms."""
+    p = list(pack(FostController(ControllerConfig(), _random_gains(np.random.default_rng(2), 1))))
+    p[11], p[14] = np.zeros((2, 5)), np.zeros((2, 5, 101))
+    p[15] = np.zeros((2, 5, 5), dtype=np.int64)
+    with pytest.raises(ValueError, match='7 terms'):
+        controller_step(0, 0.1, 0.0, *p, np.zeros((N_OUT, 1)))
 
 
 def test_kernel_without_numba_equals_compiled() -> None:

@@ -7,6 +7,17 @@ results (only slower). All kernels are ``@njit(cache=True, nogil=True)`` scalar 
 :func:`controller_step_all`) allocate nothing, so that a fused ``@njit`` episode loop elsewhere
 can call them directly ~10^8 times.
 
+Speed and exactness of :func:`controller_step` (the batched tuner spends ~85 % of its time
+there): both GL sums add their terms in numpy's pairwise order (:func:`gl_dot`), which makes
+them bit-identical to :class:`~.gl.GLOperator` and, with eight independent accumulators, ~3x
+faster than one sequential sum; both fuzzy layers are evaluated in one pass
+(:func:`_fuzzy_pair`) that shares the 14 input memberships and the 49 rule strengths, runs the
+7 x M aggregation as a loop LLVM vectorises and adds the four centroid sums in one loop, in
+grid order, so that ``U`` and ``alpha`` are bit-identical to :func:`mamdani_eval` on each
+layer. Scratch lives on the stack (:func:`_stack_f64`) and the kernel is compiled without the
+numba runtime (:data:`_HOT`), so it emits no reference counting. No ``fastmath``: min/max
+selects are exact, and every sum keeps a fixed order.
+
 Packed layout
 -------------
 The controller state and parameters are plain arrays, one row per SISO loop ``i`` (``N`` loops:
@@ -29,8 +40,10 @@ hi     (N,)         float64 h ** lam   (scale of the GL integral,   eq. 20)
 ebuf   (N, L)       float64 state: ring buffer of the error e (zeros before the start)
 ubuf   (N, L)       float64 state: ring buffer of the layer-I output U
 pos    (N,)         int64   state: ring index the *next* sample is written to, 0 <= pos < L
-work   (N, 3 T)     float64 scratch (per loop, so loops may run on different threads):
-                            [0:T] mu of E, [T:2T] mu of DE, [2T:3T] output-term strengths
+work   (N, 3 T)     float64 scratch of :func:`mamdani_eval` (per loop, so loops may run on
+                            different threads): [0:T] mu of E, [T:2T] mu of DE, [2T:3T]
+                            output-term strengths; :func:`controller_step` leaves it untouched
+                            (its scratch is on the stack)
 fz_uin (2,)         float64 input universe (lo, hi) of E and DE, both layers
 fz_cin (2, T)       float64 input MF centres, row 0 = layer I, row 1 = layer II
 fz_kin (2,)         float64 1 / (2 sigma_in^2) of the Gaussian input MFs, per layer
@@ -377,8 +390,10 @@ def mamdani_eval(
     Uses ``max_r min(w_r, mu_k(y)) = min(max_{r->k} w_r, mu_k(y))``: rules are aggregated into
     one strength per output term first. Returns ``mid`` if every strength is 0. The loop for
     the paper's sizes (T = 7, M = 101) has literal bounds, which lets LLVM unroll it (about 2x
-    faster); other sizes take the generic loop with identical arithmetic. Compiled with
-    ``inline='always'`` (numba IR inlining into its callers: ~10 % off a controller step).
+    faster); other sizes take the generic loop with identical arithmetic.
+
+    The single-layer reference kernel: :func:`controller_step` evaluates both layers with
+    :func:`_fuzzy_pair` instead, which gives bit-identical results (tested) in less time.
     """
     nt = cin.shape[0]
     nm = grd.shape[0]
@@ -451,7 +466,8 @@ def _fuzzy_pair(
 
     The same arithmetic as :func:`mamdani_eval` on each layer (hence bit-identical results),
     organised for speed; ``alpha`` is 1 unless ``two``. T must be 7 (the rule tables are
-    7 x 7; :class:`~.controllers.ControllerConfig` enforces it), any grid size M works.
+    7 x 7; :class:`~.controllers.ControllerConfig` enforces it; other tables raise
+    ``ValueError``), any grid size M works.
 
     * The 14 Gaussian memberships are computed once for both layers when their input centres
       and widths are equal (always, for a :class:`~.controllers.ControllerConfig`), and so is
@@ -465,7 +481,7 @@ def _fuzzy_pair(
 
     Scratch is on the stack (:func:`_stack_f64`); nothing is allocated.
     """
-    if fz_mf.shape[1] != 7 or fz_cin.shape[1] != 7 or fz_rul.shape[1] != 7:
+    if fz_mf.shape[1] != 7 or fz_cin.shape[1] != 7 or fz_rul.shape[1] != 7 or fz_rul.shape[2] != 7:
         raise ValueError('controller_step needs fuzzy tables of 7 terms (7 x 7 rules)')
     nm = fz_mf.shape[2]
     nl = 2 if two else 1
@@ -503,7 +519,9 @@ def _fuzzy_pair(
                 k = 8 + (fz_rul[1, b, a] & 7)
                 c = st[k]
                 st[k] = fire if fire > c else c
-    lay2 = nl - 1  # FOFPID: the second pair of sums repeats layer I (off the critical path)
+    # FOFPID (nl = 1): the second pair of sums repeats layer I; being independent of the
+    # first pair it costs next to nothing and keeps the loop free of a branch.
+    lay2 = nl - 1
     num0 = 0.0
     den0 = 0.0
     num1 = 0.0
@@ -521,7 +539,9 @@ def _fuzzy_pair(
             base = _GRID_CHUNK * lay - c0
             for j in range(c0, c1):
                 v = fz_mf[lay, 0, _u(j)]
-                m = s0 if s0 < v else v  # = max(0, .) of it: strengths, MFs are >= 0
+                # mamdani_eval starts from m = 0 and takes max(0, min(s0, v)): the same value,
+                # as strengths and MFs are >= 0 (only a NaN in the MF table would differ).
+                m = s0 if s0 < v else v
                 v = fz_mf[lay, 1, _u(j)]
                 v = s1 if s1 < v else v
                 m = v if v > m else m
@@ -592,10 +612,11 @@ def controller_step(
     Both GL sums use :func:`gl_dot` (numpy's pairwise order: bit-identical to
     :class:`~.gl.GLOperator`); both fuzzy layers are evaluated together by
     :func:`_fuzzy_pair` (bit-identical to :func:`mamdani_eval` per layer). ``work`` is not
-    used (the scratch is on the stack); it stays in the signature for :class:`Packed` layout
-    compatibility. Compiled with ``error_model='numpy'`` (every division is guarded, so no
-    ``ZeroDivisionError`` check is needed) and written so that numba emits no reference
-    counting: no array views, and every array's last use lies outside conditional branches.
+    used (the scratch is on the stack); it stays in the signature for the :class:`Packed`
+    layout. Compiled with ``error_model='numpy'`` (every division is guarded, so the
+    ``ZeroDivisionError`` checks are dead code) and without the numba runtime (:data:`_HOT`:
+    no reference counting; an allocation here would fail to compile). Raises ``ValueError``
+    for fuzzy tables that are not 7-term.
     """
     n_mem = ebuf.shape[1]
     p = pos[i]
