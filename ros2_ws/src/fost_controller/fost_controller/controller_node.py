@@ -60,6 +60,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 import threading
 import time
 from collections.abc import Collection
@@ -68,6 +69,7 @@ from typing import Any
 import numpy as np
 import rclpy
 from arm_sim.graph_io import (
+    CONFIG_ERRORS,
     Counters,
     Outlet,
     Rejected,
@@ -75,6 +77,7 @@ from arm_sim.graph_io import (
     encode_command,
     ns_to_stamp,
     stamp_to_ns,
+    run_nodes,
     validate_joint_state,
 )
 from rcl_interfaces.msg import (
@@ -89,6 +92,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
@@ -555,24 +559,29 @@ class ControllerNode(Node):
         self._counters_pub.publish(msg)
 
 
-def main(args=None) -> None:  # the spelling test_install_layout looks for
-    """Run the controller node until shutdown (Ctrl-C or an external shutdown).
+def main(args=None) -> int:  # the spelling test_install_layout looks for
+    """Run the controller node until SIGINT/SIGTERM (exit 2 on a configuration error).
 
     ``args`` (``list[str] | None``) are the command-line arguments for ``rclpy.init``
     (``--ros-args ...``); None reads ``sys.argv``.
     """
-    rclpy.init(args=args)
     node: ControllerNode | None = None
+    code = 0
     try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = ControllerNode()
-        rclpy.spin(node)
+        code = run_nodes([node])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except CONFIG_ERRORS as exc:  # bad parameter value/type, unreadable params file
+        print(f'controller_node: configuration error: {exc}', file=sys.stderr)
+        code = 2
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    return code
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -38,8 +38,9 @@ poll_period : float
 counters_period : float
     Period of ``~/counters`` (``fost_msgs/NodeCounters``, s, default 1.0; > 0).
 executor : str
-    ``events`` (default: rclpy's C++ ``rclpy.experimental.EventsExecutor``, which keeps up with
-    the graph's message rate on a shared core) or ``single`` (``SingleThreadedExecutor``).
+    ``single`` (default, ``SingleThreadedExecutor``) or ``events`` (rclpy 7.1's experimental
+    C++ ``EventsExecutor``). ``single`` is the default because it records losslessly: with
+    ``events`` a 0.3 s lockstep run lost 182 of 301 ``/joint_states`` messages here.
 
 Message time
 ------------
@@ -165,7 +166,7 @@ class RecorderNode(Node):
         depth = self.declare_parameter('qos_depth', 1000).value
         poll = self.declare_parameter('poll_period', 0.5).value
         counters_period = self.declare_parameter('counters_period', 1.0).value
-        executor_kind = self.declare_parameter('executor', 'events').value
+        executor_kind = self.declare_parameter('executor', 'single').value
 
         if not output:
             raise RecorderError('parameter output (bag directory) is required, got ""')

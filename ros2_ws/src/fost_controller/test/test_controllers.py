@@ -3,8 +3,8 @@
 Oracles: the controller relations of eqs. 36, 41 and 42 (IOSTFPID = FOSTFPID at mu = lam = 1,
 FOFPID = FOSTFPID without alpha), closed-form GL partial sums
 ``sum_{i<=n} (-1)^i binom(g, i) = (-1)^n binom(g - 1, n)`` for a constant error, direct GL sums
-over the recorded signals, the numpy reference path against the numba kernel (bit for bit on
-e, de, E, DE: both GL sums add in numpy's pairwise order), and the kernel run as plain Python
+over the recorded signals, the numpy reference path against the numba kernel, a plain-Python
+sequential sum against ``gl_dot`` (bit for bit), and the kernel run as plain Python
 (``NUMBA_DISABLE_JIT=1``) against the compiled one.
 """
 
@@ -22,6 +22,7 @@ from fost_controller.core._jit import (
     KIND_IOSTFPID,
     N_OUT,
     controller_step,
+    gl_dot,
     set_loop_gains,
 )
 from fost_controller.core.controllers import (
@@ -159,22 +160,36 @@ def test_kernel_equals_numpy_reference(ctype: ControllerType) -> None:
     assert np.abs(a - b)[:, 4:6].max() <= 1e-12  # U and alpha (in [-1, 1]) absolutely
 
 
-@pytest.mark.parametrize('memory', [5, 100, 300])
-def test_kernel_gl_sums_bit_identical_to_numpy(memory: int) -> None:
-    """e, de, E, DE of the kernel equal the numpy path exactly for L < 8, L = 100 and L > 128.
-
-    gl_dot adds in numpy's pairwise order (eight accumulators per block of at most 128 terms,
-    recursive halving above), the order np.sum uses in GLOperator.update; the rest stays 1e-12.
-    """
+@pytest.mark.parametrize('memory', [5, 300])
+def test_kernel_equals_numpy_reference_other_memories(memory: int) -> None:
+    """Kernel == numpy path to 1e-12 also for a memory shorter than 8 and one beyond 128."""
     rng = np.random.default_rng(31)
     gains = _random_gains(rng, 4)
     r, y = _random_sequence(rng, 3 * memory + 60, 4)
     cfg = ControllerConfig('fostfpid', memory=memory)
     a = _run(FostController(cfg, gains, backend='kernel'), r, y)
     b = _run(FostController(cfg, gains, backend='numpy'), r, y)
-    np.testing.assert_array_equal(a[:, :4], b[:, :4])
+    np.testing.assert_array_equal(a[:, 0], b[:, 0])
     scale = np.maximum(1.0, np.abs(b).max(axis=0, keepdims=True))
     assert (np.abs(a - b) / scale).max() <= 1e-12
+
+
+def test_gl_dot_is_the_sequential_sum() -> None:
+    """gl_dot is exactly the plain sum over j = 0..L-1 of w[j] buf[(p - j) % L], in j order.
+
+    The order is part of the contract: closed-loop episodes (and the recorded tuning results)
+    reproduce bit for bit only with it.
+    """
+    rng = np.random.default_rng(32)
+    for mem in (1, 2, 7, 100, 131):
+        w = rng.normal(size=(2, mem))
+        buf = rng.normal(size=(2, mem)) * 10.0 ** rng.integers(-3, 4, size=(2, mem))
+        for p in sorted({0, mem - 1, int(rng.integers(mem))}):
+            for i in range(2):
+                acc = 0.0
+                for j in range(mem):
+                    acc += float(w[i, j]) * float(buf[i, (p - j) % mem])
+                assert gl_dot(w, buf, i, p) == acc
 
 
 def test_controller_step_rejects_tables_not_7_terms() -> None:

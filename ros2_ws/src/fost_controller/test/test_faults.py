@@ -13,7 +13,7 @@ What the other suites do not already cover:
 * a recorder SIGKILLed mid-recording: how much the mcap stream reader recovers, and that
   ``scripts/analyze`` calls the bag truncated.
 
-Tests that expose a bug are ``xfail(strict=True)`` with the bug as the reason.
+Each test names the fault it injects and what the user must see.
 """
 
 from __future__ import annotations
@@ -180,9 +180,6 @@ def test_divergence_fails_run_with_clear_message(diverged: tuple[int, dict, str]
     assert 'Traceback' not in err and 0 < summary['steps'] < 1000
 
 
-@pytest.mark.xfail(strict=True, reason='plant_node exits 0 after a FAILED run (run_graph SIGINTs '
-                   'it first and the KeyboardInterrupt path returns 0); design.md: "After FAILED '
-                   'the plant process exits non-zero"')
 def test_plant_process_exits_nonzero_after_divergence(diverged: tuple[int, dict, str]) -> None:
     """After FAILED (divergence) the plant process itself exits non-zero, as design.md says."""
     _, summary, _ = diverged
@@ -234,10 +231,6 @@ def test_bad_params_file_refused_at_start(tmp_path: Path, case: str) -> None:
     assert _BAD_FILES[case][3] in (str(result) + err)
 
 
-@pytest.mark.xfail(strict=True, reason="nodes' main() catch only ValueError: rclpy's "
-                   'InvalidParameterType/ValueException and RCLError (bad/missing YAML) escape '
-                   'as a traceback with exit 1 instead of the documented one-line '
-                   '"configuration error" and exit 2')
 @pytest.mark.parametrize('case', ['noise-string-for-double', 'controller-string-gain',
                                   'noise-out-of-range', 'garbage-yaml', 'missing-file'])
 def test_bad_params_file_exit_2_one_line(tmp_path: Path, case: str) -> None:
@@ -297,9 +290,6 @@ def test_bad_cli_flags_exit_2_with_message(cli: dict, tool: str, argv: list[str]
     assert code == 2 and needle in err and 'Traceback' not in err, err[-1500:]
 
 
-@pytest.mark.xfail(strict=True, reason='run_graph accepts --study noise --magnitude 1e9 (its '
-                   "check is 'finite >= 0') although noise_node declares per in [0, 1000]: all "
-                   'processes start and the noise node dies at start-up with a traceback')
 def test_run_graph_rejects_noise_magnitude_beyond_node_range(
         cli: dict, capsys: pytest.CaptureFixture[str]) -> None:
     """--magnitude beyond the noise node's declared range (per <= 1000) is refused up front."""
@@ -308,9 +298,6 @@ def test_run_graph_rejects_noise_magnitude_beyond_node_range(
     assert code == 2 and 'magnitude' in err
 
 
-@pytest.mark.xfail(strict=True, reason='run_graph accepts negative --timeout/--grace/'
-                   '--startup-timeout: a negative --timeout fails every run at once with "no '
-                   'FINISHED/FAILED status within --timeout -3 s"')
 def test_run_graph_rejects_negative_timeouts(cli: dict,
                                              capsys: pytest.CaptureFixture[str]) -> None:
     """A negative --timeout is a usage error (exit 2), not a run that fails immediately."""
@@ -554,10 +541,6 @@ def test_realtime_plant_rejects_garbage_commands(harness: Harness) -> None:
     assert node.run_state == 0 and all(math.isfinite(v) for v in states[-1].position)
 
 
-@pytest.mark.xfail(strict=True, reason='plant_node realtime accepts a command tagged far in the '
-                   'future (no upper bound on the tag); every later genuine command is then '
-                   "'rejected_stale' as not newer than the held one: one bad stamp freezes the "
-                   'loop on that command')
 def test_realtime_plant_rejects_future_tag(harness: Harness) -> None:
     """A command tagged 1000 s ahead is rejected; the genuine next command is still applied."""
     h = harness

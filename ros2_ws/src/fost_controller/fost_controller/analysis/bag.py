@@ -103,9 +103,9 @@ def read_run_config(bag: Path) -> dict[str, Any]:
         except json.JSONDecodeError:
             pass
     try:
-        from ruamel.yaml import YAML
+        import yaml
 
-        meta = YAML(typ='safe').load((bag / 'metadata.yaml').read_text(encoding='utf8'))
+        meta = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf8'))
         custom = (meta or {}).get('rosbag2_bagfile_information', {}).get('custom_data') or {}
         if 'run_config' in custom:
             data = json.loads(custom['run_config'])

@@ -8,15 +8,13 @@ results (only slower). All kernels are ``@njit(cache=True, nogil=True)`` scalar 
 can call them directly ~10^8 times.
 
 Speed and exactness of :func:`controller_step` (the batched tuner spends ~85 % of its time
-there): both GL sums add their terms in numpy's pairwise order (:func:`gl_dot`), which makes
-them bit-identical to :class:`~.gl.GLOperator` and, with eight independent accumulators, ~3x
-faster than one sequential sum; both fuzzy layers are evaluated in one pass
-(:func:`_fuzzy_pair`) that shares the 14 input memberships and the 49 rule strengths, runs the
-7 x M aggregation as a loop LLVM vectorises and adds the four centroid sums in one loop, in
-grid order, so that ``U`` and ``alpha`` are bit-identical to :func:`mamdani_eval` on each
-layer. Scratch lives on the stack (:func:`_stack_f64`) and the kernel is compiled without the
-numba runtime (:data:`_HOT`), so it emits no reference counting. No ``fastmath``: min/max
-selects are exact, and every sum keeps a fixed order.
+there): both fuzzy layers are evaluated in one pass (:func:`_fuzzy_pair`) that shares the 14
+input memberships and the 49 rule strengths, runs the 7 x M aggregation as a loop LLVM
+vectorises and adds the four centroid sums in one loop; scratch lives on the stack
+(:func:`_stack_f64`) and the kernel is compiled without the numba runtime (:data:`_HOT`), so
+it emits no reference counting. Every floating-point operation and its order are those of the
+straightforward kernel (sequential GL sums, :func:`mamdani_eval` per layer), so its outputs are
+bit-identical to it (min/max selects are exact in any grouping); no ``fastmath``.
 
 Packed layout
 -------------
@@ -157,11 +155,6 @@ def _stack_f64(n: int) -> Any:
     return np.zeros(n)
 
 
-def _stack_i64(n: int) -> Any:
-    """Like :func:`_stack_f64`, for int64 scratch."""
-    return np.zeros(n, dtype=np.int64)
-
-
 if HAVE_NUMBA and not _NB_DISABLE_JIT:
 
     def _make_stack_intrinsic(nbtype: Any) -> Any:
@@ -181,7 +174,6 @@ if HAVE_NUMBA and not _NB_DISABLE_JIT:
         return _stack
 
     _stack_f64 = _make_stack_intrinsic(_nb_types.float64)  # noqa: F811
-    _stack_i64 = _make_stack_intrinsic(_nb_types.int64)  # noqa: F811
 
 
 # Controller kinds (the ``kind`` argument of the kernels).
@@ -237,129 +229,27 @@ def _u(k: int) -> Any:
     return np.uint64(k)
 
 
-#: Largest block numpy's pairwise summation adds with 8 accumulators (``PW_BLOCKSIZE``).
-_PW_BLOCK = 128
-
-
-@njit(cache=True, nogil=True, inline='always')
-def _ring(t: int, n: int) -> int:
-    """``t % n`` for ``-n <= t < n``, branch free: ``t + n`` if ``t < 0`` else ``t``."""
-    return t + ((t >> 63) & n)
-
-
-@njit(cache=True, nogil=True, inline='always')
-def _gl_leaf(w: np.ndarray, buf: np.ndarray, i: int, p: int, j0: int, m: int) -> float:
-    """Sum of ``a_j = w[i, j] * buf[i, (p - j) % L]`` over ``j0 <= j < j0 + m`` (``m <= 128``).
-
-    Same order of additions as numpy's ``pairwise_sum`` on a block of ``m`` elements: for
-    ``m < 8`` a plain sum from 0; else eight accumulators ``r_q`` (``j - j0 = q mod 8``),
-    combined as ``((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))``, then the last
-    ``m mod 8`` terms one by one. The accumulators start at ``-0.0`` (``-0.0 + x == x`` for
-    every ``x``, so this equals numpy's ``r_q = a_q`` start, signed zeros included). The ring
-    is read block by block: a block of 8 contiguous samples takes no per-element index work;
-    only the one block that wraps around the end of the ring wraps each index
-    (:func:`_ring`). The block loop has a fixed trip count.
-    """
-    n = buf.shape[1]
-    if m < 8:
-        res = 0.0
-        for j in range(j0, j0 + m):
-            res += w[i, _u(j)] * buf[i, _u(_ring(p - j, n))]
-        return res
-    r0 = -0.0
-    r1 = -0.0
-    r2 = -0.0
-    r3 = -0.0
-    r4 = -0.0
-    r5 = -0.0
-    r6 = -0.0
-    r7 = -0.0
-    stop = j0 + m - m % 8
-    for jb in range(j0, stop, 8):
-        k = p - jb  # ring index of term jb, before wrapping; -L < k < L
-        if k >= 7 or k < 0:
-            # The block's 8 samples are contiguous in the ring (descending from kb).
-            kb = _ring(k, n)
-            r0 += w[i, _u(jb)] * buf[i, _u(kb)]
-            r1 += w[i, _u(jb + 1)] * buf[i, _u(kb - 1)]
-            r2 += w[i, _u(jb + 2)] * buf[i, _u(kb - 2)]
-            r3 += w[i, _u(jb + 3)] * buf[i, _u(kb - 3)]
-            r4 += w[i, _u(jb + 4)] * buf[i, _u(kb - 4)]
-            r5 += w[i, _u(jb + 5)] * buf[i, _u(kb - 5)]
-            r6 += w[i, _u(jb + 6)] * buf[i, _u(kb - 6)]
-            r7 += w[i, _u(jb + 7)] * buf[i, _u(kb - 7)]
-        else:
-            # The (at most one) block that wraps around the end of the ring.
-            r0 += w[i, _u(jb)] * buf[i, _u(k)]
-            r1 += w[i, _u(jb + 1)] * buf[i, _u(_ring(k - 1, n))]
-            r2 += w[i, _u(jb + 2)] * buf[i, _u(_ring(k - 2, n))]
-            r3 += w[i, _u(jb + 3)] * buf[i, _u(_ring(k - 3, n))]
-            r4 += w[i, _u(jb + 4)] * buf[i, _u(_ring(k - 4, n))]
-            r5 += w[i, _u(jb + 5)] * buf[i, _u(_ring(k - 5, n))]
-            r6 += w[i, _u(jb + 6)] * buf[i, _u(_ring(k - 6, n))]
-            r7 += w[i, _u(jb + 7)] * buf[i, _u(_ring(k - 7, n))]
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    for j in range(stop, j0 + m):
-        res += w[i, _u(j)] * buf[i, _u(_ring(p - j, n))]
-    return res
-
-
 @njit(cache=True, nogil=True, inline='always')
 def gl_dot(w: np.ndarray, buf: np.ndarray, i: int, p: int) -> float:
     """Unscaled GL sum ``sum_{j<L} w[i, j] * buf[i, (p - j) % L]`` of row ``i``.
 
     ``p`` is the ring index of the newest sample (already written). Multiply by ``h**-order``
-    to get eq. 20. The terms are added in numpy's pairwise order (what
-    :meth:`fost_controller.core.gl.GLOperator.update` does with ``np.sum``): blocks of at most
-    128 terms summed by :func:`_gl_leaf`, and for ``L > 128`` numpy's recursive halving
-    ``pw(a, n) = pw(a, n2) + pw(a + n2, n - n2)``, ``n2 = n // 2`` rounded down to a multiple
-    of 8, replayed here with an explicit stack. The result is therefore bit-identical to the
-    numpy reference; the eight independent accumulators also make it ~3x faster than one
-    sequential sum (which is latency-bound on the dependent additions).
-    Compiled ``inline='always'``; allocates nothing.
+    to get eq. 20. One sequential sum in ``j`` order, from ``0.0``: the ring is read as its two
+    contiguous runs ``k = p .. 0`` and ``k = L-1 .. p+1`` (no modulo per term). The order is
+    kept on purpose: the closed loop of a tuned controller amplifies rounding differences (a
+    pairwise order, as ``np.sum`` uses, is ~3x faster here but moves a 10 s FOSTFPID episode's
+    OBF by ~1 %), and recorded results must reproduce. Compiled ``inline='always'``.
     """
     n = buf.shape[1]
-    if n <= _PW_BLOCK:
-        return _gl_leaf(w, buf, i, p, 0, n)
-    # Explicit-stack replay of numpy's recursion for L > 128.
-    # Frame f covers terms [fj[f], fj[f] + fm[f]); fs[f] counts its children already pushed.
-    fj = _stack_i64(64)
-    fm = _stack_i64(64)
-    fs = _stack_i64(64)
-    vals = _stack_f64(64)
-    top = 0
-    nv = 0
-    fj[0] = 0
-    fm[0] = n
-    fs[0] = 0
-    while top >= 0:
-        j0 = fj[top]
-        m = fm[top]
-        if m <= _PW_BLOCK:
-            vals[nv] = _gl_leaf(w, buf, i, p, j0, m)
-            nv += 1
-            top -= 1
-        else:
-            half = m // 2
-            half -= half % 8
-            stage = fs[top]
-            if stage == 0:
-                fs[top] = 1
-                top += 1
-                fj[top] = j0
-                fm[top] = half
-                fs[top] = 0
-            elif stage == 1:
-                fs[top] = 2
-                top += 1
-                fj[top] = j0 + half
-                fm[top] = m - half
-                fs[top] = 0
-            else:
-                nv -= 1
-                vals[nv - 1] = vals[nv - 1] + vals[nv]
-                top -= 1
-    return vals[0]
+    acc = 0.0
+    j = 0
+    for k in range(p, -1, -1):
+        acc += w[i, _u(j)] * buf[i, _u(k)]
+        j += 1
+    for k in range(n - 1, p, -1):
+        acc += w[i, _u(j)] * buf[i, _u(k)]
+        j += 1
+    return acc
 
 
 @njit(cache=True, nogil=True, inline='always')
@@ -446,8 +336,10 @@ def mamdani_eval(
     return mid
 
 
-#: Output-grid points per pass of the fused centroid (stack scratch per layer).
+#: Output-grid points per pass of the fused centroid (the stack scratch holds 2 chunks).
 _GRID_CHUNK = 128
+if not 4 <= _GRID_CHUNK <= 128:  # pragma: no cover - guards an edit of the constant
+    raise ValueError(f'_GRID_CHUNK must be in [4, 128] (scratch of 256), got {_GRID_CHUNK}')
 
 
 @njit(cache=True, nogil=True, inline='always')
@@ -609,8 +501,7 @@ def controller_step(
     ``r`` and ``y`` (rad) must be finite: this kernel does not check (see
     :func:`controller_step_all`). ``u`` is the unsaturated controller output (N·m).
 
-    Both GL sums use :func:`gl_dot` (numpy's pairwise order: bit-identical to
-    :class:`~.gl.GLOperator`); both fuzzy layers are evaluated together by
+    Both GL sums use :func:`gl_dot`; both fuzzy layers are evaluated together by
     :func:`_fuzzy_pair` (bit-identical to :func:`mamdani_eval` per layer). ``work`` is not
     used (the scratch is on the stack); it stays in the signature for the :class:`Packed`
     layout. Compiled with ``error_model='numpy'`` (every division is guarded, so the
