@@ -47,32 +47,29 @@ from typing import Any
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from arm_sim.graph_io import (
-    CONFIG_ERRORS,
     NS_PER_S,
     QOS_DATA,
     QOS_DATA_PUB,
+    check_values,
     Counters,
     CountersPublisher,
-    ExitRequest,
-    JointStateCodec,
-    JointStateData,
-    Outlet,
-    Rejected,
-    StepSequencer,
-    check_values,
     decode_command,
     descriptor,
     encode_command,
     encode_command_cdr,
-    run_nodes,
+    ExitRequest,
+    JointStateCodec,
+    JointStateData,
+    node_main,
+    Outlet,
+    Rejected,
+    StepSequencer,
     validate_joint_state,
     wait_acked,
 )
@@ -291,23 +288,7 @@ class DisturbanceNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the disturbance node until SIGINT/SIGTERM (exit 2 on a configuration error)."""
-    node: DisturbanceNode | None = None
-    code = 0
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        node = DisturbanceNode()
-        code = run_nodes([node])
-    except (KeyboardInterrupt, ExternalShutdownException):
-        if node is not None and node.exit_request.code is not None:
-            code = node.exit_request.code  # e.g. a FAILED run stays a failure
-    except CONFIG_ERRORS as exc:  # bad parameter value/type, unreadable params file
-        print(f'disturbance_node: configuration error: {exc}', file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return node_main(DisturbanceNode, 'disturbance_node', args)
 
 
 if __name__ == '__main__':

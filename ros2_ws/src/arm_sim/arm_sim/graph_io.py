@@ -1050,3 +1050,40 @@ def check_values(values: Sequence[float], n: int, what: str = 'command') -> tupl
 def is_cdr(msg: Any) -> bool:
     """Return True for serialized message bytes (a raw subscription's or outlet's)."""
     return isinstance(msg, (bytes, bytearray, memoryview))
+
+
+def node_main(factory: Callable[[], Any], name: str, args: list[str] | None = None) -> int:
+    """Run one node as a process: the body of every node's ``main(args=None)``.
+
+    ``rclpy.init`` (without rclpy's own signal handlers), build the node, spin it with
+    :func:`run_nodes` until SIGINT/SIGTERM or the node's exit request, destroy it, shut down.
+
+    Returns
+    -------
+    int
+        0 on a clean stop, the node's requested code (a plant whose run FAILED: 1), or 2 on a
+        configuration error (:data:`CONFIG_ERRORS`), reported as one line on stderr.
+
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+
+    node: Any = None
+    code = 0
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        node = factory()
+        code = run_nodes([node])
+    except (KeyboardInterrupt, ExternalShutdownException):
+        request = getattr(node, 'exit_request', None)
+        if isinstance(request, ExitRequest) and request.code is not None:
+            code = request.code  # e.g. a FAILED run stays a failure
+    except CONFIG_ERRORS as exc:  # bad parameter value/type, unreadable params file
+        print(f'{name}: configuration error: {exc}', file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

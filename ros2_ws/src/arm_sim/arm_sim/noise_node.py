@@ -28,27 +28,24 @@ from typing import Any
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
 from arm_sim.graph_io import (
-    CONFIG_ERRORS,
     QOS_DATA,
     QOS_DATA_PUB,
     Counters,
     CountersPublisher,
+    descriptor,
     ExitRequest,
     JointStateCodec,
     JointStateData,
+    node_main,
     Outlet,
     Rejected,
     StampPairer,
     StepSequencer,
-    descriptor,
-    run_nodes,
     validate_joint_state,
     wait_acked,
 )
@@ -258,23 +255,7 @@ class NoiseNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the noise node until SIGINT/SIGTERM (exit 2 on a configuration error)."""
-    node: NoiseNode | None = None
-    code = 0
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        node = NoiseNode()
-        code = run_nodes([node])
-    except (KeyboardInterrupt, ExternalShutdownException):
-        if node is not None and node.exit_request.code is not None:
-            code = node.exit_request.code  # e.g. a FAILED run stays a failure
-    except CONFIG_ERRORS as exc:  # bad parameter value/type, unreadable params file
-        print(f'noise_node: configuration error: {exc}', file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return node_main(NoiseNode, 'noise_node', args)
 
 
 if __name__ == '__main__':

@@ -60,34 +60,31 @@ import numpy as np
 import rclpy
 from fost_msgs.msg import RunStatus
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from arm_sim.dynamics import ArmParams, Plant, PlantConfig, PlantDivergedError
 from arm_sim.graph_io import (
-    CONFIG_ERRORS,
     NS_PER_S,
     QOS_DATA,
     QOS_DATA_PUB,
     QOS_LATCHED,
+    check_values,
     Counters,
     CountersPublisher,
-    ExitRequest,
-    JointStateCodec,
-    JointStateData,
-    Outlet,
-    Rejected,
-    check_values,
     decode_command,
     descriptor,
     encode_clock,
+    ExitRequest,
+    JointStateCodec,
+    JointStateData,
+    node_main,
     ns_to_stamp,
-    run_nodes,
+    Outlet,
+    Rejected,
     steady_clock,
     step_ns,
     wait_acked,
@@ -777,25 +774,8 @@ class PlantNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Run the plant node until the run ends (exit_on_finish), SIGINT or SIGTERM.
 
-    Returns 0 on a clean stop, 1 when the run FAILED, 2 on a configuration error.
-    """
-    node: PlantNode | None = None
-    code = 0
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        node = PlantNode()
-        code = run_nodes([node])
-    except (KeyboardInterrupt, ExternalShutdownException):
-        if node is not None and node.exit_request.code is not None:
-            code = node.exit_request.code  # e.g. a FAILED run stays a failure
-    except CONFIG_ERRORS as exc:  # bad parameter value/type, unreadable params file
-        print(f'plant_node: configuration error: {exc}', file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    Returns 0 on a clean stop, 1 when the run FAILED, 2 on a configuration error."""
+    return node_main(PlantNode, 'plant_node', args)
 
 
 if __name__ == '__main__':

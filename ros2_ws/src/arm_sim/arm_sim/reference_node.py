@@ -28,28 +28,25 @@ from typing import Any
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from arm_sim.graph_io import (
-    CONFIG_ERRORS,
     NS_PER_S,
     QOS_CLOCK,
     QOS_DATA_PUB,
+    clock_ns,
     Counters,
     CountersPublisher,
+    descriptor,
     ExitRequest,
     JointStateCodec,
     JointStateData,
+    node_main,
     Outlet,
     Rejected,
-    clock_ns,
-    descriptor,
-    run_nodes,
     step_ns,
     wait_acked,
 )
@@ -196,23 +193,7 @@ class ReferenceNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the reference node until SIGINT/SIGTERM (exit 2 on a configuration error)."""
-    node: ReferenceNode | None = None
-    code = 0
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        node = ReferenceNode()
-        code = run_nodes([node])
-    except (KeyboardInterrupt, ExternalShutdownException):
-        if node is not None and node.exit_request.code is not None:
-            code = node.exit_request.code  # e.g. a FAILED run stays a failure
-    except CONFIG_ERRORS as exc:  # bad parameter value/type, unreadable params file
-        print(f'reference_node: configuration error: {exc}', file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return node_main(ReferenceNode, 'reference_node', args)
 
 
 if __name__ == '__main__':

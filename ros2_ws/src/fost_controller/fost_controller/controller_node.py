@@ -69,15 +69,14 @@ from typing import Any
 import numpy as np
 import rclpy
 from arm_sim.graph_io import (
-    CONFIG_ERRORS,
     Counters,
+    encode_command,
+    node_main,
+    ns_to_stamp,
     Outlet,
     Rejected,
-    StampPairer,
-    encode_command,
-    ns_to_stamp,
     stamp_to_ns,
-    run_nodes,
+    StampPairer,
     validate_joint_state,
 )
 from rcl_interfaces.msg import (
@@ -87,12 +86,10 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
@@ -563,24 +560,8 @@ def main(args=None) -> int:  # the spelling test_install_layout looks for
     """Run the controller node until SIGINT/SIGTERM (exit 2 on a configuration error).
 
     ``args`` (``list[str] | None``) are the command-line arguments for ``rclpy.init``
-    (``--ros-args ...``); None reads ``sys.argv``.
-    """
-    node: ControllerNode | None = None
-    code = 0
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        node = ControllerNode()
-        code = run_nodes([node])
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except CONFIG_ERRORS as exc:  # bad parameter value/type, unreadable params file
-        print(f'controller_node: configuration error: {exc}', file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    (``--ros-args ...``); None reads ``sys.argv``."""
+    return node_main(ControllerNode, 'controller_node', args)
 
 
 if __name__ == '__main__':
