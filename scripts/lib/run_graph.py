@@ -366,6 +366,16 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             while (monitor.subscribers('/joint_states') < want and not failure
                    and time.monotonic() < deadline):
                 monitor.spin(0.05)
+            if opts.record:
+                # the recorder must hear the controller's first outputs too, not only state 0:
+                # wait until its subscriptions to them are discovered (each topic also has its
+                # own consumer on the data path, hence 2 for the commands)
+                for topic, count in (('/fost_controller/commands', 2),
+                                     ('/fost_controller/state', 1), ('/reference', 2)):
+                    while (monitor.subscribers(topic) < count and not failure
+                           and time.monotonic() < deadline):
+                        monitor.spin(0.05)
+                monitor.spin(0.3)
             monitor.spin(0.2)  # let the participants match each other too
             monitor.go()  # the plant's last awaited subscriber: it publishes state 0
         t_go = time.monotonic()

@@ -36,8 +36,12 @@ applied torque clipped to 200 N·m, joint-1 gravity torque <= m g (3 l1 + 2 l2 +
   0.1 N·m lets the integral path carry the load alone.
 * ``kupi`` in [1, 2000] N·m/s^lam: the short-memory integral of a constant U is
   ``U (L h)^lam / Gamma(1 + lam)``, 0.1 U to U, so ``kupi`` up to 2000 can reach the 200 N·m
-  limit even with lam = 1; at least ~3.3 N·m of integral torque holds joint 1 against
-  gravity with a small U, hence the lower end of a few N·m / 0.1.
+  limit even with lam = 1. The lower end, 1, leaves the integral path nearly off (the
+  proportional path alone can carry joint 1's <= 3.3 N·m gravity torque).
+
+Layer II's ``alpha`` (0.151 at E = DE = 0, range 0.076-0.924) scales the output of FOSTFPID
+and IOSTFPID, so near zero error they command ~1/6 of ``kupd U + kupi I``. Widening kupd and
+kupi tenfold for FOSTFPID was tried and did worse at the paper's budget (``docs/results.md``).
 * ``mu``, ``lam`` in [0.01, 0.99] (fractional controllers only): the open interval (0, 1) of
   the paper, kept clear of 0 (no derivative / no integral) and 1 (the integer-order
   IOSTFPID).
@@ -77,6 +81,7 @@ import platform
 import shlex
 import subprocess
 import sys
+import textwrap
 import time
 from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
@@ -657,7 +662,8 @@ def _bounds_help() -> str:
     rows = []
     for f, (lo, hi) in DEFAULT_BOUNDS.items():
         scale = 'log10' if f in GAIN_FIELDS else 'linear'
-        rows.append(f'  {f:<5} [{lo:g}, {hi:g}] {BOUND_UNITS[f]} ({scale}): {BOUNDS_RATIONALE[f]}')
+        text = f'{f:<5} [{lo:g}, {hi:g}] {BOUND_UNITS[f]} ({scale}): {BOUNDS_RATIONALE[f]}'
+        rows.append(textwrap.fill(text, 92, initial_indent='  ', subsequent_indent='        '))
     return '\n'.join(rows)
 
 
@@ -669,13 +675,15 @@ def build_parser() -> argparse.ArgumentParser:
         description='Tune the 18 gains of one controller with the cuckoo search (Yang & Deb '
                     '2009) on the batched offline simulator; write a controller_node params '
                     'YAML and a JSON record.',
-        epilog='Default search bounds (natural units, every joint; kp, kd, kupd, kupi searched '
-               'as log10, mu and lambda linearly; iostfpid fixes mu = lambda = 1 and searches 12 '
-               'gains):\n' + _bounds_help() + '\n\nOverride with --bounds FILE.yaml '
-               '("kp: [10.0, 1e5]" per line, optionally under "bounds:") and/or --bound '
-               'NAME=LO:HI (NAME: kp ... lambda for all joints, or kp1, lambda3 for one joint).'
-               '\nExit status: 0 done, 1 --apply failed, 2 bad arguments, 3 stopped by '
-               '--stop-after, 130 interrupted.')
+        epilog=textwrap.fill(
+            'Default search bounds (natural units, every joint; kp, kd, kupd, kupi searched as '
+            'log10, mu and lambda linearly; iostfpid fixes mu = lambda = 1 and searches 12 '
+            'gains):', 94) + '\n' + _bounds_help() + '\n\n' + textwrap.fill(
+            'Override with --bounds FILE.yaml ("kp: [10.0, 1e5]" per line, optionally under '
+            '"bounds:") and/or --bound NAME=LO:HI (NAME: kp ... lambda for all joints, or kp1, '
+            'lambda3 for one joint).', 94) + '\n\n' + textwrap.fill(
+            'Exit status: 0 done, 1 --apply failed, 2 bad arguments, 3 stopped by --stop-after, '
+            '130 interrupted.', 94))
     p.add_argument('--controller', required=True, choices=CONTROLLERS)
     p.add_argument('--out', required=True, type=Path, metavar='FILE.yaml',
                    help='params file to write (controller_node --ros-args --params-file)')

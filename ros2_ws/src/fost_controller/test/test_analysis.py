@@ -319,17 +319,25 @@ def test_graph_and_offline_agree_on_one_case(tmp_path: Path) -> None:
     case = simulator.StudyCase('tracking', 0.0, 0, 0.5, 1e-3)
     params = write_params(simulator.DEFAULT_GAINS, 'fostfpid', tmp_path / 'fostfpid.yaml')
     logs = []
-    for attempt in range(2):  # one retry: this test is about the numbers, not start-up races
+    graph = None
+    # Up to three attempts: this test is about the numbers. Under load the recorder can fall
+    # behind and drop messages (read_bag then refuses the bag with 'messages lost'; the loss
+    # itself is reported by scripts/analyze, see the recorder's documentation).
+    for attempt in range(3):
         bag = tmp_path / f'bag{attempt}'
         cmd = [str(ROOT / 'scripts' / 'run_graph'), '--study', 'tracking', '--magnitude', '0.0',
                '--controller', 'fostfpid', '--params-file', str(params), '--duration', '0.5',
                '--record', str(bag)]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=150, env=os.environ)
         logs.append(proc.stdout[-1500:] + proc.stderr[-2500:])
-        if proc.returncode == 0:
+        if proc.returncode != 0:
+            continue
+        try:
+            graph = read_bag(bag)
             break
-    assert proc.returncode == 0, '\n----\n'.join(logs)
-    graph = read_bag(bag)
+        except BagError as exc:
+            logs.append(str(exc))
+    assert graph is not None, '\n----\n'.join(logs)
     res = simulator.simulate(simulator.DEFAULT_GAINS, case, simulator.SimulationConfig(),
                              engine='kernel', controller_type='fostfpid')
     off = run_from_episode(res, controller='fostfpid', case=case)
