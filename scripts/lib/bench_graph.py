@@ -2,7 +2,7 @@
 
 Every figure comes from ``scripts/run_graph --json`` runs (the same launcher as the studies):
 
-* ``lockstep_rtf_tracking``: plant + controller + reference, separate processes;
+* ``lockstep_rtf_tracking``: plant + controller (+ the reference node), separate processes;
   ``lockstep_rtf_full``: all five nodes (``--all-stages``: disturbance on both paths and noise,
   here with ``per = 0.005``), separate processes; the same ``_composed`` (one process, DDS
   between the nodes) and ``_intra`` (``--composed --intra-process``). Real-time factor =
@@ -14,11 +14,14 @@ Every figure comes from ``scripts/run_graph --json`` runs (the same launcher as 
 * ``cpu_pct_per_node``: CPU of each process (psutil, user + system) over the full lockstep run,
   in % of one core; ``cpu_pct_per_node_realtime`` over the realtime run.
 
+* ``transport_*``: the floor under all of it, measured in the same run: two Python processes
+  ping-pong a 3-value command as raw CDR through rclpy + Fast DDS (EventsExecutor, reliable):
+  round trips per second, wall time per hop, CPU per message handled (take, callback, publish).
+
 Also reported: the machine's load average and CPU count (the figures are lower bounds on a
 shared machine), the round-trip latency in lockstep, and with ``--variants``: the full graph
-with the ``SingleThreadedExecutor`` in the arm_sim nodes, without ``use_sim_time``, and with the
-(unchanged) controller node spun by ``graph_io.run_nodes`` (EventsExecutor) instead of its
-``main``'s ``rclpy.spin``; realtime with the timer loop, intra-process, and that controller.
+with the ``SingleThreadedExecutor`` in the arm_sim nodes and without ``use_sim_time``;
+realtime with the timer loop and intra-process.
 ``--rt-priority P`` runs the graph processes SCHED_FIFO (as a robot would): on a shared machine
 it separates the graph's own cost from the wait for a CPU.
 """
@@ -93,13 +96,9 @@ def bench(ns: argparse.Namespace) -> dict[str, Any]:
         'tracking_intra': [*track, '--composed', '--intra-process'],
         'full_intra': [*full, '--composed', '--intra-process'],
     }
-    ctrl_events = ['--exe', f'fost_controller={sys.executable} {Path(__file__).resolve()} '
-                   '--controller-events']
     if ns.variants:
         variants['full_single_executor'] = [*full, '--executor', 'single']
         variants['full_no_sim_time'] = [*full, '--no-sim-time']
-        variants['full_controller_events'] = [*full, *ctrl_events]
-        variants['full_controller_events_no_sim_time'] = [*full, *ctrl_events, '--no-sim-time']
     out: dict[str, Any] = {
         'quick': bool(ns.quick), 'lockstep_duration_s': d, 'realtime_duration_s': rd,
         'cpu_count': os.cpu_count(), 'load_average_1min_start': round(os.getloadavg()[0], 2),
@@ -125,8 +124,6 @@ def bench(ns: argparse.Namespace) -> dict[str, Any]:
     if ns.variants:
         rt_runs['realtime_timer_loop'] = [*rt_runs['realtime'], '--realtime-loop', 'timer']
         rt_runs['realtime_intra'] = [*rt_runs['realtime'], '--composed', '--intra-process']
-        rt_runs['realtime_controller_events'] = [*rt_runs['realtime'], *ctrl_events,
-                                                 '--no-sim-time']
     for name, args in rt_runs.items():
         s = run_graph(args, timeout, ns.rt_priority)
         summaries[name] = s
@@ -155,6 +152,7 @@ def bench(ns: argparse.Namespace) -> dict[str, Any]:
                         f'{prefix}_latency_us_p99': c.get('latency_us_p99') if ok else None})
         out.update(fig)
         print(f'[bench_graph] {name}: {fig}', file=sys.stderr)
+    out.update(transport(200 if ns.quick else 5000, timeout))
     out['load_average_1min_end'] = round(os.getloadavg()[0], 2)
     out['targets_met'] = {k: _met(out.get(k), *t) for k, t in TARGETS.items()}
     out['failures'] = failures
@@ -178,8 +176,9 @@ def print_table(r: dict[str, Any], file: Any = sys.stdout) -> None:
           f"{', SCHED_FIFO ' + str(r['rt_priority']) if r['rt_priority'] else ''})", file=file)
     print(f"  {'figure':40s} {'value':>12s}  target", file=file)
     for k, v in r.items():
-        if k.startswith(('lockstep_', 'realtime', 'period_', 'latency_')) and not isinstance(
-                v, (dict, list)) and k not in ('lockstep_duration_s', 'realtime_duration_s'):
+        prefixes = ('lockstep_', 'realtime', 'period_', 'latency_', 'transport_')
+        if k.startswith(prefixes) and not isinstance(v, (dict, list)) and k not in (
+                'lockstep_duration_s', 'realtime_duration_s'):
             t = TARGETS.get(k)
             target = ''
             if t is not None:
@@ -195,31 +194,108 @@ def print_table(r: dict[str, Any], file: Any = sys.stdout) -> None:
         print(f'  FAILED {k}: {v[:400]}', file=file)
 
 
-def controller_events(argv: list[str]) -> int:
-    """Run the unchanged ControllerNode under ``graph_io.run_nodes`` (EventsExecutor).
+def pingpong(role: str, n: int) -> int:
+    """One side of the transport ping-pong (a child process of :func:`transport`).
 
-    An experiment (``--variants``): how much of the graph's cost is the controller process's
-    ``rclpy.spin`` (SingleThreadedExecutor); the node itself is the installed class.
+    ``pong`` answers every message on ``/bench_ping`` with one on ``/bench_pong``; ``ping``
+    waits for the match, sends the first, answers every pong until ``n`` round trips, and
+    prints ``{"round_trips_per_s", "cpu_us_per_round_trip"}``; ``pong`` prints its CPU per round
+    trip when ``n`` are done (or after 60 s).
     """
-    import rclpy
-    from arm_sim.graph_io import run_nodes
-    from fost_controller.controller_node import ControllerNode
-    from rclpy.signals import SignalHandlerOptions
+    import resource
 
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    node = ControllerNode()
+    import rclpy
+    from arm_sim.graph_io import encode_command_cdr, make_executor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64MultiArray
+
+    rclpy.init()
+    node = rclpy.create_node(f'bench_{role}')
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    topics = ('/bench_ping', '/bench_pong') if role == 'ping' else ('/bench_pong', '/bench_ping')
+    pub = node.create_publisher(Float64MultiArray, topics[0], qos)
+    data = encode_command_cdr([1.0, 2.0, 3.0], 123_456_789)
+    count = [0]
+
+    def answer(_msg: bytes) -> None:
+        count[0] += 1
+        if count[0] < n or role == 'pong':
+            pub.publish(data)
+
+    node.create_subscription(Float64MultiArray, topics[1], answer, qos, raw=True)
+    ex = make_executor('events')
+    ex.add_node(node)
+
+    def cpu() -> float:
+        r = resource.getrusage(resource.RUSAGE_SELF)
+        return r.ru_utime + r.ru_stime
+
+    deadline = time.monotonic() + 60.0
     try:
-        return run_nodes([node])
+        if role == 'ping':
+            while (pub.get_subscription_count() < 1 or node.count_publishers(topics[1]) < 1) \
+                    and time.monotonic() < deadline:
+                ex.spin_once(timeout_sec=0.01)
+            time.sleep(0.3)
+        c0, t0 = cpu(), time.perf_counter()
+        if role == 'ping':
+            pub.publish(data)
+        while count[0] < n and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        dt, c = time.perf_counter() - t0, cpu() - c0
+        if count[0] < n:
+            print(json.dumps({'error': f'{role}: {count[0]} of {n} round trips in 60 s'}))
+            return 1
+        out = {'cpu_us_per_round_trip': 1e6 * c / n}
+        if role == 'ping':
+            out['round_trips_per_s'] = n / dt
+        print(json.dumps(out), flush=True)
+        return 0
     finally:
+        ex.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def transport(n: int, timeout: float) -> dict[str, Any]:
+    """Run the ping-pong (two processes, ``n`` round trips); return the ``transport_*`` figures."""
+    me = [sys.executable, str(Path(__file__).resolve())]
+    env = dict(os.environ)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    pong = subprocess.Popen([*me, '--pingpong', 'pong', str(n)], stdout=subprocess.PIPE,
+                            text=True, env=env)
+    try:
+        ping = subprocess.run([*me, '--pingpong', 'ping', str(n)], capture_output=True,
+                              text=True, timeout=timeout, env=env)
+        pong_out, _ = pong.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        pong.kill()
+        pong.communicate()
+        return {'transport_failure': 'timeout'}
+    try:
+        a = json.loads(ping.stdout.strip().splitlines()[-1])
+        b = json.loads(pong_out.strip().splitlines()[-1])
+    except (IndexError, json.JSONDecodeError):
+        return {'transport_failure': (ping.stderr or 'no output')[-500:]}
+    if 'error' in a or 'error' in b:
+        return {'transport_failure': a.get('error') or b.get('error')}
+    rate = a['round_trips_per_s']
+    fig = {
+        'transport_round_trips_per_s': round(rate),
+        'transport_us_per_hop': round(1e6 / (2.0 * rate), 1),
+        # each side takes one message and publishes one per round trip
+        'transport_cpu_us_per_message': round(0.5 * (a['cpu_us_per_round_trip']
+                                                     + b['cpu_us_per_round_trip']), 1),
+    }
+    print(f'[bench_graph] transport ping-pong: {fig}', file=sys.stderr)
+    return fig
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of scripts/bench_graph; exit 1 if a run failed (not for missed targets)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ['--controller-events']:
-        return controller_events(['controller_events', *argv[1:]])
+    if argv[:1] == ['--pingpong']:
+        return pingpong(argv[1], int(argv[2]))
     p = argparse.ArgumentParser(prog='bench_graph', description=__doc__.split('\n')[0])
     p.add_argument('--quick', action='store_true',
                    help='short runs (0.3 s lockstep, 1 s realtime)')
@@ -230,8 +306,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--rt-priority', type=int, default=0,
                    help='SCHED_FIFO priority of the graph processes (0: normal scheduling)')
     p.add_argument('--variants', action='store_true',
-                   help='also: single-threaded executor, no use_sim_time, the controller under '
-                        'the EventsExecutor, realtime timer loop and realtime intra-process')
+                   help='also: single-threaded executor, no use_sim_time, realtime timer loop '
+                        'and realtime intra-process')
     ns = p.parse_args(argv)
     result = bench(ns)
     print_table(result, sys.stdout if not ns.json else sys.stderr)

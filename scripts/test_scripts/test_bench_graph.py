@@ -69,7 +69,8 @@ def test_run_graph_dry_run_shows_the_processes() -> None:
     ctrl = next(ln for ln in lines if 'controller_node' in ln)
     assert '-r /joint_states:=/joint_states/measured' in ctrl
     assert all('--params-file' in ln for ln in lines)
-    assert 'per: 0.004' in proc.stdout and 'wait_for_subscribers: 3' in proc.stdout
+    # /joint_states readers the plant waits for: reference, noise, recorder, run_graph's "go"
+    assert 'per: 0.004' in proc.stdout and 'wait_for_subscribers: 4' in proc.stdout
 
 
 def test_run_graph_rejects_bad_options() -> None:

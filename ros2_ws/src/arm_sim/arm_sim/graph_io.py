@@ -46,6 +46,7 @@ __all__ = [
     'JointStateData',
     'check_values',
     'clock_ns',
+    'header_stamp_ns',
     'decode_command',
     'decode_joint_state',
     'encode_clock',
@@ -971,6 +972,23 @@ def clock_ns(msg: Any) -> int:
         sec, nsec = _STAMP.unpack_from(data, 4)
         return sec * NS_PER_S + nsec
     return stamp_to_ns(msg.clock)
+
+
+def header_stamp_ns(msg: Any) -> int:
+    """Header stamp (ns) of a message with a leading ``std_msgs/Header`` (e.g. JointState).
+
+    Takes CDR bytes (only the stamp is read: it is the first field), a message object or a
+    :class:`JointStateData`; raises :class:`Rejected` for bytes that are not little-endian CDR.
+    """
+    if isinstance(msg, (bytes, bytearray, memoryview)):
+        data = bytes(msg)
+        if len(data) < 12 or data[:4] != _ENCAP_LE:
+            raise Rejected('rejected_encoding', 'not a little-endian CDR message with a header')
+        sec, nsec = _STAMP.unpack_from(data, 4)
+        return sec * NS_PER_S + nsec
+    if isinstance(msg, JointStateData):
+        return msg.stamp_ns
+    return stamp_to_ns(msg.header.stamp)
 
 
 _COMMAND_STRUCTS: dict[tuple[int, int], tuple[_struct.Struct, list[Any]]] = {}

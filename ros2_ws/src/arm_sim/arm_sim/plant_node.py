@@ -1,7 +1,8 @@
 """ROS 2 node of the simulated arm: the RK4 plant of eq. 1 at h = 1 ms (steps 1 and 7).
 
 A thin adapter over :class:`arm_sim.dynamics.Plant` (all dynamics live there). Per step ``k``
-(``docs/design.md``) the node publishes ``/clock`` (``t_k``) and then ``/joint_states`` (stamp
+(``docs/design.md``) the node publishes ``/clock`` (``t_k``; only at ``k = 0``, every
+``clock_period`` of simulated time and at the final state) and then ``/joint_states`` (stamp
 ``t_k``; position ``theta_k`` rad, velocity ``thetadot_k`` rad/s, effort ``tau_{k-1}`` N·m, 0 at
 ``k = 0``), takes the effort command ``c_k`` from ``commands_topic``
 (``std_msgs/Float64MultiArray``, ordered as ``joints``) and integrates ``[t_k, t_k+1]`` with
@@ -160,6 +161,11 @@ PARAMETERS: dict[str, tuple[Any, str, bool, tuple[float, float] | None]] = {
                        'idling until stopped.', True, None),
     'slice_s': (0.02, 'Composed in-process lockstep: wall seconds the step loop runs before it '
                 'yields to the executor.', True, (1e-4, 10.0)),
+    'clock_period': (0.01, 'Publish /clock every this many seconds of simulated time (a '
+                     'multiple of h; h = every step). State 0 and the final state always '
+                     'publish it. The data path carries its own stamps, so only the nodes\' '
+                     'clocks (sim time) follow /clock; each tick costs every use_sim_time node a '
+                     'message.', True, (0.0, 3600.0)),
 }
 
 _COUNTER_NAMES = (
@@ -343,6 +349,11 @@ class PlantNode(Node):
         self._wait_first = bool(v['wait_for_first_command'])
         self._exit_on_finish = bool(v['exit_on_finish'])
         self._slice = float(v['slice_s'])
+        m = round(float(v['clock_period']) / self._h)
+        if m < 1 or abs(m * self._h - float(v['clock_period'])) > 1e-9 * max(1.0, m * self._h):
+            raise ValueError(f"clock_period = {v['clock_period']!r} is out of range; valid "
+                             f'range: a positive multiple of h = {self._h:g} s')
+        self._clock_every = int(m)
 
     @staticmethod
     def _check_option(name: str, value: Any) -> None:
@@ -412,7 +423,7 @@ class PlantNode(Node):
 
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> None:
-        """Publish ``/clock`` then ``/joint_states`` for the current step ``k``."""
+        """Publish ``/clock`` (every ``clock_period``) then ``/joint_states`` for step ``k``."""
         k = self._plant.k
         ns = step_ns(k, self._h)
         x = self._plant.state.tolist()
@@ -420,7 +431,8 @@ class PlantNode(Node):
         i = k % _RING
         self._pub_k[i] = k
         self._pub_wall[i] = time.perf_counter()
-        self.clock_out.publish_cdr(encode_clock(ns), lambda: self._clock_msg(ns))
+        if k % self._clock_every == 0 or k == 0 or (self._n_steps and k >= self._n_steps):
+            self.clock_out.publish_cdr(encode_clock(ns), lambda: self._clock_msg(ns))
         self.joint_states_out.publish_cdr(
             self._codec.encode(ns, pos, vel, eff),
             lambda: JointStateData(ns, self._joints, pos, vel, eff).to_msg())
@@ -664,8 +676,9 @@ class PlantNode(Node):
         if self._realtime_loop == 'timer':
             self._rt_timer = self.create_timer(self._h, self._rt_timer_cb, clock=steady_clock())
         else:
-            # a thread woken at its deadline waits for the GIL at most this long
-            sys.setswitchinterval(min(sys.getswitchinterval(), 2e-4))
+            # a thread woken at its deadline waits for the GIL at most this long (and so does a
+            # command arriving on the executor thread while the loop holds it)
+            sys.setswitchinterval(min(sys.getswitchinterval(), 5e-5))
             self._rt_thread = threading.Thread(target=self._rt_thread_main, name='plant-1kHz',
                                                daemon=True)
             self._rt_thread.start()

@@ -1,20 +1,29 @@
 """ROS 2 node of the reference trajectory, eqs. 43-45 (step 2 of ``docs/design.md``).
 
-For every ``/clock`` tick ``t_k`` it receives, the node publishes ``/reference``
-(``sensor_msgs/JointState``) stamped ``t_k``: position ``r_k = Reference.at_step(k, h)``
+For every plant state it receives (``/joint_states``, stamp ``t_k``; only the stamp is read),
+the node publishes ``/reference`` (``sensor_msgs/JointState``) stamped ``t_k``: position ``r_k = Reference.at_step(k, h)``
 (``A sin(2 pi f t + phi_i)``, rad, from :class:`arm_sim.signals.Reference`) and velocity
 ``dr/dt = A 2 pi f cos(2 pi f t + phi_i)`` (rad/s, the derivative of eqs. 43-45). ``k`` is the
-tick's step ``round(t / h)`` and the time fed to the core is ``k * h``, exactly as in the offline
-simulator; a tick off the ``h`` grid is answered at its own time and counted (``offgrid``).
-A repeated tick (the plant's start-up re-publish of state 0) is answered again (the reference
-is a pure function of time).
+stamp's step ``round(t / h)`` and the time fed to the core is ``k * h``, exactly as in the offline
+simulator; a stamp off the ``h`` grid is answered at its own time and counted (``offgrid``).
+A repeated stamp (the plant's start-up re-publish of state 0) is answered again (the reference
+is a pure function of time). The states, not ``/clock``, drive it: the plant publishes
+``/clock`` only every ``clock_period``, and a state is what every consumer of ``r_k`` pairs
+it with.
 
-Parameters: ``joints`` (read-only), ``h`` (s, read-only), ``amplitude`` (rad, >= 0),
+``publish_ahead`` (default true): on state ``k`` the node also publishes ``r_{k+1}`` (once),
+so the consumers (noise node, controller) hold the reference of the next step before its state
+arrives and the reference hop leaves the loop's critical path; the messages are the same, one
+step earlier (r is known in advance, like a planned trajectory). Consumers pair by stamp, so
+the result is bit-identical either way.
+
+Parameters: ``joints`` (read-only), ``h`` (s, read-only), ``publish_ahead`` (read-only),
+``amplitude`` (rad, >= 0),
 ``frequency_hz`` (Hz, >= 0), ``phases`` (rad, 3 values); the last three can be changed live,
 validated through :class:`arm_sim.signals.ReferenceConfig`.
 
-In a composed process the container may deliver ``/clock`` in-process
-(``wired_inputs=('clock',)``, :meth:`ReferenceNode.on_clock`) and connect to
+In a composed process the container may deliver ``/joint_states`` in-process
+(``wired_inputs=('joint_states',)``, :meth:`ReferenceNode.on_joint_state`) and connect to
 :attr:`ReferenceNode.reference_out`. Each message is a new object (sinks may keep it).
 """
 
@@ -30,18 +39,17 @@ import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from arm_sim.graph_io import (
     NS_PER_S,
-    QOS_CLOCK,
+    QOS_DATA,
     QOS_DATA_PUB,
-    clock_ns,
     Counters,
     CountersPublisher,
     descriptor,
     ExitRequest,
+    header_stamp_ns,
     JointStateCodec,
     JointStateData,
     node_main,
@@ -54,19 +62,20 @@ from arm_sim.signals import Reference, ReferenceConfig
 
 __all__ = ['WIRABLE_INPUTS', 'ReferenceNode', 'main']
 
-WIRABLE_INPUTS = ('clock',)
-_COUNTER_NAMES = ('published', 'offgrid', 'repeated_ticks', 'backwards_ticks',
+WIRABLE_INPUTS = ('joint_states',)
+_COUNTER_NAMES = ('published', 'offgrid', 'repeated_stamps', 'backwards_stamps',
                   'rejected_encoding')
 _LIVE = ('amplitude', 'frequency_hz', 'phases')
 
 
 class ReferenceNode(Node):
-    """Publishes the reference ``r(t_k)`` for every ``/clock`` tick.
+    """Publishes the reference ``r(t_k)`` for every plant state stamped ``t_k``.
 
     Parameters
     ----------
     wired_inputs : collection of str
-        ``('clock',)`` when a container delivers ``/clock`` through :meth:`on_clock`.
+        ``('joint_states',)`` when a container delivers the plant's states through
+        :meth:`on_joint_state`.
     **node_kwargs
         Passed to :class:`rclpy.node.Node` (``node_name`` defaults to ``'reference'``).
 
@@ -87,8 +96,11 @@ class ReferenceNode(Node):
         joints = list(self.declare_parameter('joints', ['joint1', 'joint2', 'joint3'], descriptor(
             'Joint names of the published reference, one per phase.', read_only=True)).value)
         h = self.declare_parameter('h', 1e-3, descriptor(
-            'Step h (s) of the clock ticks: k = round(t / h), r evaluated at k * h.',
+            'Step h (s) of the plant: k = round(t / h), r evaluated at k * h.',
             read_only=True, fp=(0.0, 1.0))).value
+        self._ahead = bool(self.declare_parameter('publish_ahead', True, descriptor(
+            'On state k also publish r_{k+1} (once), so that consumers hold it before state k+1 '
+            'arrives (the reference hop leaves the critical path).', read_only=True)).value)
         amplitude = self.declare_parameter('amplitude', 1.0, descriptor(
             'Amplitude A (rad) of eqs. 43-45, >= 0.', fp=(0.0, inf))).value
         frequency = self.declare_parameter('frequency_hz', 0.1, descriptor(
@@ -109,12 +121,14 @@ class ReferenceNode(Node):
         self._h = float(h)
         self._ref = Reference(self._config)
         self._last_ns: int | None = None
+        self._ahead_ns: int | None = None  # the stamp published ahead, not yet asked for
         self._codec = JointStateCodec(joints, n_velocity=3, n_effort=0)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._post_set_parameters)
         self.reference_out = Outlet(self.create_publisher(JointState, '/reference', QOS_DATA_PUB))
-        if 'clock' not in wired:
-            self.create_subscription(Clock, '/clock', self.on_clock, QOS_CLOCK, raw=True)
+        if 'joint_states' not in wired:
+            self.create_subscription(JointState, '/joint_states', self.on_joint_state, QOS_DATA,
+                                     raw=True)
         self.counters_publisher = CountersPublisher(self, self._counters, 1.0)
         self.get_logger().info(f'reference {self._config} on joints {joints}, h = {h:g} s')
 
@@ -153,20 +167,30 @@ class ReferenceNode(Node):
         rdot = c.amplitude * w * np.cos(w * t + np.asarray(c.phases))
         return r, rdot, on_grid
 
-    def on_clock(self, msg: Clock | bytes) -> None:
-        """Publish the reference stamped with this ``/clock`` tick (CDR bytes or message)."""
+    def on_joint_state(self, msg: JointState | JointStateData | bytes) -> None:
+        """Publish the reference stamped like this plant state (CDR bytes or message)."""
         try:
-            ns = clock_ns(msg)
+            ns = header_stamp_ns(msg)
         except Rejected as exc:
             self._counters.reject(exc.key, str(exc))
             return
         last = self._last_ns
         if last is not None:
             if ns == last:
-                self._counters.inc('repeated_ticks')
+                self._counters.inc('repeated_stamps')
             elif ns < last:
-                self._counters.inc('backwards_ticks')
+                self._counters.inc('backwards_stamps')
         self._last_ns = ns
+        if ns != self._ahead_ns:  # else r_k went out with state k-1
+            self._publish(ns)
+        if self._ahead:
+            k = round(ns / (self._h * NS_PER_S))
+            nxt = step_ns(k + 1, self._h)
+            if step_ns(k, self._h) == ns and (self._ahead_ns is None or nxt > self._ahead_ns):
+                self._ahead_ns = nxt
+                self._publish(nxt)
+
+    def _publish(self, ns: int) -> None:
         r, rdot, on_grid = self.values(ns)
         if not on_grid:
             self._counters.inc('offgrid')

@@ -33,6 +33,7 @@ from arm_sim.graph_io import (  # noqa: E402
     QOS_LATCHED,
     JointStateCodec,
     JointStateData,
+    clock_ns,
     command_stamp_ns,
     decode_command,
     encode_command,
@@ -46,7 +47,6 @@ from arm_sim.reference_node import ReferenceNode  # noqa: E402
 from fost_msgs.msg import NodeCounters, RunStatus  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
@@ -297,6 +297,23 @@ def test_plant_never_steps_inside_its_own_publish(harness: Harness) -> None:
     assert max(depth) - min(depth) <= 4, 'the call stack grew with the steps'
 
 
+def test_plant_clock_every_clock_period(harness: Harness) -> None:
+    """/clock goes out at state 0, every clock_period of sim time and at the final state."""
+    plant = harness.add(PlantNode, plant_params(duration=0.025, wait_for_subscribers=0,
+                                                clock_period=0.01), wired_inputs=('commands',))
+    ticks: list[int] = []
+    plant.clock_out.connect(lambda data: ticks.append(clock_ns(data)), raw=True)
+    plant.joint_states_out.connect(lambda data: plant.on_command(encode_command_cdr(
+        [0.0, 0.0, 0.0], plant._codec.decode(data).stamp_ns)), raw=True)
+    plant.start()
+    assert harness.spin_until(lambda: plant.run_state == RunStatus.FINISHED, 20.0)
+    assert ticks == [0, 10 * H_NS, 20 * H_NS, 25 * H_NS]
+    for bad in (0.0, 0.0015):
+        with pytest.raises(ValueError, match='clock_period'):
+            PlantNode(context=harness.context, node_name='plant_bad_clock',
+                      parameter_overrides=[Parameter('clock_period', value=bad)])
+
+
 # ------------------------------------------------------------------------------ disturbance
 def captured(outlet: Any) -> list[Any]:
     """Connect a raw sink to ``outlet``; return the list it fills."""
@@ -461,31 +478,48 @@ def test_noise_repeated_stamp_resends_the_same_draw(harness: Harness) -> None:
 
 
 # ------------------------------------------------------------------------------ reference
-def test_reference_answers_clock_ticks(harness: Harness) -> None:
-    """Each /clock tick t_k gives /reference stamped t_k with A sin(w t + phi), A w cos(...)."""
+def test_reference_answers_plant_states(harness: Harness) -> None:
+    """Each plant state t_k gives /reference stamped t_k (A sin(w t + phi), A w cos(...)) and,
+    ahead, t_k+1 once; repeated states are answered again, never twice ahead."""
     node = harness.add(ReferenceNode, {'amplitude': 0.5, 'frequency_hz': 0.25})
     refs: list[JointState] = []
     harness.helper.create_subscription(JointState, '/reference', refs.append, RELIABLE)
-    clock = harness.helper.create_publisher(Clock, '/clock', RELIABLE)
-    assert harness.spin_until(lambda: clock.get_subscription_count() >= 1
+    states = harness.helper.create_publisher(JointState, '/joint_states', RELIABLE)
+    assert harness.spin_until(lambda: states.get_subscription_count() >= 1
                               and node.reference_out.publisher.get_subscription_count() >= 1)
-    ticks = [0, 1, 2, 1500, 1500]
-    for k in ticks:
-        msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = divmod(k * H_NS, 1_000_000_000)
-        clock.publish(msg)
-    assert harness.spin_until(lambda: len(refs) >= len(ticks))
+    ticks = [0, 0, 1, 2, 1500]
+    for k, total in zip(ticks, (2, 3, 4, 5, 7), strict=True):
+        states.publish(joint_state(k * H_NS, [9.0, 9.0, 9.0]))  # only the stamp matters
+        assert harness.spin_until(lambda n=total: node.counters['published'] >= n)
+    # r0 r1 | r0 (repeat; r1 went out already) | r2 (r1 was ahead) | r3 | r1500 r1501
+    expected = [0, 1, 0, 2, 3, 1500, 1501]
+    assert harness.spin_until(lambda: len(refs) >= len(expected))
+    harness.spin_until(lambda: False, 0.2)  # nothing more arrives
+    assert [stamp_to_ns(m.header.stamp) // H_NS for m in refs] == expected
     w = 2.0 * math.pi * 0.25
-    for k, m in zip(ticks, refs, strict=True):
+    for k, m in zip(expected, refs, strict=True):
         t = k * H
         assert stamp_to_ns(m.header.stamp) == k * H_NS and list(m.name) == JOINTS
         np.testing.assert_allclose(m.position, [0.5 * math.sin(w * t + p) for p in PHASES],
                                    rtol=0, atol=1e-15)
         np.testing.assert_allclose(m.velocity, [0.5 * w * math.cos(w * t + p) for p in PHASES],
                                    rtol=0, atol=1e-14)
-    assert node.counters['repeated_ticks'] == 1
+    assert node.counters['repeated_stamps'] == 1
     bad = node.set_parameters([Parameter('phases', value=[0.0, 1.0])])[0]
     assert not bad.successful and 'phases' in bad.reason
+
+
+def test_reference_without_lookahead(harness: Harness) -> None:
+    """publish_ahead false: exactly one reference per state, with the state's stamp."""
+    node = harness.add(ReferenceNode, {'publish_ahead': False})
+    got: list[int] = []
+    node.reference_out.connect(lambda m: got.append(stamp_to_ns(m.header.stamp)))
+    for k in (0, 1, 2):
+        node.on_joint_state(JointStateCodec(JOINTS).encode(k * H_NS, [0.0] * 3, [0.0] * 3,
+                                                            [0.0] * 3))
+    node.on_joint_state(b'\x01\x00')
+    assert got == [0, H_NS, 2 * H_NS]
+    assert node.counters['rejected_encoding'] == 1
 
 
 def test_handlers_take_message_objects(harness: Harness) -> None:
@@ -501,3 +535,35 @@ def test_handlers_take_message_objects(harness: Harness) -> None:
     assert decode_command(cmds[-1]) == ((4.0, 5.0, 6.0), None)
     assert node.counters['untagged'] == 1
     assert command_stamp_ns(encode_command([0.0], 5)) == 5
+
+
+# ------------------------------------------------------------------------------ config files
+@pytest.mark.parametrize('cls, name', [(PlantNode, 'plant'), (DisturbanceNode, 'disturbance'),
+                                       (NoiseNode, 'noise'), (ReferenceNode, 'reference')])
+def test_config_yaml_lists_every_parameter(cls: type, name: str) -> None:
+    """config/<node>.yaml loads, names exactly the parameters the node declares, at defaults."""
+    import yaml
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / 'config' / f'{name}.yaml'
+    in_file = yaml.safe_load(path.read_text())[name]['ros__parameters']
+    own = {'use_sim_time', 'start_type_description_service'}
+    context = rclpy.Context()
+    rclpy.init(context=context, args=['--ros-args', '--params-file', str(path)])
+    try:
+        node = cls(context=context)
+        defaults = cls(context=context, node_name=f'{name}_defaults', use_global_arguments=False)
+        try:
+            declared = {n for n in node.list_parameters([], 0).names if n not in own}
+            assert declared == set(in_file)
+            def plain(v: Any) -> Any:
+                return v if isinstance(v, (str, bool, int, float)) else list(v)
+
+            for p, value in in_file.items():
+                assert plain(node.get_parameter(p).value) == value, p
+                assert plain(defaults.get_parameter(p).value) == value, f'{p}: not the default'
+        finally:
+            node.destroy_node()
+            defaults.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)

@@ -51,8 +51,11 @@ Composition (``graph_container``): ``ControllerNode(wired_inputs=('joint_states'
 'reference'))`` creates no subscription for the named inputs; the container calls
 :meth:`ControllerNode.on_joint_state` / :meth:`ControllerNode.on_reference` directly and
 connects to :attr:`ControllerNode.commands_out` / :attr:`ControllerNode.state_out`
-(:class:`arm_sim.graph_io.Outlet`). Messages are preallocated and refilled every cycle, so an
-in-process sink must copy what it keeps before it returns. The handlers are thread-safe; the
+(:class:`arm_sim.graph_io.Outlet`). The handlers take CDR bytes (the subscriptions are raw and
+decode with :class:`arm_sim.graph_io.JointStateCodec`) or message objects; the command goes out
+as CDR bytes (a raw sink gets them, another a fresh message). The ControllerState message is
+preallocated and refilled every cycle, so an in-process sink must copy what it keeps before it
+returns; it is filled and written only while it has a reader (a subscription or a sink). The handlers are thread-safe; the
 node publishes outside its lock, the state message before the command.
 """
 
@@ -71,11 +74,14 @@ import rclpy
 from arm_sim.graph_io import (
     Counters,
     encode_command,
+    encode_command_cdr,
+    is_cdr,
+    JointStateCodec,
+    JointStateData,
     node_main,
     ns_to_stamp,
     Outlet,
     Rejected,
-    stamp_to_ns,
     StampPairer,
     validate_joint_state,
 )
@@ -128,11 +134,14 @@ _GAIN_DESCRIPTIONS = {
 _JOINT_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 _COUNTER_NAMES = (
     'cycles', 'commands', 'repeated_states', 'repeated_references', 'stale_stamps',
-    'rejected_names', 'rejected_length', 'rejected_nonfinite',
+    'rejected_names', 'rejected_length', 'rejected_nonfinite', 'rejected_encoding',
     'rejected_reference_names', 'rejected_reference_length', 'rejected_reference_nonfinite',
+    'rejected_reference_encoding',
     'unpaired_dropped', 'irregular_intervals', 'watchdog_trips', 'param_rejections',
 )
 _INT64_MAX = 2**63 - 1
+#: A command as sent: CDR bytes, the values (N*m) and the lockstep tag (ns) or None.
+_Command = tuple[bytes, list[float], int | None]
 _IO_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 _COUNTERS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -169,6 +178,10 @@ class ControllerNode(Node):
         (``controller_type``, ``h``, ``memory``); the message names the parameter.
 
     """
+
+    #: The input handlers take CDR bytes as well as message objects (JointState or
+    #: :class:`arm_sim.graph_io.JointStateData`).
+    cdr_inputs = True
 
     def __init__(self, *, wired_inputs: Collection[str] = (), **node_kwargs: Any) -> None:
         wired = set(wired_inputs)
@@ -275,7 +288,9 @@ class ControllerNode(Node):
         self._warned_irregular = False
         self._pairer: StampPairer[np.ndarray, np.ndarray] = StampPairer(
             capacity=64, on_drop=self._on_pairer_drop)
-        self._cmd_msg = Float64MultiArray()
+        self._cmd: _Command | None = None  # the last command sent
+        self._js_codec = JointStateCodec(joints)  # the plant's layout (other layouts parse too)
+        self._ref_codec = JointStateCodec(joints, n_velocity=n, n_effort=0)
         self._state_msg = ControllerState(controller_type=self._config.controller_type.value)
         self._joint_msgs = [JointControllerState(name=j) for j in joints]
         self._state_msg.joints = self._joint_msgs
@@ -289,10 +304,10 @@ class ControllerNode(Node):
         self._counters_pub = self.create_publisher(NodeCounters, '~/counters', _COUNTERS_QOS)
         if 'joint_states' not in wired:
             self.create_subscription(JointState, 'joint_states', self.on_joint_state, _IO_QOS,
-                                     qos_overriding_options=qos_opts())
+                                     qos_overriding_options=qos_opts(), raw=True)
         if 'reference' not in wired:
             self.create_subscription(JointState, reference_topic, self.on_reference, _IO_QOS,
-                                     qos_overriding_options=qos_opts())
+                                     qos_overriding_options=qos_opts(), raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self.publish_counters, clock=self._steady)
@@ -325,17 +340,20 @@ class ControllerNode(Node):
             return self._counters.as_dict()
 
     # ------------------------------------------------------------------ inputs
-    def on_joint_state(self, msg: JointState) -> None:
-        """Handle a measured joint state ``y_k`` (subscription or in-process delivery)."""
+    def on_joint_state(self, msg: JointState | JointStateData | bytes) -> None:
+        """Handle a measured joint state ``y_k`` (CDR bytes or message; subscription or
+        in-process delivery)."""
         out = None
         recovered = None
         with self._lock:
             try:
-                y, _ = validate_joint_state(msg, self._joints)
+                data = (self._js_codec.decode(bytes(msg)) if is_cdr(msg)
+                        else JointStateData.of(msg))
+                y, _ = validate_joint_state(data, self._joints)
             except Rejected as exc:
                 self._counters.reject(exc.key, f'joint_states: {exc}')
                 return
-            ns = stamp_to_ns(msg.header.stamp)
+            ns = data.stamp_ns
             last = self._last_ns
             if last is not None and ns < last:
                 self._counters.reject('stale_stamps', f'joint state stamped {ns} ns is older '
@@ -350,7 +368,7 @@ class ControllerNode(Node):
                 # already answered: send the same command again, never step twice
                 self._counters.inc('repeated_states')
                 self._counters.inc('commands')
-                out = (None, self._cmd_msg)
+                out = (None, self._cmd)
             else:
                 pair = self._pairer.add_a(ns, y)
                 if pair is not None:
@@ -360,17 +378,19 @@ class ControllerNode(Node):
         if out is not None:
             self._emit(out)
 
-    def on_reference(self, msg: JointState) -> None:
-        """Handle a reference ``r_k`` (subscription or in-process delivery)."""
+    def on_reference(self, msg: JointState | JointStateData | bytes) -> None:
+        """Handle a reference ``r_k`` (CDR bytes or message; subscription or in-process)."""
         out = None
         with self._lock:
             try:
-                r, _ = validate_joint_state(msg, self._joints)
+                data = (self._ref_codec.decode(bytes(msg)) if is_cdr(msg)
+                        else JointStateData.of(msg))
+                r, _ = validate_joint_state(data, self._joints)
             except Rejected as exc:
                 key = 'rejected_reference_' + exc.key.removeprefix('rejected_')
                 self._counters.reject(key, f'reference: {exc}')
                 return
-            ns = stamp_to_ns(msg.header.stamp)
+            ns = data.stamp_ns
             last = self._last_ns
             if last is not None and ns <= last:
                 if ns == last:
@@ -390,15 +410,17 @@ class ControllerNode(Node):
         self._counters.reject('unpaired_dropped', f'{stream} stamped {ns} ns found no partner')
 
     # ------------------------------------------------------------------ the cycle
-    def _cycle(self, ns: int, y: np.ndarray,
-               r: np.ndarray) -> tuple[ControllerState | None, Float64MultiArray]:
+    def _cycle(self, ns: int, y: np.ndarray, r: np.ndarray) -> tuple[ControllerState | None,
+                                                                      _Command]:
         """Compute cycle ``ns`` under the lock; return the messages to publish."""
         if self._dirty:
             self._apply_staged()
         res = self._controller.step(r, y, copy=False)
         lim = self._effort_limit
         u = np.clip(res.u, -lim, lim, out=self._u)
-        cmd = encode_command(u, ns if self._lockstep else None, self._cmd_msg)
+        values = u.tolist()
+        tag = ns if self._lockstep else None
+        cmd = self._cmd = (encode_command_cdr(values, tag), values, tag)
         prev = self._prev_cycle_ns
         if prev is not None and abs(ns - prev - self._h_ns) > max(1, self._h_ns // 100):
             self._counters.inc('irregular_intervals')
@@ -411,7 +433,9 @@ class ControllerNode(Node):
         self._prev_cycle_ns = ns
         self._last_ns = ns
         state = None
-        if self._publish_state:
+        # the state is filled and written only when someone reads it (~40 us a cycle)
+        if self._publish_state and (self.state_out.connected
+                                    or self.state_out.publisher.get_subscription_count() > 0):
             state = self._state_msg
             ns_to_stamp(ns, state.header.stamp)
             state.cycle = self._cycle_index
@@ -427,11 +451,13 @@ class ControllerNode(Node):
         self._counters.inc('commands')
         return state, cmd
 
-    def _emit(self, out: tuple[ControllerState | None, Float64MultiArray]) -> None:
+    def _emit(self, out: tuple[ControllerState | None, _Command | None]) -> None:
         state, cmd = out
         if state is not None:
             self.state_out.publish(state)
-        self.commands_out.publish(cmd)
+        if cmd is not None:
+            data, values, tag = cmd
+            self.commands_out.publish_cdr(data, lambda: encode_command(values, tag))
 
     def _apply_staged(self) -> None:
         for i, g in self._pending_gains.items():

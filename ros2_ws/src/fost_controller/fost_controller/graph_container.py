@@ -13,7 +13,7 @@ one process under one executor::
 With ``--intra-process`` the lockstep data path is wired directly: every node is created with
 ``wired_inputs`` naming the inputs another node of the process produces (no subscription is
 made for them), and the producer's :class:`arm_sim.graph_io.Outlet` calls the consumer's input
-handler (``on_command``, ``on_joint_state``, ``on_reference``, ``on_clock``) inside its
+handler (``on_command``, ``on_joint_state``, ``on_reference``) inside its
 publish. Every topic is still published (recorders and other processes see the whole graph).
 The plant never steps inside such a call chain (see :mod:`arm_sim.plant_node`).
 
@@ -63,7 +63,7 @@ CONTROLLERS = ('fostfpid', 'fofpid', 'iostfpid')
 MODES = ('lockstep', 'realtime')
 #: Input role -> handler method of the consuming node (in-process delivery).
 HANDLERS = {'commands': 'on_command', 'joint_states': 'on_joint_state',
-            'reference': 'on_reference', 'clock': 'on_clock'}
+            'reference': 'on_reference'}
 #: Largest sensor-noise level the noise node accepts (its parameter range).
 NOISE_PER_MAX = 1e6
 #: Realtime mode: largest step gap the streaming stages bridge (a lost message).
@@ -190,7 +190,7 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
 
     specs.append(NodeSpec(
         'reference', 'arm_sim', 'reference_node', 'arm_sim.reference_node', 'ReferenceNode',
-        {'h': h, 'use_sim_time': ust}, inputs={'clock': '/clock'},
+        {'h': h, 'use_sim_time': ust}, inputs={'joint_states': '/joint_states'},
         outputs={'reference_out': '/reference'}))
 
     meas = '/joint_states'

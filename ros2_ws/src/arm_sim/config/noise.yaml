@@ -1,0 +1,23 @@
+# Parameters of arm_sim noise_node: sensor noise (eq. 50). Defaults.
+# Every parameter the node declares is listed here (test_nodes.py checks it).
+#
+#   ros2 run arm_sim noise_node --ros-args \
+#     --params-file $(ros2 pkg prefix arm_sim)/share/arm_sim/config/noise.yaml
+#
+# Types are strict: a double needs a decimal point. (ro) = read-only: start-up only.
+# scripts/run_graph writes the values of a study on top of these defaults.
+noise:
+  ros__parameters:
+    # Step h (s) of the stamps: k = round(t / h). (ro) Range [0, 1].
+    h: 0.001
+    # Joint names (inputs are matched by name). (ro)
+    joints: [joint1, joint2, joint3]
+    # Largest forward jump (steps) of the stamps bridged by drawing the missing steps; larger
+    # jumps are rejected. 0 in lockstep. (ro) Range [0, 2147483647].
+    max_gap: 0
+    # Noise level per (fraction of the reference, >= 0; paper 0.001 ... 0.010): y = y' + r * per *
+    # U(-1, 1). Range [0, 1e+06].
+    per: 0.0
+    # Seed of numpy.random.default_rng (integer >= 0): runs are repeatable. (ro) Range [0,
+    # 9223372036854775807].
+    seed: 0

@@ -1,0 +1,90 @@
+# Parameters of arm_sim plant_node: the 3-link arm (RK4 at h, lockstep or realtime). Defaults.
+# Every parameter the node declares is listed here (test_nodes.py checks it).
+#
+#   ros2 run arm_sim plant_node --ros-args \
+#     --params-file $(ros2 pkg prefix arm_sim)/share/arm_sim/config/plant.yaml
+#
+# Types are strict: a double needs a decimal point. (ro) = read-only: start-up only.
+# scripts/run_graph writes the values of a study on top of these defaults.
+plant:
+  ros__parameters:
+    # Publish /clock every this many seconds of simulated time (a multiple of h; h = every step).
+    # State 0 and the final state always publish it. The data path carries its own stamps, so only
+    # the nodes' clocks (sim time) follow /clock; each tick costs every use_sim_time node a
+    # message. (ro) Range [0, 3600].
+    clock_period: 0.01
+    # Realtime, command older than stale_command_timeout: 'zero' torque or 'hold' the last
+    # command.
+    command_timeout_policy: zero
+    # Topic of the effort commands (std_msgs/Float64MultiArray). (ro)
+    commands_topic: /fost_controller/commands
+    # Run length (s of simulated time), a multiple of h; 0 = unbounded. (ro) Range [0, inf].
+    duration: 10.0
+    # Torque saturation: tau = clip(c, -limit, limit) (N*m), > 0. (ro) Range [0, inf].
+    effort_limit: 200.0
+    # End the process (exit code 0) shortly after FINISHED instead of idling until stopped. (ro)
+    exit_on_finish: false
+    # Gravitational acceleration along -y (m/s^2), >= 0. Range [0, inf].
+    g: 9.8
+    # RK4 step and period of the published states (s), > 0. (ro) Range [0, 1].
+    h: 0.001
+    # theta(0) (rad) when initial_state = 'given'. (ro)
+    initial_position: [0.0, 0.0, 0.0]
+    # Initial state: 'reference' (theta(0) = r(0) of the reference_* parameters, at rest; the
+    # simulator's default), 'zero', or 'given' (initial_position / initial_velocity). (ro)
+    initial_state: reference
+    # thetadot(0) (rad/s) when initial_state = 'given'. (ro)
+    initial_velocity: [0.0, 0.0, 0.0]
+    # Joint names, in the order of /joint_states and of the command vector. (ro)
+    joints: [joint1, joint2, joint3]
+    # Length of link 1 (m), > 0. Range [0, inf].
+    l1: 0.8
+    # Length of link 2 (m), > 0. Range [0, inf].
+    l2: 0.4
+    # Length of link 3 (m), > 0. Range [0, inf].
+    l3: 0.2
+    # Realtime: a cycle starting more than this (s) after its slot is counted late. (ro) Range [0,
+    # 1].
+    late_threshold: 0.0005
+    # Lockstep: wall seconds to wait for the command answering a state before the run FAILS (a
+    # node of the loop died); 0 = forever. Range [0, 3600].
+    lockstep_timeout: 5.0
+    # Tip mass of link 1 (kg), > 0. Range [0, inf].
+    m1: 0.1
+    # Tip mass of link 2 (kg), > 0. Range [0, inf].
+    m2: 0.1
+    # Tip mass of link 3 (kg), > 0 (the mass study varies it). Range [0, inf].
+    m3: 0.1
+    # Divergence threshold on |thetadot_i| (rad/s), > 0: beyond it the run FAILS
+    # (PlantDivergedError). (ro) Range [0, inf].
+    max_velocity: 1000.0
+    # 'lockstep' (step k waits for the command tagged t_k; deterministic) or 'realtime' (1 kHz
+    # wall-clock loop, zero-order hold). (ro)
+    mode: lockstep
+    # Realtime loop: 'thread' (perf_counter deadlines, sleep) or 'timer' (1 ms steady rclpy
+    # timer). (ro)
+    realtime_loop: thread
+    # Amplitude (rad) of the reference used by initial_state = 'reference' (must match the
+    # reference node). (ro) Range [0, inf].
+    reference_amplitude: 1.0
+    # Frequency (Hz) of that reference. (ro) Range [0, inf].
+    reference_frequency_hz: 0.1
+    # Phases (rad) of that reference, one per joint. (ro)
+    reference_phases: [0.0, -0.7853981633974483, -1.5707963267948966]
+    # Start-up: re-publish state 0 every this many wall seconds until it is answered. Range [0.01,
+    # 60].
+    republish_period: 0.5
+    # Composed in-process lockstep: wall seconds the step loop runs before it yields to the
+    # executor. (ro) Range [0.0001, 10].
+    slice_s: 0.02
+    # Realtime: a command older than this (s, wall) is replaced per command_timeout_policy. Range
+    # [0, 3600].
+    stale_command_timeout: 0.05
+    # Wall seconds to wait for the first answer to state 0 before the run FAILS; 0 = forever.
+    # Range [0, 86400].
+    startup_timeout: 120.0
+    # Realtime: start the 1 kHz loop only once state 0 is answered (closes the loop first). (ro)
+    wait_for_first_command: true
+    # Hold state 0 until /joint_states has at least this many subscriptions (a recorder must not
+    # miss the start) and, when > 0, commands_topic a publisher. (ro) Range [0, 1000].
+    wait_for_subscribers: 0
