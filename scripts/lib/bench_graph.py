@@ -14,9 +14,12 @@ Every figure comes from ``scripts/run_graph --json`` runs (the same launcher as 
 * ``cpu_pct_per_node``: CPU of each process (psutil, user + system) over the full lockstep run,
   in % of one core; ``cpu_pct_per_node_realtime`` over the realtime run.
 
-* ``transport_*``: the floor under all of it, measured in the same run: two Python processes
-  ping-pong a 3-value command as raw CDR through rclpy + Fast DDS (EventsExecutor, reliable):
-  round trips per second, wall time per hop, CPU per message handled (take, callback, publish).
+* ``transport_*``: the floor under all of it, measured in the same run with empty Python
+  nodes passing a 3-value command as raw CDR through rclpy + Fast DDS (EventsExecutor,
+  reliable): a two-process ping-pong (round trips per second, wall time per hop, CPU per
+  message handled: take, callback, publish) and ``transport_ring5_rtf``, the real-time factor a
+  lockstep ring of five such processes would reach (laps per second / 1000): the ceiling of
+  ``lockstep_rtf_full`` in separate processes, before the nodes do any work.
 
 Also reported: the machine's load average and CPU count (the figures are lower bounds on a
 shared machine), the round-trip latency in lockstep, and with ``--variants``: the full graph
@@ -194,13 +197,13 @@ def print_table(r: dict[str, Any], file: Any = sys.stdout) -> None:
         print(f'  FAILED {k}: {v[:400]}', file=file)
 
 
-def pingpong(role: str, n: int) -> int:
-    """One side of the transport ping-pong (a child process of :func:`transport`).
+def ring_member(i: int, size: int, laps: int) -> int:
+    """One process of the transport ring (a child process of :func:`transport`).
 
-    ``pong`` answers every message on ``/bench_ping`` with one on ``/bench_pong``; ``ping``
-    waits for the match, sends the first, answers every pong until ``n`` round trips, and
-    prints ``{"round_trips_per_s", "cpu_us_per_round_trip"}``; ``pong`` prints its CPU per round
-    trip when ``n`` are done (or after 60 s).
+    Member ``i`` takes raw CDR on ``/bench_ring_<i>`` and publishes it on
+    ``/bench_ring_<i+1 mod size>`` (EventsExecutor, reliable, as the graph's nodes); member 0
+    starts the first lap once every member is matched and stops after ``laps``. Each prints
+    ``{"cpu_us_per_lap"}``, member 0 also ``laps_per_s``.
     """
     import resource
 
@@ -210,19 +213,18 @@ def pingpong(role: str, n: int) -> int:
     from std_msgs.msg import Float64MultiArray
 
     rclpy.init()
-    node = rclpy.create_node(f'bench_{role}')
+    node = rclpy.create_node(f'bench_ring_{i}')
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-    topics = ('/bench_ping', '/bench_pong') if role == 'ping' else ('/bench_pong', '/bench_ping')
-    pub = node.create_publisher(Float64MultiArray, topics[0], qos)
+    pub = node.create_publisher(Float64MultiArray, f'/bench_ring_{(i + 1) % size}', qos)
     data = encode_command_cdr([1.0, 2.0, 3.0], 123_456_789)
     count = [0]
 
-    def answer(_msg: bytes) -> None:
+    def forward(_msg: bytes) -> None:
         count[0] += 1
-        if count[0] < n or role == 'pong':
+        if i != 0 or count[0] < laps:
             pub.publish(data)
 
-    node.create_subscription(Float64MultiArray, topics[1], answer, qos, raw=True)
+    node.create_subscription(Float64MultiArray, f'/bench_ring_{i}', forward, qos, raw=True)
     ex = make_executor('events')
     ex.add_node(node)
 
@@ -232,23 +234,23 @@ def pingpong(role: str, n: int) -> int:
 
     deadline = time.monotonic() + 60.0
     try:
-        if role == 'ping':
-            while (pub.get_subscription_count() < 1 or node.count_publishers(topics[1]) < 1) \
-                    and time.monotonic() < deadline:
+        if i == 0:  # every member subscribed and publishing: the ring is closed
+            while (pub.get_subscription_count() < 1 or node.count_publishers('/bench_ring_0') < 1
+                   or len(node.get_node_names()) < size) and time.monotonic() < deadline:
                 ex.spin_once(timeout_sec=0.01)
-            time.sleep(0.3)
+            time.sleep(0.5)
         c0, t0 = cpu(), time.perf_counter()
-        if role == 'ping':
+        if i == 0:
             pub.publish(data)
-        while count[0] < n and time.monotonic() < deadline:
+        while count[0] < laps and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
         dt, c = time.perf_counter() - t0, cpu() - c0
-        if count[0] < n:
-            print(json.dumps({'error': f'{role}: {count[0]} of {n} round trips in 60 s'}))
+        if count[0] < laps:
+            print(json.dumps({'error': f'ring member {i}: {count[0]} of {laps} laps in 60 s'}))
             return 1
-        out = {'cpu_us_per_round_trip': 1e6 * c / n}
-        if role == 'ping':
-            out['round_trips_per_s'] = n / dt
+        out = {'cpu_us_per_lap': 1e6 * c / laps}
+        if i == 0:
+            out['laps_per_s'] = laps / dt
         print(json.dumps(out), flush=True)
         return 0
     finally:
@@ -257,45 +259,62 @@ def pingpong(role: str, n: int) -> int:
         rclpy.try_shutdown()
 
 
-def transport(n: int, timeout: float) -> dict[str, Any]:
-    """Run the ping-pong (two processes, ``n`` round trips); return the ``transport_*`` figures."""
-    me = [sys.executable, str(Path(__file__).resolve())]
+def ring(size: int, laps: int, timeout: float) -> dict[str, Any]:
+    """Run a ring of ``size`` pass-through processes for ``laps``; ``laps_per_s``, CPU per hop."""
+    me = [sys.executable, str(Path(__file__).resolve()), '--ring-member']
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    pong = subprocess.Popen([*me, '--pingpong', 'pong', str(n)], stdout=subprocess.PIPE,
-                            text=True, env=env)
+    others = [subprocess.Popen([*me, str(i), str(size), str(laps)], stdout=subprocess.PIPE,
+                               text=True, env=env) for i in range(1, size)]
+    outs: list[str] = []
     try:
-        ping = subprocess.run([*me, '--pingpong', 'ping', str(n)], capture_output=True,
-                              text=True, timeout=timeout, env=env)
-        pong_out, _ = pong.communicate(timeout=30)
+        first = subprocess.run([*me, '0', str(size), str(laps)], capture_output=True, text=True,
+                               timeout=timeout, env=env)
+        outs.append(first.stdout)
+        for p in others:
+            outs.append(p.communicate(timeout=30)[0])
     except subprocess.TimeoutExpired:
-        pong.kill()
-        pong.communicate()
-        return {'transport_failure': 'timeout'}
+        for p in others:
+            p.kill()
+            p.communicate()
+        return {'error': 'timeout'}
     try:
-        a = json.loads(ping.stdout.strip().splitlines()[-1])
-        b = json.loads(pong_out.strip().splitlines()[-1])
+        res = [json.loads(o.strip().splitlines()[-1]) for o in outs]
     except (IndexError, json.JSONDecodeError):
-        return {'transport_failure': (ping.stderr or 'no output')[-500:]}
-    if 'error' in a or 'error' in b:
-        return {'transport_failure': a.get('error') or b.get('error')}
-    rate = a['round_trips_per_s']
-    fig = {
-        'transport_round_trips_per_s': round(rate),
-        'transport_us_per_hop': round(1e6 / (2.0 * rate), 1),
-        # each side takes one message and publishes one per round trip
-        'transport_cpu_us_per_message': round(0.5 * (a['cpu_us_per_round_trip']
-                                                     + b['cpu_us_per_round_trip']), 1),
-    }
-    print(f'[bench_graph] transport ping-pong: {fig}', file=sys.stderr)
+        return {'error': 'no output'}
+    errors = [r['error'] for r in res if 'error' in r]
+    if errors:
+        return {'error': errors[0]}
+    # each member takes one message and publishes one per lap
+    return {'laps_per_s': res[0]['laps_per_s'],
+            'cpu_us_per_message': sum(r['cpu_us_per_lap'] for r in res) / size}
+
+
+def transport(laps: int, timeout: float) -> dict[str, Any]:
+    """The ``transport_*`` figures: a 2-process ping-pong and a 5-process ring (lockstep chain)."""
+    fig: dict[str, Any] = {}
+    two = ring(2, laps, timeout)
+    five = ring(5, max(laps // 2, 1), timeout)
+    if 'error' in two or 'error' in five:
+        fig['transport_failure'] = two.get('error') or five.get('error')
+    if 'error' not in two:
+        fig.update({
+            'transport_round_trips_per_s': round(two['laps_per_s']),
+            'transport_us_per_hop': round(1e6 / (2.0 * two['laps_per_s']), 1),
+            'transport_cpu_us_per_message': round(two['cpu_us_per_message'], 1),
+        })
+    if 'error' not in five:
+        # what a lockstep chain of five empty Python nodes reaches: 1 lap = 1 step of 1 ms
+        fig['transport_ring5_rtf'] = round(five['laps_per_s'] / 1000.0, 3)
+    print(f'[bench_graph] transport: {fig}', file=sys.stderr)
     return fig
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of scripts/bench_graph; exit 1 if a run failed (not for missed targets)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ['--pingpong']:
-        return pingpong(argv[1], int(argv[2]))
+    if argv[:1] == ['--ring-member']:
+        return ring_member(int(argv[1]), int(argv[2]), int(argv[3]))
     p = argparse.ArgumentParser(prog='bench_graph', description=__doc__.split('\n')[0])
     p.add_argument('--quick', action='store_true',
                    help='short runs (0.3 s lockstep, 1 s realtime)')

@@ -29,7 +29,7 @@ import signal
 import sys
 import time
 from collections import OrderedDict
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, Generic, TypeVar
 
 import numpy as np
@@ -770,11 +770,13 @@ class _Layout:
         self.const: list[Any] = []
         self.const_index: list[int] = []
         self.n_fields = 0
+        self.pads: list[tuple[int, int]] = []  # (offset, length) of the alignment padding
 
     def align(self, n: int) -> None:
         pad = (-self.offset) % n
         if pad:
             self.fmt.append(f'{pad}x')
+            self.pads.append((self.offset, pad))
             self.offset += pad
 
     def field(self, code: str, size: int, const: Any = None, n: int = 1) -> None:
@@ -802,9 +804,11 @@ class _Layout:
 class JointStateCodec:
     """Encode/decode ``sensor_msgs/JointState`` CDR for fixed names and array lengths.
 
-    :meth:`encode` packs one message with a single ``struct`` call (about 1 us);
-    :meth:`decode` takes that fast path when the bytes have this layout, else parses any
-    JointState (names, frame id and lengths of its own). Both return / take
+    The layout (encapsulation, frame id, names, array counts) is serialized once into a
+    template; :meth:`encode` copies it and packs only the stamp and the three arrays into it
+    (a few ``struct.pack_into`` calls, about 2 us). :meth:`decode` takes the matching fast path
+    when the bytes carry exactly this layout (constant parts compared as byte slices), else
+    parses any JointState (names, frame id and lengths of its own). Both return / take
     :class:`JointStateData`.
     """
 
@@ -820,43 +824,105 @@ class JointStateCodec:
         lay.field('I', 4, n)
         for name in self.names:
             lay.string(name)
-        self._data_at: list[int] = []
+        arrays: list[tuple[int, int]] = []  # (byte offset in the message, count)
+        n_fields_at: list[int] = []
         for count in self.n:
             lay.field('I', 4, count)
-            self._data_at.append(lay.n_fields)
+            n_fields_at.append(lay.n_fields)
             if count:
+                lay.align(8)
+                arrays.append((4 + lay.offset, count))
                 lay.field('d', 8, None, count)
+            else:
+                arrays.append((4 + lay.offset, 0))
         self.frame_id = frame_id
-        self._struct = lay.build()
-        self.size = 4 + self._struct.size
-        self._const = tuple(lay.const)
-        self._const_index = tuple(lay.const_index)
-        self._template: list[Any] = [None] * lay.n_fields
-        for i, v in zip(self._const_index, self._const, strict=True):
-            self._template[i] = v
+        st = lay.build()
+        self.size = 4 + st.size
+        values: list[Any] = [0] * lay.n_fields
+        for i, v in zip(lay.const_index, lay.const, strict=True):
+            values[i] = v
+        for at, count in zip(n_fields_at, self.n, strict=True):
+            values[at:at + count] = [0.0] * count
+        template = _ENCAP_LE + st.pack(*values)
+        # Classify every byte after the stamp: array j, alignment padding, or constant (frame
+        # id, names, counts); then one struct each way over the runs. Decoding skips the padding
+        # (other serializers leave whatever was in memory there) and compares the constants.
+        kind: list[Any] = ['c'] * self.size
+        for o, n_pad in lay.pads:
+            kind[4 + o:4 + o + n_pad] = ['p'] * n_pad
+        for j, (off, count) in enumerate(arrays):
+            kind[off:off + 8 * count] = [j] * (8 * count)
+        enc, dec = ['<4siI'], ['<4xiI']
+        # constants of the four gaps around the three arrays (encode: padding included as
+        # zeros; decode: padding skipped)
+        enc_groups: list[list[bytes]] = [[], [], [], []]
+        dec_groups: list[list[bytes]] = [[], [], [], []]
+        gap = 0
+        for k, begin, stop in _runs(kind, 12, self.size):
+            if isinstance(k, int):
+                enc.append(f'{self.n[k]}d')
+                dec.append(f'{self.n[k]}d')
+                gap = k + 1
+                continue
+            enc.append(f'{stop - begin}s')
+            enc_groups[gap].append(template[begin:stop])
+            if k == 'p':
+                dec.append(f'{stop - begin}x')
+            else:
+                dec.append(f'{stop - begin}s')
+                dec_groups[gap].append(template[begin:stop])
+        self._enc = _struct.Struct(''.join(enc))
+        self._dec = _struct.Struct(''.join(dec))
+        self._enc_groups = tuple(tuple(g) for g in enc_groups)
+        self._dec_groups = tuple(tuple(g) for g in dec_groups)
+        # where each constant group and array sits in the decoded tuple
+        idx, at = [], 2
+        for j in range(4):
+            idx.append((at, at + len(dec_groups[j])))
+            at += len(dec_groups[j])
+            if j < 3:
+                idx.append((at, at + self.n[j]))
+                at += self.n[j]
+        self._dec_index = tuple(idx)
+        if self._enc.size != self.size or self._dec.size != self.size:
+            raise AssertionError('JointStateCodec layout mismatch')
 
     def encode(self, stamp_ns: int, position: Sequence[float], velocity: Sequence[float] = (),
                effort: Sequence[float] = ()) -> bytes:
         """CDR bytes of a JointState stamped ``stamp_ns`` with this codec's names."""
-        vals = self._template.copy()
-        vals[0], vals[1] = divmod(int(stamp_ns), NS_PER_S)
-        for at, seq, count in zip(self._data_at, (position, velocity, effort), self.n,
-                                  strict=True):
-            if len(seq) != count:
-                raise ValueError(f'{len(seq)} values for a JointState layout of {count}')
-            vals[at:at + count] = [float(x) for x in seq]
-        return _ENCAP_LE + self._struct.pack(*vals)
+        n_p, n_v, n_e = self.n
+        if len(position) != n_p or len(velocity) != n_v or len(effort) != n_e:
+            raise ValueError(f'{len(position)}/{len(velocity)}/{len(effort)} values for a '
+                             f'JointState layout of {n_p}/{n_v}/{n_e}')
+        sec, nsec = divmod(int(stamp_ns), NS_PER_S)
+        g0, g1, g2, g3 = self._enc_groups
+        try:
+            return self._enc.pack(_ENCAP_LE, sec, nsec, *g0, *position, *g1, *velocity, *g2,
+                                  *effort, *g3)
+        except _struct.error as exc:
+            raise ValueError(f'JointState values must be numbers: {exc}') from None
 
     def decode(self, data: bytes) -> JointStateData:
         """Parse CDR bytes (any JointState); raise :class:`Rejected` if they are malformed."""
         if len(data) >= self.size and data[:4] == _ENCAP_LE:
-            vals = self._struct.unpack_from(data, 4)
-            if all(vals[i] == c for i, c in zip(self._const_index, self._const, strict=True)):
-                a, b, c = self._data_at
-                na, nb, nc = self.n
-                return JointStateData(vals[0] * NS_PER_S + vals[1], self.names,
-                                      vals[a:a + na], vals[b:b + nb], vals[c:c + nc])
+            v = self._dec.unpack_from(data)
+            (a0, b0), (p0, p1), (a1, b1), (v0, v1), (a2, b2), (e0, e1), (a3, b3) = \
+                self._dec_index
+            g0, g1, g2, g3 = self._dec_groups
+            if v[a0:b0] == g0 and v[a1:b1] == g1 and v[a2:b2] == g2 and v[a3:b3] == g3:
+                return JointStateData(v[0] * NS_PER_S + v[1], self.names, v[p0:p1], v[v0:v1],
+                                      v[e0:e1])
         return decode_joint_state(data)
+
+
+def _runs(kind: list[Any], start: int, stop: int) -> Iterator[tuple[Any, int, int]]:
+    """``(kind, begin, end)`` of each run of equal entries of ``kind[start:stop]``."""
+    pos = start
+    while pos < stop:
+        k, begin = kind[pos], pos
+        while pos < stop and kind[pos] == k:
+            pos += 1
+        yield k, begin, pos
 
 
 class JointStateData:
@@ -963,14 +1029,19 @@ def encode_clock(stamp_ns: int) -> bytes:
     return _CLOCK.pack(_ENCAP_LE, sec, nsec)
 
 
+def _leading_stamp_ns(data: Any, what: str) -> int:
+    """The ``builtin_interfaces/Time`` a CDR message starts with (Clock, a header), in ns."""
+    data = bytes(data)
+    if len(data) < 12 or data[:4] != _ENCAP_LE:
+        raise Rejected('rejected_encoding', f'not a little-endian CDR {what}')
+    sec, nsec = _STAMP.unpack_from(data, 4)
+    return sec * NS_PER_S + nsec
+
+
 def clock_ns(msg: Any) -> int:
     """Stamp (ns) of a ``rosgraph_msgs/Clock`` given as CDR bytes or as a message object."""
     if isinstance(msg, (bytes, bytearray, memoryview)):
-        data = bytes(msg)
-        if len(data) < 12 or data[:4] != _ENCAP_LE:
-            raise Rejected('rejected_encoding', 'not a little-endian CDR Clock')
-        sec, nsec = _STAMP.unpack_from(data, 4)
-        return sec * NS_PER_S + nsec
+        return _leading_stamp_ns(msg, 'Clock')
     return stamp_to_ns(msg.clock)
 
 
@@ -981,11 +1052,7 @@ def header_stamp_ns(msg: Any) -> int:
     :class:`JointStateData`; raises :class:`Rejected` for bytes that are not little-endian CDR.
     """
     if isinstance(msg, (bytes, bytearray, memoryview)):
-        data = bytes(msg)
-        if len(data) < 12 or data[:4] != _ENCAP_LE:
-            raise Rejected('rejected_encoding', 'not a little-endian CDR message with a header')
-        sec, nsec = _STAMP.unpack_from(data, 4)
-        return sec * NS_PER_S + nsec
+        return _leading_stamp_ns(msg, 'message with a header')
     if isinstance(msg, JointStateData):
         return msg.stamp_ns
     return stamp_to_ns(msg.header.stamp)

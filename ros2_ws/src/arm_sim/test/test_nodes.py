@@ -10,7 +10,9 @@
 * Noise: eq. 50 against ``default_rng(seed).uniform(-1, 1, (N, 3))`` drawn in the test, one draw
   per step also at ``per = 0``, repeated stamps re-send the same draw, two nodes with one seed
   agree.
-* Reference: ``/clock`` ticks in, ``A sin(2 pi f t + phi)`` and its derivative out (math.sin).
+* Reference: plant states in, ``A sin(2 pi f t + phi)`` and its derivative out (math.sin), the
+  next step's reference ahead once; ``config/<node>.yaml`` lists every parameter at its default.
+* Plant ``/clock``: at state 0, every ``clock_period`` and at the final state.
 
 The handlers take CDR bytes or message objects; DDS tests go through the real subscriptions
 (raw), handler tests call them directly with outlet sinks capturing the output.
