@@ -201,9 +201,11 @@ def ring_member(i: int, size: int, laps: int) -> int:
     """One process of the transport ring (a child process of :func:`transport`).
 
     Member ``i`` takes raw CDR on ``/bench_ring_<i>`` and publishes it on
-    ``/bench_ring_<i+1 mod size>`` (EventsExecutor, reliable, as the graph's nodes); member 0
-    starts the first lap once every member is matched and stops after ``laps``. Each prints
-    ``{"cpu_us_per_lap"}``, member 0 also ``laps_per_s``.
+    ``/bench_ring_<i+1 mod size>`` (EventsExecutor, reliable, as the graph's nodes). Member 0
+    sends the token of lap ``j`` (a command tagged ``j``) and the next one when it returns,
+    until ``laps``; a token lost in a link that was not matched yet is sent again after 2 s
+    (a late duplicate has an old tag and is dropped). The others forward until no token came
+    for 2 s. Each prints ``{"cpu_us_per_message"}``, member 0 also ``laps_per_s``.
     """
     import resource
 
@@ -216,13 +218,25 @@ def ring_member(i: int, size: int, laps: int) -> int:
     node = rclpy.create_node(f'bench_ring_{i}')
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     pub = node.create_publisher(Float64MultiArray, f'/bench_ring_{(i + 1) % size}', qos)
-    data = encode_command_cdr([1.0, 2.0, 3.0], 123_456_789)
     count = [0]
+    last = [time.monotonic()]
 
-    def forward(_msg: bytes) -> None:
+    tokens = [encode_command_cdr([1.0, 2.0, 3.0], lap) for lap in range(laps if i == 0 else 0)]
+
+    def token(lap: int) -> bytes:
+        return tokens[lap]
+
+    def forward(msg: bytes) -> None:
+        last[0] = time.monotonic()
+        if i != 0:
+            count[0] += 1
+            pub.publish(msg)
+            return
+        if msg != tokens[count[0]]:
+            return  # a duplicate of a lap that already went round
         count[0] += 1
-        if i != 0 or count[0] < laps:
-            pub.publish(data)
+        if count[0] < laps:
+            pub.publish(token(count[0]))
 
     node.create_subscription(Float64MultiArray, f'/bench_ring_{i}', forward, qos, raw=True)
     ex = make_executor('events')
@@ -234,21 +248,30 @@ def ring_member(i: int, size: int, laps: int) -> int:
 
     deadline = time.monotonic() + 60.0
     try:
-        if i == 0:  # every member subscribed and publishing: the ring is closed
-            while (pub.get_subscription_count() < 1 or node.count_publishers('/bench_ring_0') < 1
-                   or len(node.get_node_names()) < size) and time.monotonic() < deadline:
+        links = [f'/bench_ring_{j}' for j in range(size)]
+        if i == 0:  # every link has its reader and writer
+            while not all(node.count_subscribers(t) and node.count_publishers(t) for t in links) \
+                    and time.monotonic() < deadline:
                 ex.spin_once(timeout_sec=0.01)
             time.sleep(0.5)
         c0, t0 = cpu(), time.perf_counter()
         if i == 0:
-            pub.publish(data)
-        while count[0] < laps and time.monotonic() < deadline:
+            pub.publish(token(0))
+        while time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
+            if i == 0:
+                if count[0] >= laps:
+                    break
+                if count[0] == 0 and time.perf_counter() - t0 > 2.0:
+                    c0, t0 = cpu(), time.perf_counter()
+                    pub.publish(token(0))
+            elif count[0] and time.monotonic() - last[0] > 2.0:
+                break
         dt, c = time.perf_counter() - t0, cpu() - c0
-        if count[0] < laps:
+        if i == 0 and count[0] < laps:
             print(json.dumps({'error': f'ring member {i}: {count[0]} of {laps} laps in 60 s'}))
             return 1
-        out = {'cpu_us_per_lap': 1e6 * c / laps}
+        out: dict[str, float] = {'cpu_us_per_message': 1e6 * c / max(count[0], 1)}
         if i == 0:
             out['laps_per_s'] = laps / dt
         print(json.dumps(out), flush=True)
@@ -272,7 +295,7 @@ def ring(size: int, laps: int, timeout: float) -> dict[str, Any]:
                                timeout=timeout, env=env)
         outs.append(first.stdout)
         for p in others:
-            outs.append(p.communicate(timeout=30)[0])
+            outs.append(p.communicate(timeout=70)[0])
     except subprocess.TimeoutExpired:
         for p in others:
             p.kill()
@@ -285,9 +308,10 @@ def ring(size: int, laps: int, timeout: float) -> dict[str, Any]:
     errors = [r['error'] for r in res if 'error' in r]
     if errors:
         return {'error': errors[0]}
-    # each member takes one message and publishes one per lap
+    # each member takes one message and publishes one per lap (the others' CPU includes their
+    # 2 s idle wait at the end: negligible, the executor sleeps)
     return {'laps_per_s': res[0]['laps_per_s'],
-            'cpu_us_per_message': sum(r['cpu_us_per_lap'] for r in res) / size}
+            'cpu_us_per_message': sum(r['cpu_us_per_message'] for r in res) / size}
 
 
 def transport(laps: int, timeout: float) -> dict[str, Any]:

@@ -230,7 +230,12 @@ class _Interrupted:
 def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list[Child],
                                                                              list[Any]]:
     """Return the processes to start (recorder first, plant last) and the node specs."""
-    from fost_controller.graph_container import params_yaml, plan_graph, recorder_spec
+    from fost_controller.graph_container import (
+        params_yaml,
+        plan_graph,
+        RECORDER_WINDOW,
+        recorder_spec,
+    )
 
     specs = plan_graph(opts, composed=args.composed, intra_process=args.intra_process)
     extra = [recorder_spec(opts)] if opts.record else []
@@ -243,6 +248,8 @@ def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list
     if args.composed:
         cmd = [str(executable('fost_controller', 'graph_container')),
                *container_args(args, opts.extra_subscribers + (1 if opts.record else 0))]
+        if opts.record:
+            cmd += ['--recorder-window', str(RECORDER_WINDOW)]
         if args.intra_process:
             cmd.append('--intra-process')
         if args.executor:
@@ -368,14 +375,29 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 monitor.spin(0.05)
             if opts.record:
                 # the recorder must hear the controller's first outputs too, not only state 0:
-                # wait until its subscriptions to them are discovered (each topic also has its
-                # own consumer on the data path, hence 2 for the commands)
-                for topic, count in (('/fost_controller/commands', 2),
-                                     ('/fost_controller/state', 1), ('/reference', 2)):
+                # wait until its subscriptions to them are discovered (plus those of the
+                # topic's consumers on the data path that subscribe, i.e. are not wired
+                # in-process)
+                for topic in ('/fost_controller/commands', '/fost_controller/state',
+                              '/reference'):
+                    count = 1 + sum(1 for s in specs for role, t in s.inputs.items()
+                                    if t == topic and role not in s.wired_inputs)
                     while (monitor.subscribers(topic) < count and not failure
                            and time.monotonic() < deadline):
                         monitor.spin(0.05)
-                monitor.spin(0.3)
+                # ... and until the recorder's readers are matched with every graph node's
+                # writer (discovery alone does not mean that the first messages reach it)
+                produced = sorted({t for s in specs for t in s.outputs.values()})
+                while not failure:
+                    heard = monitor.counters.get('recorder', {})
+                    deaf = [t for t in produced if heard.get(f'matched:{t}', 0) < 1]
+                    if not deaf:
+                        break
+                    if time.monotonic() > deadline:
+                        failure = (f'the recorder did not match the publishers of {deaf} '
+                                   f'within {args.startup_timeout:g} s')
+                    monitor.spin(0.05)
+                monitor.spin(0.1)
             monitor.spin(0.2)  # let the participants match each other too
             monitor.go()  # the plant's last awaited subscriber: it publishes state 0
         t_go = time.monotonic()

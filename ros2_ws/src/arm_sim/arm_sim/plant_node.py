@@ -59,6 +59,7 @@ from typing import Any
 
 import numpy as np
 import rclpy
+from builtin_interfaces.msg import Time
 from fost_msgs.msg import RunStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -80,6 +81,7 @@ from arm_sim.graph_io import (
     descriptor,
     encode_clock,
     ExitRequest,
+    header_stamp_ns,
     JointStateCodec,
     JointStateData,
     node_main,
@@ -161,6 +163,14 @@ PARAMETERS: dict[str, tuple[Any, str, bool, tuple[float, float] | None]] = {
                        'idling until stopped.', True, None),
     'slice_s': (0.02, 'Composed in-process lockstep: wall seconds the step loop runs before it '
                 'yields to the executor.', True, (1e-4, 10.0)),
+    'recorder_window': (0, 'Lockstep flow control for a recorder: never step more than this many '
+                        'steps ahead of the last /joint_states stamp the recorder reports on '
+                        'recorder_progress_topic (0 = do not wait). A recorder that stops '
+                        'reporting for lockstep_timeout ends the run FAILED.', True,
+                        (0, 1_000_000)),
+    'recorder_progress_topic': ('/recorder/progress', 'Where the recorder reports its progress '
+                                '(builtin_interfaces/msg/Time: the latest state it wrote).', True,
+                                None),
     'clock_period': (0.01, 'Publish /clock every this many seconds of simulated time (a '
                      'multiple of h; h = every step). State 0 and the final state always '
                      'publish it. The data path carries its own stamps, so only the nodes\' '
@@ -173,7 +183,7 @@ _COUNTER_NAMES = (
     'rejected_nonfinite', 'rejected_encoding', 'republished_state0', 'after_finish',
     'rejected_future', 'late_cycles', 'overruns', 'resyncs', 'stale_commands', 'late_commands',
     'timeout_cycles',
-    'untagged_commands',
+    'untagged_commands', 'recorder_waits',
 )
 _ARM_FIELDS = ('m1', 'm2', 'm3', 'l1', 'l2', 'l3', 'g')
 _RING = 1 << 16  # wall publish times kept for the latency measurement (states)
@@ -253,6 +263,12 @@ class PlantNode(Node):
             self._commands_sub = self.create_subscription(
                 Float64MultiArray, self._commands_topic, self.on_command, QOS_DATA, raw=True)
         self._codec = JointStateCodec(self._joints)
+        self._rec_k = -1  # the last step the recorder reported written
+        self._rec_wall = time.monotonic()
+        self._held_since: float | None = None
+        if self._rec_window and self._mode == 'lockstep':
+            self.create_subscription(Time, self._rec_topic, self.on_recorder_progress,
+                                     QOS_DATA, raw=True)
 
         # ---- run state
         self._lock = threading.Lock()
@@ -354,6 +370,8 @@ class PlantNode(Node):
             raise ValueError(f"clock_period = {v['clock_period']!r} is out of range; valid "
                              f'range: a positive multiple of h = {self._h:g} s')
         self._clock_every = int(m)
+        self._rec_window = int(v['recorder_window'])
+        self._rec_topic = str(v['recorder_progress_topic'])
 
     @staticmethod
     def _check_option(name: str, value: Any) -> None:
@@ -570,12 +588,41 @@ class PlantNode(Node):
             self._start_realtime()
 
     # ------------------------------------------------------------------ lockstep loop
+    def on_recorder_progress(self, msg: Any) -> None:
+        """The recorder wrote the state stamped ``msg`` (``builtin_interfaces/Time``, CDR or
+        message): steps held by ``recorder_window`` may go on."""
+        try:
+            ns = (header_stamp_ns(msg) if isinstance(msg, (bytes, bytearray, memoryview))
+                  else msg.sec * NS_PER_S + msg.nanosec)
+        except Rejected as exc:
+            self._counters.reject(exc.key, f'recorder progress: {exc}')
+            return
+        k = round(ns / (self._h * NS_PER_S))
+        if k > self._rec_k:
+            self._rec_k = k
+            self._rec_wall = time.monotonic()
+        if self._pending is not None and not self._in_loop and not self._held():
+            self._lockstep_loop()
+
+    def _held(self) -> bool:
+        """True while the recorder is more than ``recorder_window`` steps behind (lockstep)."""
+        if self._rec_window and self._mode == 'lockstep' and (
+                self._plant.k - self._rec_k > self._rec_window):
+            if self._held_since is None:
+                self._held_since = time.monotonic()
+                self._counters.inc('recorder_waits')
+            return True
+        self._held_since = None
+        return False
+
     def _lockstep_loop(self) -> None:
         """Take every step whose command is there; yield after ``slice_s`` of wall time."""
         self._in_loop = True
         deadline = time.perf_counter() + self._slice
         try:
             while self._pending is not None and not self._done:
+                if self._held():  # on_recorder_progress resumes
+                    return
                 cmd, self._pending = self._pending, None
                 if not self._step(cmd):
                     return
@@ -656,6 +703,14 @@ class PlantNode(Node):
             elif now - self._last_publish0 >= self._republish_period:
                 self._counters.inc('republished_state0')
                 self._publish_state0()
+            return
+        held = self._held_since
+        if (held is not None and self._lockstep_timeout and self._pending is not None
+                and now - max(held, self._rec_wall) > self._lockstep_timeout):
+            self._fail(f'lockstep: the recorder reported no progress on {self._rec_topic!r} for '
+                       f'{self._lockstep_timeout:g} s (wall) while the plant waited for it at '
+                       f'step {self._plant.k} (recorder_window = {self._rec_window}; last '
+                       f'recorded step {self._rec_k}): the recorder died or stalled')
             return
         if (self._mode == 'lockstep' and self._lockstep_timeout and self._pending is None
                 and not self._in_loop and now - self._last_progress > self._lockstep_timeout):

@@ -64,6 +64,14 @@ plant:
     # Realtime loop: 'thread' (perf_counter deadlines, sleep) or 'timer' (1 ms steady rclpy
     # timer). (ro)
     realtime_loop: thread
+    # Where the recorder reports its progress (builtin_interfaces/msg/Time: the latest state it
+    # wrote). (ro)
+    recorder_progress_topic: /recorder/progress
+    # Lockstep flow control for a recorder: never step more than this many steps ahead of the last
+    # /joint_states stamp the recorder reports on recorder_progress_topic (0 = do not wait). A
+    # recorder that stops reporting for lockstep_timeout ends the run FAILED. (ro) Range [0,
+    # 1000000].
+    recorder_window: 0
     # Amplitude (rad) of the reference used by initial_state = 'reference' (must match the
     # reference node). (ro) Range [0, inf].
     reference_amplitude: 1.0

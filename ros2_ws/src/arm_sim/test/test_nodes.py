@@ -316,6 +316,28 @@ def test_plant_clock_every_clock_period(harness: Harness) -> None:
                       parameter_overrides=[Parameter('clock_period', value=bad)])
 
 
+def test_plant_waits_for_the_recorder(harness: Harness) -> None:
+    """recorder_window: the plant stops that many steps ahead of the recorder's progress, goes
+    on when progress comes, and FAILS naming the recorder when progress stops."""
+    from builtin_interfaces.msg import Time
+
+    plant = harness.add(PlantNode, plant_params(duration=0.0, wait_for_subscribers=0,
+                                                recorder_window=5, lockstep_timeout=0.5),
+                        wired_inputs=('commands',))
+    plant.joint_states_out.connect(lambda data: plant.on_command(encode_command_cdr(
+        [0.0, 0.0, 0.0], plant._codec.decode(data).stamp_ns)), raw=True)
+    plant.start()
+    assert harness.spin_until(lambda: plant.plant.k == 5, 5.0)  # steps k while k - (-1) <= 5
+    harness.spin_for(0.1)
+    assert plant.plant.k == 5 and plant.counters['recorder_waits'] == 1
+    plant.on_recorder_progress(Time(sec=0, nanosec=3 * H_NS))  # wrote state 3
+    assert harness.spin_until(lambda: plant.plant.k == 9, 5.0)
+    harness.spin_for(0.1)
+    assert plant.plant.k == 9 and plant.run_state == RunStatus.RUNNING
+    assert harness.spin_until(lambda: plant.run_state == RunStatus.FAILED, 5.0)
+    assert plant.exit_request.code == 1 and 'recorder' in plant.exit_request.reason
+
+
 # ------------------------------------------------------------------------------ disturbance
 def captured(outlet: Any) -> list[Any]:
     """Connect a raw sink to ``outlet``; return the list it fills."""

@@ -68,6 +68,8 @@ HANDLERS = {'commands': 'on_command', 'joint_states': 'on_joint_state',
 NOISE_PER_MAX = 1e6
 #: Realtime mode: largest step gap the streaming stages bridge (a lost message).
 REALTIME_MAX_GAP = 1000
+#: Lockstep with a recorder: steps the plant may run ahead of the recorder's progress.
+RECORDER_WINDOW = 200
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,10 @@ class GraphOptions:
         Subscribers of ``/joint_states`` outside the graph the plant waits for (a test's).
     realtime_loop : str
         The plant's real-time loop (``thread`` or ``timer``).
+    recorder_window : int
+        Lockstep: steps the plant may run ahead of a recorder's progress (0 = do not wait;
+        ``record`` implies :data:`RECORDER_WINDOW`; a container whose recorder runs in another
+        process is told so with ``--recorder-window``).
 
     """
 
@@ -115,6 +121,7 @@ class GraphOptions:
     record: str | None = None
     extra_subscribers: int = 0
     realtime_loop: str = 'thread'
+    recorder_window: int = 0
 
     def __post_init__(self) -> None:
         from fost_controller.core.simulator import StudyCase
@@ -127,6 +134,8 @@ class GraphOptions:
             raise ValueError(f'duration = {self.duration!r} must be finite >= 0 (0 = unbounded)')
         if self.extra_subscribers < 0:
             raise ValueError(f'extra_subscribers = {self.extra_subscribers!r} must be >= 0')
+        if not 0 <= self.recorder_window <= 1_000_000:
+            raise ValueError(f'recorder_window = {self.recorder_window!r} is not in 0..1000000')
         if self.realtime_loop not in ('thread', 'timer'):
             raise ValueError(f'realtime_loop = {self.realtime_loop!r} is not thread or timer')
         # the study case validates study, magnitude, seed, h and duration (a multiple of h)
@@ -241,6 +250,11 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
     }
     if study == 'mass':
         plant_params['m3'] = mag
+    window = opts.recorder_window or (RECORDER_WINDOW if opts.record else 0)
+    if window and opts.mode == 'lockstep':
+        # flow control: the plant stays within this many steps of what the recorder has
+        # written (the data publishers keep 1000 samples, so nothing a recorder misses is lost)
+        plant_params['recorder_window'] = int(window)
     plant = NodeSpec('plant', 'arm_sim', 'plant_node', 'arm_sim.plant_node', 'PlantNode',
                      plant_params, inputs={'commands': commands},
                      outputs={'clock_out': '/clock', 'joint_states_out': '/joint_states'})
@@ -304,6 +318,9 @@ def add_graph_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--extra-subscribers', type=int, default=0,
                    help='external /joint_states subscribers the plant waits for')
     p.add_argument('--realtime-loop', choices=('thread', 'timer'), default='thread')
+    p.add_argument('--recorder-window', type=int, default=0,
+                   help='lockstep: steps the plant may run ahead of a recorder in another '
+                        'process (0: no recorder; run_graph --record sets it)')
 
 
 def options_from_args(ns: argparse.Namespace, record: str | None = None) -> GraphOptions:
@@ -312,7 +329,7 @@ def options_from_args(ns: argparse.Namespace, record: str | None = None) -> Grap
                         gains_file=ns.gains_file, mode=ns.mode, duration=ns.duration,
                         seed=ns.seed, all_stages=ns.all_stages, use_sim_time=ns.use_sim_time,
                         record=record, extra_subscribers=ns.extra_subscribers,
-                        realtime_loop=ns.realtime_loop)
+                        realtime_loop=ns.realtime_loop, recorder_window=ns.recorder_window)
 
 
 def _split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:

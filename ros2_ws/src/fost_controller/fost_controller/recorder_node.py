@@ -34,13 +34,24 @@ run_config_file : str
 qos_depth : int
     History depth of the subscriptions (default 1000; >= 1).
 poll_period : float
-    Graph polling period for topics that appear later (s, default 0.5; > 0).
+    Graph polling period for topics that appear later (s of wall time, default 0.5; > 0).
 counters_period : float
-    Period of ``~/counters`` (``fost_msgs/NodeCounters``, s, default 1.0; > 0).
+    Period of ``~/counters`` (``fost_msgs/NodeCounters``, s of wall time, default 1.0; > 0).
+progress_topic : str
+    Where the recorder reports how far it has written (``builtin_interfaces/msg/Time``: the
+    stamp of the latest ``/joint_states`` message written), every ``progress_every`` such
+    messages; default ``/recorder/progress``, empty = off. A lockstep plant with
+    ``recorder_window > 0`` never runs more than that many steps ahead of it, so a recording
+    is lossless however fast the graph runs (flow control, see ``docs/design.md``).
+progress_every : int
+    Report progress every this many ``/joint_states`` messages written (default 20; >= 1).
 executor : str
-    ``single`` (default, ``SingleThreadedExecutor``) or ``events`` (rclpy 7.1's experimental
-    C++ ``EventsExecutor``). ``single`` is the default because it records losslessly: with
-    ``events`` a 0.3 s lockstep run lost 182 of 301 ``/joint_states`` messages here.
+    ``events`` (default: rclpy's experimental C++ ``EventsExecutor``, about 1.5x the
+    throughput here) or ``single`` (``SingleThreadedExecutor``). Either is lossless behind a
+    lockstep plant's flow control (``recorder_window``, set by ``scripts/run_graph --record``);
+    without it (realtime mode, another graph) a recorder that cannot keep up loses what falls
+    out of the publishers' history (1000 samples on the data path), and the analysis refuses
+    such a bag ("messages lost").
 
 Message time
 ------------
@@ -79,6 +90,8 @@ from types import FrameType
 from typing import Any
 
 import rclpy
+from arm_sim.graph_io import header_stamp_ns, Rejected
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -107,6 +120,9 @@ KNOWN_TYPES: dict[str, str] = {
 
 #: Every topic of ``docs/design.md``; ``/*/counters`` are the nodes' ``fost_msgs/NodeCounters``.
 DEFAULT_TOPICS: list[str] = [*KNOWN_TYPES, '/*/counters']
+
+#: The topic whose written stamps ``progress_topic`` reports (the plant's state, one a step).
+PROGRESS_SOURCE = '/joint_states'
 
 #: Topics whose subscription is transient local.
 LATCHED_TOPICS = frozenset({'/plant/status'})
@@ -166,7 +182,9 @@ class RecorderNode(Node):
         depth = self.declare_parameter('qos_depth', 1000).value
         poll = self.declare_parameter('poll_period', 0.5).value
         counters_period = self.declare_parameter('counters_period', 1.0).value
-        executor_kind = self.declare_parameter('executor', 'single').value
+        executor_kind = self.declare_parameter('executor', 'events').value
+        progress_topic = self.declare_parameter('progress_topic', '/recorder/progress').value
+        progress_every = self.declare_parameter('progress_every', 20).value
 
         if not output:
             raise RecorderError('parameter output (bag directory) is required, got ""')
@@ -185,6 +203,12 @@ class RecorderNode(Node):
         self.executor_kind = str(executor_kind)
         if not isinstance(depth, int) or depth < 1:
             raise RecorderError(f'qos_depth must be an integer >= 1, got {depth!r}')
+        if not isinstance(progress_every, int) or progress_every < 1:
+            raise RecorderError(f'progress_every must be an integer >= 1, got {progress_every!r}')
+        self._progress_every = int(progress_every)
+        self._progress_pub: Any = None
+        self._states_written = 0
+        self._last_matched: dict[str, int] = {}
         for pname, pval in (('poll_period', poll), ('counters_period', counters_period)):
             if not isinstance(pval, (int, float)) or not pval > 0:
                 raise RecorderError(f'{pname} must be a number > 0 (s), got {pval!r}')
@@ -223,6 +247,10 @@ class RecorderNode(Node):
                 self._msg_class('fost_msgs/msg/NodeCounters'), '~/counters',
                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            if progress_topic:
+                self._progress_pub = self.create_publisher(
+                    self._msg_class('builtin_interfaces/msg/Time'), str(progress_topic),
+                    QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
             for name in self._wanted:
                 if not _is_pattern(name) and name in KNOWN_TYPES:
                     self._subscribe(name, KNOWN_TYPES[name])
@@ -230,8 +258,10 @@ class RecorderNode(Node):
         except BaseException:
             self.close()
             raise
-        self.create_timer(float(poll), self._poll)
-        self.create_timer(float(counters_period), self.publish_counters)
+        # wall-clock timers: with use_sim_time the node clock stands still until the run starts
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(float(poll), self._poll, clock=steady)
+        self.create_timer(float(counters_period), self.publish_counters, clock=steady)
         self.publish_counters()
         self.get_logger().info(
             f'recording to {self.output} ({storage}); topics: {", ".join(self._wanted)}'
@@ -280,8 +310,20 @@ class RecorderNode(Node):
         return any(fnmatch.fnmatchcase(topic, w) if _is_pattern(w) else topic == w
                    for w in self._wanted)
 
+    def matched(self) -> dict[str, int]:
+        """Publishers matched (DDS level) with each subscription: what is being heard."""
+        return {t.name: t.subscription.get_publisher_count() for t in self._topics.values()}
+
     def _poll(self) -> None:
-        """Subscribe to wanted topics that appeared; downgrade to best effort if needed."""
+        """Subscribe to wanted topics that appeared; downgrade to best effort if needed.
+
+        Also publishes ``~/counters`` at once when a subscription's matched publishers changed
+        (a supervisor waits for them before it starts a run).
+        """
+        matched = self.matched()
+        if matched != self._last_matched:
+            self._last_matched = matched
+            self.publish_counters()
         for topic, types in self.get_topic_names_and_types():
             if topic in self._skipped or not self._wanted_match(topic):
                 continue
@@ -323,18 +365,36 @@ class RecorderNode(Node):
             return
         entry.written += 1
         self.last_write = time.monotonic()
+        if entry.name == PROGRESS_SOURCE and self._progress_pub is not None:
+            self._states_written += 1
+            if self._states_written % self._progress_every == 0:
+                self._report_progress(data)
+
+    def _report_progress(self, data: bytes) -> None:
+        """Publish the stamp of a written ``/joint_states`` message (CDR) on progress_topic."""
+        try:
+            ns = header_stamp_ns(data)
+        except Rejected:
+            return
+        sec, nsec = divmod(ns, 1_000_000_000)
+        self._progress_pub.publish(self._msg_class('builtin_interfaces/msg/Time')(
+            sec=sec, nanosec=nsec))
 
     def counts(self) -> dict[str, int]:
         """Messages written per topic."""
         return {t.name: t.written for t in self._topics.values()}
 
     def publish_counters(self) -> None:
-        """Publish ``~/counters``: ``written`` (total), ``written:<topic>``, ``write_errors``."""
+        """Publish ``~/counters``: ``written`` (total), ``written:<topic>``, ``write_errors``,
+        ``skipped_topics`` and ``matched:<topic>`` (publishers the subscription is matched with)."""
         if self._closed:
             return
         counts = self.counts()
-        names = ['written', *[f'written:{t}' for t in counts], 'write_errors', 'skipped_topics']
-        values = [sum(counts.values()), *counts.values(), self._write_errors, len(self._skipped)]
+        matched = self.matched()
+        names = ['written', *[f'written:{t}' for t in counts], 'write_errors', 'skipped_topics',
+                 *[f'matched:{t}' for t in matched]]
+        values = [sum(counts.values()), *counts.values(), self._write_errors, len(self._skipped),
+                  *matched.values()]
         msg = self._msg_class('fost_msgs/msg/NodeCounters')(
             node=self.get_fully_qualified_name(), names=names, values=values,
             last_rejection='; '.join(f'{k}: {v}' for k, v in self._skipped.items()))

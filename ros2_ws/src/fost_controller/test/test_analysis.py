@@ -318,26 +318,13 @@ def test_graph_and_offline_agree_on_one_case(tmp_path: Path) -> None:
 
     case = simulator.StudyCase('tracking', 0.0, 0, 0.5, 1e-3)
     params = write_params(simulator.DEFAULT_GAINS, 'fostfpid', tmp_path / 'fostfpid.yaml')
-    logs = []
-    graph = None
-    # Up to three attempts: this test is about the numbers. Under load the recorder can fall
-    # behind and drop messages (read_bag then refuses the bag with 'messages lost'; the loss
-    # itself is reported by scripts/analyze, see the recorder's documentation).
-    for attempt in range(3):
-        bag = tmp_path / f'bag{attempt}'
-        cmd = [str(ROOT / 'scripts' / 'run_graph'), '--study', 'tracking', '--magnitude', '0.0',
-               '--controller', 'fostfpid', '--params-file', str(params), '--duration', '0.5',
-               '--record', str(bag)]
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=150, env=os.environ)
-        logs.append(proc.stdout[-1500:] + proc.stderr[-2500:])
-        if proc.returncode != 0:
-            continue
-        try:
-            graph = read_bag(bag)
-            break
-        except BagError as exc:
-            logs.append(str(exc))
-    assert graph is not None, '\n----\n'.join(logs)
+    bag = tmp_path / 'bag'
+    cmd = [str(ROOT / 'scripts' / 'run_graph'), '--study', 'tracking', '--magnitude', '0.0',
+           '--controller', 'fostfpid', '--params-file', str(params), '--duration', '0.5',
+           '--record', str(bag)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=150, env=os.environ)
+    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-2500:]
+    graph = read_bag(bag)  # refuses a bag with lost messages
     res = simulator.simulate(simulator.DEFAULT_GAINS, case, simulator.SimulationConfig(),
                              engine='kernel', controller_type='fostfpid')
     off = run_from_episode(res, controller='fostfpid', case=case)
@@ -352,6 +339,29 @@ def test_graph_and_offline_agree_on_one_case(tmp_path: Path) -> None:
     gm, om = graph.metrics(), off.metrics()
     np.testing.assert_allclose(gm.iae, om.iae, rtol=1e-7, atol=1e-12)
     np.testing.assert_allclose(gm.iacco, om.iacco, rtol=1e-7, atol=1e-12)
+
+
+@pytest.mark.skipif(_graph_ready() is not None, reason=str(_graph_ready()))
+def test_recording_the_full_graph_is_lossless(tmp_path: Path) -> None:
+    """All five nodes in one process at full speed, recorded: every data topic has every step
+    (the plant waits for the recorder's progress instead of outrunning it)."""
+    from rosbags.rosbag2 import Reader
+
+    bag = tmp_path / 'bag'
+    cmd = [str(ROOT / 'scripts' / 'run_graph'), '--study', 'noise', '--magnitude', '0.001',
+           '--all-stages', '--duration', '2.0', '--composed', '--intra-process',
+           '--record', str(bag)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=150, env=os.environ)
+    assert proc.returncode == 0, proc.stdout[-1500:] + proc.stderr[-2500:]
+    run = read_bag(bag)
+    assert run.status == 'FINISHED' and run.n == 2000
+    with Reader(bag) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    for topic in ('/joint_states', '/joint_states/disturbed', '/joint_states/measured',
+                  '/fost_controller/commands', '/fost_controller/commands/disturbed',
+                  '/fost_controller/state'):
+        assert counts[topic] == 2001, (topic, counts)  # states 0 .. 2000, answers to 0 .. 2000
+    assert counts['/reference'] == 2002  # and r_2001, sent ahead with state 2000
 
 
 if __name__ == '__main__':  # pragma: no cover
