@@ -47,6 +47,11 @@ RUN_GRAPH = ROOT / 'scripts' / 'run_graph'
 TARGETS = {
     'lockstep_rtf_tracking': ('>=', 1.0),
     'lockstep_rtf_full': ('>=', 1.0),
+    # the same target for the deployments that compose the nodes in one process
+    'lockstep_rtf_tracking_composed': ('>=', 1.0),
+    'lockstep_rtf_full_composed': ('>=', 1.0),
+    'lockstep_rtf_tracking_intra': ('>=', 1.0),
+    'lockstep_rtf_full_intra': ('>=', 1.0),
     'realtime_rate_hz': ('>=', 990.0),
     'realtime_late_pct': ('<=', 1.0),
     'latency_us_p99': ('<=', 1000.0),
