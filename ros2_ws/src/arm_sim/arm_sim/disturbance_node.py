@@ -47,7 +47,6 @@ from typing import Any
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -57,13 +56,10 @@ from arm_sim.graph_io import (
     QOS_DATA,
     QOS_DATA_PUB,
     check_values,
-    Counters,
-    CountersPublisher,
     decode_command,
     descriptor,
     encode_command,
     encode_command_cdr,
-    ExitRequest,
     JointStateCodec,
     JointStateData,
     node_main,
@@ -71,8 +67,8 @@ from arm_sim.graph_io import (
     Rejected,
     StepSequencer,
     validate_joint_state,
-    wait_acked,
 )
+from arm_sim.graph_node import GraphNode
 from arm_sim.signals import (
     InputDisturbance,
     InputDisturbanceConfig,
@@ -91,7 +87,7 @@ _COUNTER_NAMES = (
 _INPUT_LIVE = ('input_amplitude', 'input_t_on', 'input_t_off')
 
 
-class DisturbanceNode(Node):
+class DisturbanceNode(GraphNode):
     """Adds the input disturbance to the commands and the output disturbance to the states.
 
     Parameters
@@ -103,17 +99,13 @@ class DisturbanceNode(Node):
 
     """
 
-    #: The input handlers accept CDR bytes as well as message objects.
-    cdr_inputs = True
+    wirable = WIRABLE_INPUTS
+    default_name = 'disturbance'
+    counter_names = _COUNTER_NAMES
 
     def __init__(self, *, wired_inputs: Collection[str] = (), **node_kwargs: Any) -> None:
-        wired = set(wired_inputs)
-        if wired - set(WIRABLE_INPUTS):
-            raise ValueError(f'wired_inputs {sorted(wired - set(WIRABLE_INPUTS))} not in '
-                             f'{WIRABLE_INPUTS}')
-        super().__init__(node_kwargs.pop('node_name', 'disturbance'), **node_kwargs)
-        self.exit_request = ExitRequest()
-        self._counters = Counters(self.get_logger(), _COUNTER_NAMES)
+        super().__init__(wired_inputs=wired_inputs, **node_kwargs)
+        wired = self.wired
         inf = math.inf
 
         def dp(name: str, default: Any, text: str, ro: bool = False,
@@ -179,7 +171,7 @@ class DisturbanceNode(Node):
             if 'joint_states' not in wired:
                 self.create_subscription(JointState, '/joint_states', self.on_joint_state,
                                          QOS_DATA, raw=True)
-        self.counters_publisher = CountersPublisher(self, self._counters, 1.0)
+        self.start_counters()
         self.get_logger().info(
             f'input path {"on" if self._input_enabled else "off"} ({self._in_cfg}), output path '
             f'{"on" if self._output_enabled else "off"} ({out_cfg}), wired {sorted(wired)}')
@@ -271,19 +263,9 @@ class DisturbanceNode(Node):
         return codec
 
     # ------------------------------------------------------------------ diagnostics
-    def publish_counters(self) -> None:
-        """Publish ``~/counters`` now."""
-        self.counters_publisher.publish()
-
-    @property
-    def counters(self) -> dict[str, int]:
-        """A snapshot of the node's counters."""
-        return self._counters.as_dict()
-
-    def close(self) -> None:
-        """Let the readers catch up (at most 0.5 s), then publish the final counters."""
-        wait_acked((self.commands_out, self.joint_states_out), 0.5)
-        self.counters_publisher.publish_final(0.5)
+    def outlets(self) -> tuple[Any, ...]:
+        """The outlets whose readers :meth:`close` waits for."""
+        return (self.commands_out, self.joint_states_out)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -28,17 +28,13 @@ from typing import Any
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from arm_sim.graph_io import (
     QOS_DATA,
     QOS_DATA_PUB,
-    Counters,
-    CountersPublisher,
     descriptor,
-    ExitRequest,
     JointStateCodec,
     JointStateData,
     node_main,
@@ -47,8 +43,8 @@ from arm_sim.graph_io import (
     StampPairer,
     StepSequencer,
     validate_joint_state,
-    wait_acked,
 )
+from arm_sim.graph_node import GraphNode
 from arm_sim.signals import SensorNoise, SensorNoiseConfig
 
 __all__ = ['WIRABLE_INPUTS', 'NoiseNode', 'main']
@@ -61,7 +57,7 @@ _COUNTER_NAMES = (
 )
 
 
-class NoiseNode(Node):
+class NoiseNode(GraphNode):
     """Adds reference-proportional uniform noise to the joint positions (eq. 50).
 
     Parameters
@@ -73,17 +69,13 @@ class NoiseNode(Node):
 
     """
 
-    #: The input handlers accept CDR bytes as well as message objects.
-    cdr_inputs = True
+    wirable = WIRABLE_INPUTS
+    default_name = 'noise'
+    counter_names = _COUNTER_NAMES
 
     def __init__(self, *, wired_inputs: Collection[str] = (), **node_kwargs: Any) -> None:
-        wired = set(wired_inputs)
-        if wired - set(WIRABLE_INPUTS):
-            raise ValueError(f'wired_inputs {sorted(wired - set(WIRABLE_INPUTS))} not in '
-                             f'{WIRABLE_INPUTS}')
-        super().__init__(node_kwargs.pop('node_name', 'noise'), **node_kwargs)
-        self.exit_request = ExitRequest()
-        self._counters = Counters(self.get_logger(), _COUNTER_NAMES)
+        super().__init__(wired_inputs=wired_inputs, **node_kwargs)
+        wired = self.wired
         joints = list(self.declare_parameter('joints', ['joint1', 'joint2', 'joint3'], descriptor(
             'Joint names (inputs are matched by name).', read_only=True)).value)
         h = self.declare_parameter('h', 1e-3, descriptor(
@@ -124,7 +116,7 @@ class NoiseNode(Node):
         if 'reference' not in wired:
             self.create_subscription(JointState, '/reference', self.on_reference, QOS_DATA,
                                      raw=True)
-        self.counters_publisher = CountersPublisher(self, self._counters, 1.0)
+        self.start_counters()
         self.get_logger().info(f'sensor noise {self._cfg}, wired {sorted(wired)}')
 
     # ------------------------------------------------------------------ parameters
@@ -238,19 +230,9 @@ class NoiseNode(Node):
         return codec
 
     # ------------------------------------------------------------------ diagnostics
-    def publish_counters(self) -> None:
-        """Publish ``~/counters`` now."""
-        self.counters_publisher.publish()
-
-    @property
-    def counters(self) -> dict[str, int]:
-        """A snapshot of the node's counters."""
-        return self._counters.as_dict()
-
-    def close(self) -> None:
-        """Let the readers catch up (at most 0.5 s), then publish the final counters."""
-        wait_acked((self.joint_states_out,), 0.5)
-        self.counters_publisher.publish_final(0.5)
+    def outlets(self) -> tuple[Any, ...]:
+        """The outlets whose readers :meth:`close` waits for."""
+        return (self.joint_states_out,)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -62,7 +62,6 @@ import rclpy
 from builtin_interfaces.msg import Time
 from fost_msgs.msg import RunStatus
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -75,12 +74,9 @@ from arm_sim.graph_io import (
     QOS_DATA_PUB,
     QOS_LATCHED,
     check_values,
-    Counters,
-    CountersPublisher,
     decode_command,
     descriptor,
     encode_clock,
-    ExitRequest,
     header_stamp_ns,
     JointStateCodec,
     JointStateData,
@@ -90,8 +86,8 @@ from arm_sim.graph_io import (
     Rejected,
     steady_clock,
     step_ns,
-    wait_acked,
 )
+from arm_sim.graph_node import GraphNode
 from arm_sim.signals import Reference, ReferenceConfig
 
 __all__ = ['MODES', 'PARAMETERS', 'WIRABLE_INPUTS', 'PlantNode', 'main']
@@ -204,7 +200,7 @@ def _percentile_us(values: np.ndarray, q: float) -> int:
     return int(round(float(np.percentile(values, q)) * 1e6)) if values.size else 0
 
 
-class PlantNode(Node):
+class PlantNode(GraphNode):
     """The arm plant node (lockstep or real-time).
 
     Its input handler takes serialized (CDR) commands or message objects
@@ -226,17 +222,13 @@ class PlantNode(Node):
 
     """
 
-    #: The input handler accepts CDR bytes as well as message objects.
-    cdr_inputs = True
+    wirable = WIRABLE_INPUTS
+    default_name = 'plant'
+    counter_names = _COUNTER_NAMES
 
     def __init__(self, *, wired_inputs: Collection[str] = (), **node_kwargs: Any) -> None:
-        wired = set(wired_inputs)
-        if wired - set(WIRABLE_INPUTS):
-            raise ValueError(f'wired_inputs {sorted(wired - set(WIRABLE_INPUTS))} not in '
-                             f'{WIRABLE_INPUTS}')
-        super().__init__(node_kwargs.pop('node_name', 'plant'), **node_kwargs)
-        self.exit_request = ExitRequest()
-        self._counters = Counters(self.get_logger(), _COUNTER_NAMES)
+        super().__init__(wired_inputs=wired_inputs, **node_kwargs)
+        wired = self.wired
         v: dict[str, Any] = {}
         for name, (default, desc, ro, rng) in PARAMETERS.items():
             kw: dict[str, Any] = {}
@@ -299,8 +291,7 @@ class PlantNode(Node):
         self._continue_timer = self.create_timer(0.0, self._continue_loop, clock=steady_clock())
         self._continue_timer.cancel()
         self._watchdog = self.create_timer(0.05, self._on_watchdog, clock=steady_clock())
-        self.counters_publisher = CountersPublisher(self, self._counters, 1.0,
-                                                    extra=self._extra_counters)
+        self.start_counters(extra=self._extra_counters)
         self._publish_status(RunStatus.RUNNING, 'started')
         self.get_logger().info(
             f'plant {self._mode}: h = {self._h:g} s, duration = {self._duration:g} s '
@@ -465,10 +456,6 @@ class PlantNode(Node):
         msg = RunStatus(state=state, steps=self._plant.k, sim_time=self._plant.t, detail=detail)
         msg.header.stamp = ns_to_stamp(step_ns(self._plant.k, self._h))
         self._status_pub.publish(msg)
-
-    def publish_counters(self) -> None:
-        """Publish ``~/counters`` now."""
-        self.counters_publisher.publish()
 
     def _extra_counters(self) -> dict[str, int]:
         """Return the run's figures for the counters message.
@@ -829,14 +816,17 @@ class PlantNode(Node):
         timer.daemon = True
         timer.start()
 
+    def outlets(self) -> tuple[Any, ...]:
+        """The outlets whose readers :meth:`close` waits for."""
+        return (self.joint_states_out, self.clock_out)
+
     def close(self) -> None:
         """Stop the real-time thread, let the readers catch up (<= 0.5 s), publish counters."""
         self._rt_stop.set()
         thread = self._rt_thread
         if thread is not None and thread.is_alive() and thread is not threading.current_thread():
             thread.join(timeout=1.0)
-        wait_acked((self.joint_states_out, self.clock_out), 0.5)
-        self.counters_publisher.publish_final(0.5)
+        super().close()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -37,7 +37,6 @@ from typing import Any
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
@@ -45,10 +44,7 @@ from arm_sim.graph_io import (
     NS_PER_S,
     QOS_DATA,
     QOS_DATA_PUB,
-    Counters,
-    CountersPublisher,
     descriptor,
-    ExitRequest,
     header_stamp_ns,
     JointStateCodec,
     JointStateData,
@@ -56,8 +52,8 @@ from arm_sim.graph_io import (
     Outlet,
     Rejected,
     step_ns,
-    wait_acked,
 )
+from arm_sim.graph_node import GraphNode
 from arm_sim.signals import Reference, ReferenceConfig
 
 __all__ = ['WIRABLE_INPUTS', 'ReferenceNode', 'main']
@@ -68,7 +64,7 @@ _COUNTER_NAMES = ('published', 'offgrid', 'repeated_stamps', 'backwards_stamps',
 _LIVE = ('amplitude', 'frequency_hz', 'phases')
 
 
-class ReferenceNode(Node):
+class ReferenceNode(GraphNode):
     """Publishes the reference ``r(t_k)`` for every plant state stamped ``t_k``.
 
     Parameters
@@ -81,17 +77,13 @@ class ReferenceNode(Node):
 
     """
 
-    #: The input handler accepts CDR bytes as well as message objects.
-    cdr_inputs = True
+    wirable = WIRABLE_INPUTS
+    default_name = 'reference'
+    counter_names = _COUNTER_NAMES
 
     def __init__(self, *, wired_inputs: Collection[str] = (), **node_kwargs: Any) -> None:
-        wired = set(wired_inputs)
-        if wired - set(WIRABLE_INPUTS):
-            raise ValueError(f'wired_inputs {sorted(wired - set(WIRABLE_INPUTS))} not in '
-                             f'{WIRABLE_INPUTS}')
-        super().__init__(node_kwargs.pop('node_name', 'reference'), **node_kwargs)
-        self.exit_request = ExitRequest()
-        self._counters = Counters(self.get_logger(), _COUNTER_NAMES)
+        super().__init__(wired_inputs=wired_inputs, **node_kwargs)
+        wired = self.wired
         inf = math.inf
         joints = list(self.declare_parameter('joints', ['joint1', 'joint2', 'joint3'], descriptor(
             'Joint names of the published reference, one per phase.', read_only=True)).value)
@@ -129,7 +121,7 @@ class ReferenceNode(Node):
         if 'joint_states' not in wired:
             self.create_subscription(JointState, '/joint_states', self.on_joint_state, QOS_DATA,
                                      raw=True)
-        self.counters_publisher = CountersPublisher(self, self._counters, 1.0)
+        self.start_counters()
         self.get_logger().info(f'reference {self._config} on joints {joints}, h = {h:g} s')
 
     # ------------------------------------------------------------------ parameters
@@ -200,19 +192,9 @@ class ReferenceNode(Node):
             self._codec.encode(ns, pos, vel),
             lambda: JointStateData(ns, self._joints, pos, vel, ()).to_msg())
 
-    def publish_counters(self) -> None:
-        """Publish ``~/counters`` now."""
-        self.counters_publisher.publish()
-
-    @property
-    def counters(self) -> dict[str, int]:
-        """A snapshot of the node's counters."""
-        return self._counters.as_dict()
-
-    def close(self) -> None:
-        """Let the readers catch up (at most 0.5 s), then publish the final counters."""
-        wait_acked((self.reference_out,), 0.5)
-        self.counters_publisher.publish_final(0.5)
+    def outlets(self) -> tuple[Any, ...]:
+        """The outlets whose readers :meth:`close` waits for."""
+        return (self.reference_out,)
 
 
 def main(args: list[str] | None = None) -> int:
