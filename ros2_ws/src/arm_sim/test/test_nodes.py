@@ -21,8 +21,7 @@ The handlers take CDR bytes or message objects; DDS tests go through the real su
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -40,11 +39,11 @@ from arm_sim.graph_io import (  # noqa: E402
     decode_command,
     encode_command,
     encode_command_cdr,
-    make_executor,
     stamp_to_ns,
 )
 from arm_sim.noise_node import NoiseNode  # noqa: E402
 from arm_sim.plant_node import PlantNode  # noqa: E402
+from arm_sim.testing import NodeHarness  # noqa: E402
 from arm_sim.reference_node import ReferenceNode  # noqa: E402
 from fost_msgs.msg import NodeCounters, RunStatus  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -61,47 +60,11 @@ RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 PHASES = (0.0, -math.pi / 4.0, -math.pi / 2.0)
 
 
-class Harness:
-    """Nodes under test plus a helper node on one executor in a private Context."""
+class Harness(NodeHarness):
+    """The shared harness, with this module's helper name."""
 
     def __init__(self) -> None:
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.helper = rclpy.create_node('arm_sim_test_helper', context=self.context)
-        self.executor = make_executor('events', context=self.context)
-        self.executor.add_node(self.helper)
-        self.nodes: list[Any] = []
-
-    def add(self, cls: type, overrides: dict[str, Any] | None = None, **kw: Any) -> Any:
-        """Create a node of ``cls`` with parameter overrides and spin it."""
-        params = [Parameter(k, value=v) for k, v in (overrides or {}).items()]
-        node = cls(context=self.context, parameter_overrides=params, **kw)
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def spin_until(self, done: Callable[[], bool], timeout: float = 5.0) -> bool:
-        """Spin until ``done()`` or ``timeout`` s of wall time; return ``done()``."""
-        deadline = time.monotonic() + timeout
-        while not done() and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
-        return done()
-
-    def spin_for(self, seconds: float) -> None:
-        """Spin for ``seconds``."""
-        self.spin_until(lambda: False, seconds)
-
-    def close(self) -> None:
-        """Destroy the nodes and shut the context down."""
-        for n in self.nodes:
-            close = getattr(n, 'close', None)
-            if close is not None:
-                close()
-        self.executor.shutdown(timeout_sec=1.0)
-        for n in self.nodes:
-            n.destroy_node()
-        self.helper.destroy_node()
-        rclpy.shutdown(context=self.context)
+        super().__init__('arm_sim_test_helper')
 
 
 @pytest.fixture

@@ -13,7 +13,6 @@ handlers and ``Outlet`` sinks, without DDS.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -24,7 +23,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 import yaml  # noqa: E402
 from arm_sim.graph_io import command_stamp_ns  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from arm_sim.testing import NodeHarness  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -83,15 +82,12 @@ def joint_state(ns: int, values: Sequence[float], names: Sequence[str] = JOINTS)
     return msg
 
 
-class Harness:
+class Harness(NodeHarness):
     """A controller node and a helper node on one executor in a private Context."""
 
     def __init__(self, overrides: dict[str, Any] | None = None) -> None:
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        params = [Parameter(k, value=v) for k, v in (overrides or {}).items()]
-        self.node = ControllerNode(context=self.context, parameter_overrides=params)
-        self.helper = rclpy.create_node('controller_test_helper', context=self.context)
+        super().__init__('controller_test_helper', executor='single')
+        self.node = self.add(ControllerNode, overrides)
         self.state_pub = self.helper.create_publisher(JointState, '/joint_states', RELIABLE)
         self.ref_pub = self.helper.create_publisher(JointState, '/reference', RELIABLE)
         self.commands: list[tuple[int | None, list[float]]] = []
@@ -106,9 +102,6 @@ class Harness:
             NodeCounters, '/fost_controller/counters', self.counters.append,
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.executor.add_node(self.helper)
         self.params = AsyncParameterClient(self.helper, 'fost_controller')
         ok = self.spin_until(lambda: (
             self.state_pub.get_subscription_count() >= 1
@@ -116,17 +109,6 @@ class Harness:
             and self.node.commands_out.publisher.get_subscription_count() >= 1
             and self.node.state_out.publisher.get_subscription_count() >= 1), 10.0)
         assert ok, 'discovery between the helper and the controller did not complete'
-
-    def spin_until(self, done: Callable[[], bool], timeout: float = 5.0) -> bool:
-        """Spin until ``done()`` or ``timeout`` s; return ``done()``."""
-        deadline = time.monotonic() + timeout
-        while not done() and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
-        return done()
-
-    def spin_for(self, seconds: float) -> None:
-        """Spin for ``seconds`` of wall time."""
-        self.spin_until(lambda: False, seconds)
 
     def send(self, k: int, y: Sequence[float], r: Sequence[float],
              names: Sequence[str] = JOINTS, ref_names: Sequence[str] = JOINTS) -> None:
@@ -165,14 +147,6 @@ class Harness:
         assert self.spin_until(lambda: len(self.counters) > n)
         msg = self.counters[-1]
         return dict(zip(msg.names, msg.values, strict=True))
-
-    def close(self) -> None:
-        """Destroy everything and shut the context down."""
-        self.executor.shutdown()
-        self.helper.destroy_node()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
-
 
 @pytest.fixture
 def make_harness() -> Iterator[Callable[..., Harness]]:

@@ -40,8 +40,8 @@ from arm_sim.disturbance_node import DisturbanceNode  # noqa: E402
 from arm_sim.graph_io import QOS_LATCHED, encode_command, make_executor  # noqa: E402
 from arm_sim.noise_node import NoiseNode  # noqa: E402
 from arm_sim.plant_node import PlantNode  # noqa: E402
+from arm_sim.testing import NodeHarness  # noqa: E402
 from fost_msgs.msg import NodeCounters  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
@@ -307,36 +307,21 @@ def test_run_graph_rejects_negative_timeouts(cli: dict,
 
 
 # ------------------------------------------------------------------------------ (e) topic garbage
-class Harness:
-    """Nodes under test and a helper node on one executor in a private Context."""
+class Harness(NodeHarness):
+    """The shared harness; it also follows each node's latched ~/counters."""
 
     def __init__(self) -> None:
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.helper = rclpy.create_node('fault_test_helper', context=self.context)
-        self.executor = make_executor('events', context=self.context)
-        self.executor.add_node(self.helper)
-        self.nodes: list[Any] = []
+        super().__init__('fault_test_helper')
         self.counters: dict[str, NodeCounters] = {}
 
-    def add(self, cls: type, overrides: dict[str, Any]) -> Any:
+    def add(self, cls: type, overrides: dict[str, Any] | None = None, **kw: Any) -> Any:
         """Create and spin a node of ``cls``; follow its latched ~/counters."""
-        node = cls(context=self.context,
-                   parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
-        self.nodes.append(node)
-        self.executor.add_node(node)
+        node = super().add(cls, overrides, **kw)
         name = node.get_name()
         self.helper.create_subscription(NodeCounters, f'/{name}/counters',
                                         lambda m, n=name: self.counters.__setitem__(n, m),
                                         QOS_LATCHED)
         return node
-
-    def spin_until(self, done: Callable[[], bool], timeout: float = 5.0) -> bool:
-        """Spin until ``done()`` or ``timeout`` s; return ``done()``."""
-        deadline = time.monotonic() + timeout
-        while not done() and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
-        return done()
 
     def published_counters(self, node: Any) -> dict[str, int]:
         """Make ``node`` publish ~/counters now; return what the helper received."""
@@ -348,19 +333,6 @@ class Harness:
         out = dict(zip(msg.names, (int(v) for v in msg.values), strict=True))
         out['__last_rejection'] = msg.last_rejection  # type: ignore[assignment]
         return out
-
-    def close(self) -> None:
-        """Destroy the nodes and shut the context down."""
-        for n in self.nodes:
-            close = getattr(n, 'close', None)
-            if close is not None:
-                close()
-        self.executor.shutdown(timeout_sec=1.0)
-        for n in self.nodes:
-            n.destroy_node()
-        self.helper.destroy_node()
-        rclpy.shutdown(context=self.context)
-
 
 @pytest.fixture
 def harness() -> Iterator[Harness]:
