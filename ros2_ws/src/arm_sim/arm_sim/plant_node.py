@@ -17,7 +17,11 @@ Modes (parameter ``mode``):
     and equals the offline simulator. Start-up: state 0 is re-published every
     ``republish_period`` s (wall) until it is answered, so nodes that join late are no
     deadlock. No answer within ``lockstep_timeout`` s (wall) after that, or none to state 0
-    within ``startup_timeout``, ends the run FAILED (a node of the loop died).
+    within ``startup_timeout``, ends the run FAILED (a node of the loop died). With
+    ``recorder_window = W > 0`` the node also never takes step ``k`` while ``k`` is more than
+    ``W`` steps past the last state a recorder reports written on ``recorder_progress_topic``
+    (flow control: a recording is lossless however fast the loop runs; counted
+    ``recorder_waits``); no progress for ``lockstep_timeout`` while waiting ends the run FAILED.
 ``realtime``
     After the same start-up handshake (``wait_for_first_command``) a steady 1 kHz wall-clock
     loop steps with a zero-order hold of the latest valid command (tagged or not). A command
