@@ -228,9 +228,6 @@ def ring_member(i: int, size: int, laps: int) -> int:
 
     tokens = [encode_command_cdr([1.0, 2.0, 3.0], lap) for lap in range(laps if i == 0 else 0)]
 
-    def token(lap: int) -> bytes:
-        return tokens[lap]
-
     def forward(msg: bytes) -> None:
         last[0] = time.monotonic()
         if i != 0:
@@ -241,7 +238,7 @@ def ring_member(i: int, size: int, laps: int) -> int:
             return  # a duplicate of a lap that already went round
         count[0] += 1
         if count[0] < laps:
-            pub.publish(token(count[0]))
+            pub.publish(tokens[count[0]])
 
     node.create_subscription(Float64MultiArray, f'/bench_ring_{i}', forward, qos, raw=True)
     ex = make_executor('events')
@@ -261,7 +258,7 @@ def ring_member(i: int, size: int, laps: int) -> int:
             time.sleep(0.5)
         c0, t0 = cpu(), time.perf_counter()
         if i == 0:
-            pub.publish(token(0))
+            pub.publish(tokens[0])
         while time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
             if i == 0:
@@ -269,7 +266,7 @@ def ring_member(i: int, size: int, laps: int) -> int:
                     break
                 if count[0] == 0 and time.perf_counter() - t0 > 2.0:
                     c0, t0 = cpu(), time.perf_counter()
-                    pub.publish(token(0))
+                    pub.publish(tokens[0])
             elif count[0] and time.monotonic() - last[0] > 2.0:
                 break
         dt, c = time.perf_counter() - t0, cpu() - c0

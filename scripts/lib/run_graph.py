@@ -374,19 +374,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                    and time.monotonic() < deadline):
                 monitor.spin(0.05)
             if opts.record:
-                # the recorder must hear the controller's first outputs too, not only state 0:
-                # wait until its subscriptions to them are discovered (plus those of the
-                # topic's consumers on the data path that subscribe, i.e. are not wired
-                # in-process)
-                for topic in ('/fost_controller/commands', '/fost_controller/state',
-                              '/reference'):
-                    count = 1 + sum(1 for s in specs for role, t in s.inputs.items()
-                                    if t == topic and role not in s.wired_inputs)
-                    while (monitor.subscribers(topic) < count and not failure
-                           and time.monotonic() < deadline):
-                        monitor.spin(0.05)
-                # ... and until the recorder's readers are matched with every graph node's
-                # writer (discovery alone does not mean that the first messages reach it)
+                # the recorder must hear every node's first outputs, not only state 0: wait
+                # until its readers are matched with every graph node's writer (what its
+                # counters report; discovery alone does not mean the first messages reach it)
                 produced = sorted({t for s in specs for t in s.outputs.values()})
                 while not failure:
                     heard = monitor.counters.get('recorder', {})

@@ -60,7 +60,7 @@ from arm_sim.graph_io import (
     descriptor,
     encode_command,
     encode_command_cdr,
-    JointStateCodec,
+    joint_state_codec,
     JointStateData,
     node_main,
     Outlet,
@@ -153,7 +153,7 @@ class DisturbanceNode(GraphNode):
         self._input = InputDisturbance.from_config(self._in_cfg)
         self._output = OutputDisturbance.from_config(out_cfg)
         self._last_od: np.ndarray | None = None
-        self._codecs: dict[tuple[Any, ...], JointStateCodec] = {}
+        self._state_codec = joint_state_codec(tuple(joints), 3, 3)  # the plant's layout
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._post_set_parameters)
 
@@ -225,7 +225,7 @@ class DisturbanceNode(GraphNode):
         if self.joint_states_out is None:
             return
         try:
-            data = self._decode(msg)
+            data = self._state_codec.read(msg)
             validate_joint_state(data, self._joints)
             kind, k, gap = self._seq.classify(data.stamp_ns)
         except Rejected as exc:
@@ -245,22 +245,9 @@ class DisturbanceNode(GraphNode):
         out = JointStateData(data.stamp_ns, data.name,
                              (np.asarray(data.position, dtype=np.float64) + od).tolist(),
                              data.velocity, data.effort)
-        self.joint_states_out.publish_cdr(self._codec_for(out).encode(
-            out.stamp_ns, out.position, out.velocity, out.effort), out.to_msg)
-
-    def _decode(self, msg: Any) -> JointStateData:
-        if isinstance(msg, (bytes, bytearray, memoryview)):
-            return self._codec_for(None).decode(bytes(msg))
-        return JointStateData.of(msg)
-
-    def _codec_for(self, d: JointStateData | None) -> JointStateCodec:
-        """Return a codec for ``d``'s names and lengths (the plant's layout for None)."""
-        key = ((tuple(self._joints), 3, 3) if d is None
-               else (d.name, len(d.velocity), len(d.effort)))
-        codec = self._codecs.get(key)
-        if codec is None:
-            codec = self._codecs[key] = JointStateCodec(key[0], key[1], key[2])
-        return codec
+        codec = joint_state_codec(out.name, len(out.velocity), len(out.effort))
+        self.joint_states_out.publish_cdr(
+            codec.encode(out.stamp_ns, out.position, out.velocity, out.effort), out.to_msg)
 
     # ------------------------------------------------------------------ diagnostics
     def outlets(self) -> tuple[Any, ...]:

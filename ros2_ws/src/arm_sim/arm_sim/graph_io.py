@@ -22,6 +22,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import re
@@ -47,6 +48,7 @@ __all__ = [
     'check_values',
     'clock_ns',
     'header_stamp_ns',
+    'joint_state_codec',
     'decode_command',
     'decode_joint_state',
     'encode_clock',
@@ -372,6 +374,11 @@ class Outlet:
     def connected(self) -> bool:
         """True when in-process sinks are connected."""
         return bool(self._sinks)
+
+    @property
+    def observed(self) -> bool:
+        """True when anything reads what is published: an in-process sink or a subscription."""
+        return bool(self._sinks) or self.publisher.get_subscription_count() > 0
 
     def connect(self, sink: Callable[[Any], None], *, raw: bool = False) -> None:
         """Deliver every published message to ``sink`` in-process as well."""
@@ -804,12 +811,13 @@ class _Layout:
 class JointStateCodec:
     """Encode/decode ``sensor_msgs/JointState`` CDR for fixed names and array lengths.
 
-    The layout (encapsulation, frame id, names, array counts) is serialized once into a
-    template; :meth:`encode` copies it and packs only the stamp and the three arrays into it
-    (a few ``struct.pack_into`` calls, about 2 us). :meth:`decode` takes the matching fast path
-    when the bytes carry exactly this layout (constant parts compared as byte slices), else
-    parses any JointState (names, frame id and lengths of its own). Both return / take
-    :class:`JointStateData`.
+    The layout (encapsulation, frame id, names, array counts) is serialized once; the bytes
+    between the stamp and the arrays become constant fields of one ``struct`` each way.
+    :meth:`encode` is a single ``pack`` (about 2.5 us); :meth:`decode` a single ``unpack`` that
+    skips the alignment padding and compares the constant fields (about 4 us), falling back to
+    parsing any JointState (names, frame id and lengths of its own) when they differ.
+    :meth:`read` takes CDR bytes or a message object. All return / take
+    :class:`JointStateData`; :func:`joint_state_codec` shares one codec per layout.
     """
 
     def __init__(self, names: Sequence[str], n_velocity: int | None = None,
@@ -913,6 +921,18 @@ class JointStateCodec:
                 return JointStateData(v[0] * NS_PER_S + v[1], self.names, v[p0:p1], v[v0:v1],
                                       v[e0:e1])
         return decode_joint_state(data)
+
+    def read(self, msg: Any) -> JointStateData:
+        """Decode CDR bytes (this layout's fast path) or take a message / JointStateData."""
+        if isinstance(msg, (bytes, bytearray, memoryview)):
+            return self.decode(bytes(msg))
+        return JointStateData.of(msg)
+
+
+@functools.lru_cache(maxsize=64)
+def joint_state_codec(names: tuple[str, ...], n_velocity: int, n_effort: int) -> JointStateCodec:
+    """The shared :class:`JointStateCodec` of a layout (names, velocity and effort lengths)."""
+    return JointStateCodec(names, n_velocity, n_effort)
 
 
 def _runs(kind: list[Any], start: int, stop: int) -> Iterator[tuple[Any, int, int]]:

@@ -35,7 +35,7 @@ from arm_sim.graph_io import (
     QOS_DATA,
     QOS_DATA_PUB,
     descriptor,
-    JointStateCodec,
+    joint_state_codec,
     JointStateData,
     node_main,
     Outlet,
@@ -102,8 +102,8 @@ class NoiseNode(GraphNode):
         self._rng = np.random.default_rng(seed)
         self._noise = SensorNoise.from_config(self._cfg, self._rng)
         self._last_noise: np.ndarray | None = None
-        self._codecs: dict[tuple[Any, ...], JointStateCodec] = {}
-        self._ref_codec = JointStateCodec(joints, n_velocity=3, n_effort=0)
+        self._state_codec = joint_state_codec(tuple(joints), 3, 3)  # the plant's layout
+        self._ref_codec = joint_state_codec(tuple(joints), 3, 0)
         self._pairer: StampPairer[JointStateData, np.ndarray] = StampPairer(
             capacity=64, on_drop=self._on_drop)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -140,7 +140,7 @@ class NoiseNode(GraphNode):
     def on_joint_state(self, msg: JointState | bytes) -> None:
         """Offer a disturbed joint state ``y'_k``; publishes ``y_k`` once ``r_k`` is there."""
         try:
-            msg = self._decode(msg, None)
+            msg = self._state_codec.read(msg)
             validate_joint_state(msg, self._joints)
         except Rejected as exc:
             self._counters.reject(exc.key, f'joint state: {exc}')
@@ -162,7 +162,7 @@ class NoiseNode(GraphNode):
     def on_reference(self, msg: JointState | bytes) -> None:
         """Offer a reference ``r_k``."""
         try:
-            data = self._decode(msg, self._ref_codec)
+            data = self._ref_codec.read(msg)
             r, _ = validate_joint_state(data, self._joints)
         except Rejected as exc:
             self._counters.reject(exc.key, f'reference: {exc}')
@@ -211,23 +211,9 @@ class NoiseNode(GraphNode):
         out = JointStateData(msg.stamp_ns, names, (pos + noise).tolist(), msg.velocity,
                              msg.effort)
         self._counters.inc('states')
-        codec = self._codec_for(out)
+        codec = joint_state_codec(out.name, len(out.velocity), len(out.effort))
         self.joint_states_out.publish_cdr(
             codec.encode(out.stamp_ns, out.position, out.velocity, out.effort), out.to_msg)
-
-    def _decode(self, msg: Any, codec: JointStateCodec | None) -> JointStateData:
-        if isinstance(msg, (bytes, bytearray, memoryview)):
-            return (codec or self._codec_for(None)).decode(bytes(msg))
-        return JointStateData.of(msg)
-
-    def _codec_for(self, d: JointStateData | None) -> JointStateCodec:
-        """Return a codec for ``d``'s names and lengths (the plant's layout for None)."""
-        key = ((tuple(self._joints), 3, 3) if d is None
-               else (d.name, len(d.velocity), len(d.effort)))
-        codec = self._codecs.get(key)
-        if codec is None:
-            codec = self._codecs[key] = JointStateCodec(key[0], key[1], key[2])
-        return codec
 
     # ------------------------------------------------------------------ diagnostics
     def outlets(self) -> tuple[Any, ...]:

@@ -1,11 +1,12 @@
 """ROS 2 node of the reference trajectory, eqs. 43-45 (step 2 of ``docs/design.md``).
 
 For every plant state it receives (``/joint_states``, stamp ``t_k``; only the stamp is read),
-the node publishes ``/reference`` (``sensor_msgs/JointState``) stamped ``t_k``: position ``r_k = Reference.at_step(k, h)``
-(``A sin(2 pi f t + phi_i)``, rad, from :class:`arm_sim.signals.Reference`) and velocity
-``dr/dt = A 2 pi f cos(2 pi f t + phi_i)`` (rad/s, the derivative of eqs. 43-45). ``k`` is the
-stamp's step ``round(t / h)`` and the time fed to the core is ``k * h``, exactly as in the offline
-simulator; a stamp off the ``h`` grid is answered at its own time and counted (``offgrid``).
+the node publishes ``/reference`` (``sensor_msgs/JointState``) stamped ``t_k``: position
+``r_k = Reference.at_step(k, h)`` (``A sin(2 pi f t + phi_i)``, rad, from
+:class:`arm_sim.signals.Reference`) and velocity ``dr/dt = A 2 pi f cos(2 pi f t + phi_i)``
+(rad/s, the derivative of eqs. 43-45). ``k`` is the stamp's step ``round(t / h)`` and the time
+fed to the core is ``k * h``, exactly as in the offline simulator; a stamp off the ``h`` grid is
+answered at its own time and counted (``offgrid``).
 A repeated stamp (the plant's start-up re-publish of state 0) is answered again (the reference
 is a pure function of time). The states, not ``/clock``, drive it: the plant publishes
 ``/clock`` only every ``clock_period``, and a state is what every consumer of ``r_k`` pairs
@@ -18,8 +19,8 @@ step earlier (r is known in advance, like a planned trajectory). Consumers pair 
 the result is bit-identical either way.
 
 Parameters: ``joints`` (read-only), ``h`` (s, read-only), ``publish_ahead`` (read-only),
-``amplitude`` (rad, >= 0),
-``frequency_hz`` (Hz, >= 0), ``phases`` (rad, 3 values); the last three can be changed live,
+``amplitude`` (rad, >= 0), ``frequency_hz`` (Hz, >= 0), ``phases`` (rad, 3 values); the last
+three can be changed live,
 validated through :class:`arm_sim.signals.ReferenceConfig`.
 
 In a composed process the container may deliver ``/joint_states`` in-process

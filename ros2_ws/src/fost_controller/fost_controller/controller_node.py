@@ -55,8 +55,9 @@ connects to :attr:`ControllerNode.commands_out` / :attr:`ControllerNode.state_ou
 decode with :class:`arm_sim.graph_io.JointStateCodec`) or message objects; the command goes out
 as CDR bytes (a raw sink gets them, another a fresh message). The ControllerState message is
 preallocated and refilled every cycle, so an in-process sink must copy what it keeps before it
-returns; it is filled and written only while it has a reader (a subscription or a sink). The handlers are thread-safe; the
-node publishes outside its lock, the state message before the command.
+returns; it is filled and written only while it has a reader (a subscription or a sink). The
+handlers are thread-safe; the node publishes outside its lock, the state message before the
+command.
 """
 
 from __future__ import annotations
@@ -75,8 +76,7 @@ from arm_sim.graph_io import (
     Counters,
     encode_command,
     encode_command_cdr,
-    is_cdr,
-    JointStateCodec,
+    joint_state_codec,
     JointStateData,
     node_main,
     ns_to_stamp,
@@ -289,8 +289,8 @@ class ControllerNode(Node):
         self._pairer: StampPairer[np.ndarray, np.ndarray] = StampPairer(
             capacity=64, on_drop=self._on_pairer_drop)
         self._cmd: _Command | None = None  # the last command sent
-        self._js_codec = JointStateCodec(joints)  # the plant's layout (other layouts parse too)
-        self._ref_codec = JointStateCodec(joints, n_velocity=n, n_effort=0)
+        self._js_codec = joint_state_codec(tuple(joints), n, n)  # the plant's (others parse too)
+        self._ref_codec = joint_state_codec(tuple(joints), n, 0)
         self._state_msg = ControllerState(controller_type=self._config.controller_type.value)
         self._joint_msgs = [JointControllerState(name=j) for j in joints]
         self._state_msg.joints = self._joint_msgs
@@ -347,8 +347,7 @@ class ControllerNode(Node):
         recovered = None
         with self._lock:
             try:
-                data = (self._js_codec.decode(bytes(msg)) if is_cdr(msg)
-                        else JointStateData.of(msg))
+                data = self._js_codec.read(msg)
                 y, _ = validate_joint_state(data, self._joints)
             except Rejected as exc:
                 self._counters.reject(exc.key, f'joint_states: {exc}')
@@ -383,8 +382,7 @@ class ControllerNode(Node):
         out = None
         with self._lock:
             try:
-                data = (self._ref_codec.decode(bytes(msg)) if is_cdr(msg)
-                        else JointStateData.of(msg))
+                data = self._ref_codec.read(msg)
                 r, _ = validate_joint_state(data, self._joints)
             except Rejected as exc:
                 key = 'rejected_reference_' + exc.key.removeprefix('rejected_')
@@ -434,8 +432,7 @@ class ControllerNode(Node):
         self._last_ns = ns
         state = None
         # the state is filled and written only when someone reads it (~40 us a cycle)
-        if self._publish_state and (self.state_out.connected
-                                    or self.state_out.publisher.get_subscription_count() > 0):
+        if self._publish_state and self.state_out.observed:
             state = self._state_msg
             ns_to_stamp(ns, state.header.stamp)
             state.cycle = self._cycle_index

@@ -207,6 +207,7 @@ class RecorderNode(Node):
             raise RecorderError(f'progress_every must be an integer >= 1, got {progress_every!r}')
         self._progress_every = int(progress_every)
         self._progress_pub: Any = None
+        self._time_cls: Any = None
         self._states_written = 0
         self._last_matched: dict[str, int] = {}
         for pname, pval in (('poll_period', poll), ('counters_period', counters_period)):
@@ -248,8 +249,9 @@ class RecorderNode(Node):
                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
             if progress_topic:
+                self._time_cls = self._msg_class('builtin_interfaces/msg/Time')
                 self._progress_pub = self.create_publisher(
-                    self._msg_class('builtin_interfaces/msg/Time'), str(progress_topic),
+                    self._time_cls, str(progress_topic),
                     QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
             for name in self._wanted:
                 if not _is_pattern(name) and name in KNOWN_TYPES:
@@ -377,8 +379,7 @@ class RecorderNode(Node):
         except Rejected:
             return
         sec, nsec = divmod(ns, 1_000_000_000)
-        self._progress_pub.publish(self._msg_class('builtin_interfaces/msg/Time')(
-            sec=sec, nanosec=nsec))
+        self._progress_pub.publish(self._time_cls(sec=sec, nanosec=nsec))
 
     def counts(self) -> dict[str, int]:
         """Messages written per topic."""
