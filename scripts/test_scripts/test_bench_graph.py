@@ -74,10 +74,11 @@ def test_run_graph_dry_run_shows_the_processes() -> None:
 
 
 def test_run_graph_rejects_bad_options() -> None:
-    """A magnitude the study cannot take, or --intra-process alone, is a usage error (exit 2)."""
+    """A magnitude the study cannot take, --intra-process alone or a negative recorder window is
+    a usage error (exit 2)."""
     for args in (['--study', 'tracking', '--magnitude', '1.0'],
                  ['--study', 'noise', '--magnitude', '-0.1'],
-                 ['--intra-process']):
+                 ['--intra-process'], ['--recorder-window', '-1']):
         proc = subprocess.run([str(ROOT / 'scripts' / 'run_graph'), *args], capture_output=True,
                               text=True, timeout=120, check=False, cwd=ROOT, env=os.environ)
         assert proc.returncode == 2, (args, proc.stderr)

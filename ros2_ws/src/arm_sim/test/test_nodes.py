@@ -293,6 +293,9 @@ def test_plant_waits_for_the_recorder(harness: Harness) -> None:
     assert harness.spin_until(lambda: plant.plant.k == 5, 5.0)  # steps k while k - (-1) <= 5
     harness.spin_for(0.1)
     assert plant.plant.k == 5 and plant.counters['recorder_waits'] == 1
+    plant.on_recorder_progress(b'\x01\x00')  # not a Time: counted, releases nothing
+    harness.spin_for(0.1)
+    assert plant.plant.k == 5 and plant.counters['rejected_encoding'] == 1
     plant.on_recorder_progress(Time(sec=0, nanosec=3 * H_NS))  # wrote state 3
     assert harness.spin_until(lambda: plant.plant.k == 9, 5.0)
     harness.spin_for(0.1)

@@ -245,6 +245,18 @@ def test_invalid_states_rejected_and_counted(make_harness: Callable[..., Harness
     np.testing.assert_allclose(h.commands[0][1], expected_step(oracle(), 0)[1], atol=1e-12)
 
 
+def test_undecodable_bytes_rejected_and_counted(make_harness: Callable[..., Harness]) -> None:
+    """Bytes that are not JointState CDR, on either input, are counted and never acted on."""
+    h = make_harness()
+    for junk in (b'', b'\x00\x01\x00\x00\x01', b'\x01\x00\x00\x00' + bytes(40)):
+        h.node.on_joint_state(junk)
+        h.node.on_reference(junk)
+    h.spin_for(0.1)
+    c = h.node.counters
+    assert c['rejected_encoding'] == 3 and c['rejected_reference_encoding'] == 3
+    assert c['cycles'] == 0 and h.commands == []
+
+
 def test_repeated_stamp_resends_same_command(make_harness: Callable[..., Harness]) -> None:
     """A repeated stamp is answered with the same command, without a step; older is stale."""
     h = make_harness()

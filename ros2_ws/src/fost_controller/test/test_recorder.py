@@ -271,6 +271,14 @@ def test_sigterm_and_existing_output(tmp_path: Path) -> None:
     assert 'exists already; refusing to overwrite' in err and 'Traceback' not in err
 
 
+def test_bad_progress_every_refused(tmp_path: Path) -> None:
+    """progress_every below 1 is a configuration error (exit 2) naming the parameter."""
+    proc = start_recorder(tmp_path / 'bag', '-p', 'progress_every:=0')
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2 and 'progress_every must be an integer >= 1' in err
+    assert 'Traceback' not in err and not (tmp_path / 'bag').exists()
+
+
 def test_replayed_offline_episode_reads_back_exactly(tmp_path: Path) -> None:
     """An offline episode published with the graph's topics and stamps is read back bit-exact."""
     import numpy as np
