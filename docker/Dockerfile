@@ -2,7 +2,7 @@
 #
 #   docker build -f docker/Dockerfile -t fost:jazzy .
 #   docker run --rm -it fost:jazzy ros2 run fost_controller controller_node
-#   docker run --rm -it fost:jazzy ros2 launch fost_controller study.launch.py study:=tracking
+#   docker run --rm -it fost:jazzy ros2 launch fost_study study.launch.py study:=tracking
 #
 # The package manifests are the same ones the wheel build uses: rosdep installs what
 # package.xml declares; the few pip-only packages (numba, rosbags, mcap) come from the same pinned
@@ -37,4 +37,4 @@ RUN source /opt/ros/jazzy/setup.bash \
 # /ros_entrypoint.sh sources /opt/ros/jazzy; add the workspace overlay.
 RUN sed -i 's|^exec "\$@"|source /ws/install/setup.bash\nexec "$@"|' /ros_entrypoint.sh
 ENTRYPOINT ["/ros_entrypoint.sh"]
-CMD ["ros2", "launch", "fost_controller", "study.launch.py"]
+CMD ["ros2", "launch", "fost_study", "study.launch.py"]

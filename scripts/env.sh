@@ -19,5 +19,19 @@ source "$_fost_root/ros2_ws/install/local_setup.bash"
 export FOST_ROOT=$_fost_root
 # Keep DDS traffic on this machine unless the user chose otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
+# fost_which PKG EXE: the installed executable EXE of package PKG, found through the ament
+# index as `ros2 run PKG EXE` finds it (ros2cli is not installable from the PyPI wheels).
+fost_which() {
+  local pkg=$1 exe=$2 prefix
+  local IFS=:
+  for prefix in ${AMENT_PREFIX_PATH:-}; do
+    if [[ -f $prefix/share/ament_index/resource_index/packages/$pkg && -x $prefix/lib/$pkg/$exe ]]; then
+      echo "$prefix/lib/$pkg/$exe"
+      return 0
+    fi
+  done
+  echo "no executable $exe of package $pkg on AMENT_PREFIX_PATH; run scripts/setup" >&2
+  return 2
+}
 [[ $_fost_nounset == 1 ]] && set -u
 unset _fost_root _fost_venv _fost_nounset

@@ -42,7 +42,7 @@ TARGETS = {
 _COLD = r"""
 import json, time
 t0 = time.perf_counter()
-from fost_controller.core.simulator import DEFAULT_GAINS, StudyCase, simulate, simulate_batch
+from fost_study.simulator import DEFAULT_GAINS, StudyCase, simulate, simulate_batch
 import numpy as np
 t1 = time.perf_counter()
 case = StudyCase('tracking', duration=0.01)
@@ -81,7 +81,7 @@ def _kernel_breakdown(n: int) -> dict[str, float]:
     from arm_sim.dynamics import ArmParams
     from fost_controller.core._jit import controller_step
     from fost_controller.core.controllers import ControllerConfig, FostController, pack
-    from fost_controller.core.simulator import DEFAULT_GAINS
+    from fost_study.simulator import DEFAULT_GAINS
 
     @njit(cache=True, nogil=True)
     def ctrl_loop(
@@ -168,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
 
     t_imp = time.perf_counter()
     import numba
-    from fost_controller.core import simulator as sim
+    from fost_study import simulator as sim
     from fost_controller.core.controllers import ControllerConfig, ControllerType, FostController
 
     import_s = time.perf_counter() - t_imp

@@ -215,7 +215,8 @@ def ring_member(i: int, size: int, laps: int) -> int:
     import resource
 
     import rclpy
-    from arm_sim.graph_io import encode_command_cdr, make_executor
+    from fost_ros.cdr import encode_command_cdr
+    from fost_ros.runtime import make_executor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 

@@ -3,7 +3,7 @@
 <package format="3">
   <name>fost_controller</name>
   <version>0.1.0</version>
-  <description>Fractional-order self-tuned fuzzy PID (FOSTFPID) controller node with FOFPID and IOSTFPID comparison controllers, recorder, simulator and cuckoo-search tuner.</description>
+  <description>Fractional-order self-tuned fuzzy PID (FOSTFPID) controller node core and node, with the FOFPID and IOSTFPID comparison controllers.</description>
   <maintainer email="maintainers@fost-robotics.dev">FOST maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,15 +12,12 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>fost_msgs</exec_depend>
-  <exec_depend>arm_sim</exec_depend>
+  <exec_depend>fost_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

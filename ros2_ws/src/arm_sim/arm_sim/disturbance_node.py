@@ -7,7 +7,7 @@ input path (``input_enabled``)
     ``c_k = u_k + d(t_k)`` with ``d = InputDisturbance.at_step(k, h)``
     (:class:`arm_sim.signals.InputDisturbance`: ``A`` on all joints for
     ``input_t_on <= t < input_t_off``). ``k`` comes from the command's lockstep tag
-    (:func:`arm_sim.graph_io.command_stamp_ns`), which is passed on unchanged. An untagged
+    (:func:`fost_ros.stamps.command_stamp_ns`), which is passed on unchanged. An untagged
     command (a plain ros2_control controller, realtime) is disturbed at the node's clock
     (``/clock`` under ``use_sim_time``) and forwarded untagged (counted ``untagged``).
 output path (``output_enabled``)
@@ -15,7 +15,7 @@ output path (``output_enabled``)
     ``od_k = OutputDisturbance.sample(k)`` (:class:`arm_sim.signals.OutputDisturbance`, the
     gated pulse train through ``1/(tau s + 1)``, same value on all joints), stamps, names,
     velocity and effort passed on. ``k = round(t / h)`` from the stamp. The filter is
-    streaming: steps must come in order (:class:`arm_sim.graph_io.StepSequencer`); a repeated
+    streaming: steps must come in order (:class:`fost_ros.pairing.StepSequencer`); a repeated
     stamp (the plant's start-up re-publish of state 0) is answered with the same value, a stamp
     going backwards or jumping ahead by more than ``max_gap`` steps is rejected with a reason.
     A gap of at most ``max_gap`` steps (realtime, a lost message) advances the filter through
@@ -45,30 +45,20 @@ from collections.abc import Collection
 from typing import Any
 
 import numpy as np
-import rclpy
+from fost_ros.cdr import JointStateData, decode_command, encode_command_cdr, joint_state_codec
+from fost_ros.composition import Outlet
+from fost_ros.graph_node import GraphNode
+from fost_ros.pairing import StepSequencer
+from fost_ros.params import descriptor
+from fost_ros.qos import QOS_DATA, QOS_DATA_PUB
+from fost_ros.runtime import node_main
+from fost_ros.stamps import NS_PER_S, encode_command
+from fost_ros.validation import Rejected, check_values, validate_joint_state
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from arm_sim.graph_io import (
-    NS_PER_S,
-    QOS_DATA,
-    QOS_DATA_PUB,
-    check_values,
-    decode_command,
-    descriptor,
-    encode_command,
-    encode_command_cdr,
-    joint_state_codec,
-    JointStateData,
-    node_main,
-    Outlet,
-    Rejected,
-    StepSequencer,
-    validate_joint_state,
-)
-from arm_sim.graph_node import GraphNode
 from arm_sim.signals import (
     InputDisturbance,
     InputDisturbanceConfig,

@@ -1,12 +1,12 @@
 """ROS 2 node of the sensor noise, eq. 50 (step 4 of ``docs/design.md``).
 
 ``/joint_states/disturbed`` (``y'_k``) and ``/reference`` (``r_k``) are paired by identical stamp
-(:class:`arm_sim.graph_io.StampPairer`) and ``y_k = y'_k + r_k * per * rand_k`` goes out on
+(:class:`fost_ros.pairing.StampPairer`) and ``y_k = y'_k + r_k * per * rand_k`` goes out on
 ``/joint_states/measured`` (stamp, names, velocity and effort passed on), with the noise from
 :class:`arm_sim.signals.SensorNoise` (``rand_k = rng.uniform(-1, 1, 3)``, seeded ``seed``).
 Exactly one draw per step, also at ``per = 0``, so the stream is the same in every case of a
 study and equals the offline simulator's. Steps must come in order
-(:class:`arm_sim.graph_io.StepSequencer`): a repeated stamp (the plant's start-up re-publish)
+(:class:`fost_ros.pairing.StepSequencer`): a repeated stamp (the plant's start-up re-publish)
 is answered with the same draw; a stamp going backwards or jumping ahead by more than
 ``max_gap`` steps is rejected with a reason; a tolerated gap consumes the missing steps' draws.
 
@@ -26,25 +26,18 @@ from collections.abc import Collection
 from typing import Any
 
 import numpy as np
-import rclpy
+from fost_ros.cdr import JointStateData, joint_state_codec
+from fost_ros.composition import Outlet
+from fost_ros.graph_node import GraphNode
+from fost_ros.pairing import StampPairer, StepSequencer
+from fost_ros.params import descriptor
+from fost_ros.qos import QOS_DATA, QOS_DATA_PUB
+from fost_ros.runtime import node_main
+from fost_ros.validation import Rejected, validate_joint_state
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from arm_sim.graph_io import (
-    QOS_DATA,
-    QOS_DATA_PUB,
-    descriptor,
-    joint_state_codec,
-    JointStateData,
-    node_main,
-    Outlet,
-    Rejected,
-    StampPairer,
-    StepSequencer,
-    validate_joint_state,
-)
-from arm_sim.graph_node import GraphNode
 from arm_sim.signals import SensorNoise, SensorNoiseConfig
 
 __all__ = ['WIRABLE_INPUTS', 'NoiseNode', 'main']

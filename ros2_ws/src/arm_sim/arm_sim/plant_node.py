@@ -12,7 +12,7 @@ Modes (parameter ``mode``):
 
 ``lockstep``
     State ``k`` is published, then the node waits for the command tagged ``t_k``
-    (:func:`arm_sim.graph_io.command_stamp_ns`); untagged and otherwise-tagged commands are
+    (:func:`fost_ros.stamps.command_stamp_ns`); untagged and otherwise-tagged commands are
     dropped and counted (``rejected_untagged``, ``rejected_stale``). The run is deterministic
     and equals the offline simulator. Start-up: state 0 is re-published every
     ``republish_period`` s (wall) until it is answered, so nodes that join late are no
@@ -62,9 +62,22 @@ from collections.abc import Collection
 from typing import Any
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from fost_msgs.msg import RunStatus
+from fost_ros.cdr import (
+    JointStateCodec,
+    JointStateData,
+    decode_command,
+    encode_clock,
+    header_stamp_ns,
+)
+from fost_ros.composition import Outlet
+from fost_ros.graph_node import GraphNode
+from fost_ros.params import descriptor
+from fost_ros.qos import QOS_DATA, QOS_DATA_PUB, QOS_LATCHED
+from fost_ros.runtime import node_main, steady_clock
+from fost_ros.stamps import NS_PER_S, ns_to_stamp, step_ns
+from fost_ros.validation import Rejected, check_values
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -72,26 +85,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from arm_sim.dynamics import ArmParams, Plant, PlantConfig, PlantDivergedError
-from arm_sim.graph_io import (
-    NS_PER_S,
-    QOS_DATA,
-    QOS_DATA_PUB,
-    QOS_LATCHED,
-    check_values,
-    decode_command,
-    descriptor,
-    encode_clock,
-    header_stamp_ns,
-    JointStateCodec,
-    JointStateData,
-    node_main,
-    ns_to_stamp,
-    Outlet,
-    Rejected,
-    steady_clock,
-    step_ns,
-)
-from arm_sim.graph_node import GraphNode
 from arm_sim.signals import Reference, ReferenceConfig
 
 __all__ = ['MODES', 'PARAMETERS', 'WIRABLE_INPUTS', 'PlantNode', 'main']
@@ -209,7 +202,7 @@ class PlantNode(GraphNode):
 
     Its input handler takes serialized (CDR) commands or message objects
     (:attr:`cdr_inputs`); it publishes serialized messages
-    (:meth:`arm_sim.graph_io.Outlet.publish_cdr`).
+    (:meth:`fost_ros.composition.Outlet.publish_cdr`).
 
     Parameters
     ----------

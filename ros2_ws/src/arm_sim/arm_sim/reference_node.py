@@ -36,25 +36,18 @@ from collections.abc import Collection
 from typing import Any
 
 import numpy as np
-import rclpy
+from fost_ros.cdr import JointStateCodec, JointStateData, header_stamp_ns
+from fost_ros.composition import Outlet
+from fost_ros.graph_node import GraphNode
+from fost_ros.params import descriptor
+from fost_ros.qos import QOS_DATA, QOS_DATA_PUB
+from fost_ros.runtime import node_main
+from fost_ros.stamps import NS_PER_S, step_ns
+from fost_ros.validation import Rejected
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from arm_sim.graph_io import (
-    NS_PER_S,
-    QOS_DATA,
-    QOS_DATA_PUB,
-    descriptor,
-    header_stamp_ns,
-    JointStateCodec,
-    JointStateData,
-    node_main,
-    Outlet,
-    Rejected,
-    step_ns,
-)
-from arm_sim.graph_node import GraphNode
 from arm_sim.signals import Reference, ReferenceConfig
 
 __all__ = ['WIRABLE_INPUTS', 'ReferenceNode', 'main']

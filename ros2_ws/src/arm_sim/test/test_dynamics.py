@@ -10,10 +10,6 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import given, settings
-from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
-
 from arm_sim import _jit
 from arm_sim.dynamics import (
     ArmParams,
@@ -30,6 +26,9 @@ from arm_sim.dynamics import (
     potential_energy,
     rk4_step_numpy,
 )
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
 
 NOMINAL = ArmParams()
 

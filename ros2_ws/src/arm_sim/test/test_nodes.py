@@ -30,22 +30,20 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 from arm_sim.disturbance_node import DisturbanceNode  # noqa: E402
 from arm_sim.dynamics import ArmParams, rk4_step_numpy  # noqa: E402
-from arm_sim.graph_io import (  # noqa: E402
-    QOS_LATCHED,
+from arm_sim.noise_node import NoiseNode  # noqa: E402
+from arm_sim.plant_node import PlantNode  # noqa: E402
+from arm_sim.reference_node import ReferenceNode  # noqa: E402
+from fost_msgs.msg import NodeCounters, RunStatus  # noqa: E402
+from fost_ros.cdr import (  # noqa: E402
     JointStateCodec,
     JointStateData,
     clock_ns,
-    command_stamp_ns,
     decode_command,
-    encode_command,
     encode_command_cdr,
-    stamp_to_ns,
 )
-from arm_sim.noise_node import NoiseNode  # noqa: E402
-from arm_sim.plant_node import PlantNode  # noqa: E402
-from arm_sim.testing import NodeHarness  # noqa: E402
-from arm_sim.reference_node import ReferenceNode  # noqa: E402
-from fost_msgs.msg import NodeCounters, RunStatus  # noqa: E402
+from fost_ros.qos import QOS_LATCHED  # noqa: E402
+from fost_ros.stamps import command_stamp_ns, encode_command, stamp_to_ns  # noqa: E402
+from fost_ros.testing import NodeHarness  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -532,8 +530,9 @@ def test_handlers_take_message_objects(harness: Harness) -> None:
                                        (NoiseNode, 'noise'), (ReferenceNode, 'reference')])
 def test_config_yaml_lists_every_parameter(cls: type, name: str) -> None:
     """config/<node>.yaml loads, names exactly the parameters the node declares, at defaults."""
-    import yaml
     from pathlib import Path
+
+    import yaml
 
     path = Path(__file__).resolve().parents[1] / 'config' / f'{name}.yaml'
     in_file = yaml.safe_load(path.read_text())[name]['ros__parameters']

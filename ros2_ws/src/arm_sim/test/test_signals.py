@@ -9,7 +9,6 @@ import math
 
 import numpy as np
 import pytest
-
 from arm_sim.signals import (
     InputDisturbance,
     InputDisturbanceConfig,

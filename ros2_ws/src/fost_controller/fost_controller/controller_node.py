@@ -6,13 +6,13 @@ FostController`; no control maths lives here. One control cycle answers one join
 * a measurement ``y_k`` (``sensor_msgs/JointState`` on ``joint_states``, relative, so the
   launcher remaps it, e.g. to ``/joint_states/measured``) and a reference ``r_k``
   (``sensor_msgs/JointState`` on ``reference_topic``) with the **identical** stamp ``t_k`` are
-  paired (:class:`arm_sim.graph_io.StampPairer`);
+  paired (:class:`fost_ros.pairing.StampPairer`);
 * ``res = FostController.step(r_k, y_k)``; the command ``u_k = clip(res.u, +-effort_limit)``
   (N·m) goes out on ``~/commands`` (``std_msgs/Float64MultiArray``, ordered as ``joints``,
   tagged ``joints@<sec>.<nanosec>`` with ``t_k`` when ``lockstep`` is true) and the loop
   internals on ``~/state`` (``fost_msgs/ControllerState``, header stamp ``t_k``).
 
-Inputs are validated (:func:`arm_sim.graph_io.validate_joint_state`: names are mapped to the
+Inputs are validated (:func:`fost_ros.validation.validate_joint_state`: names are mapped to the
 ``joints`` order; unknown, missing or duplicate names, wrong lengths and non-finite values are
 rejected, counted and never acted on). Stamps only move forward: a state whose stamp equals the
 last answered one is answered again with the *same* command object (the plant re-publishes
@@ -25,7 +25,7 @@ Parameters (all with descriptors; ``ros2 param describe`` shows units and ranges
 ``<joint>.kp|kd|kupd|kupi|mu|lambda`` (gains, validated through
 :class:`~fost_controller.core.controllers.JointGains`), ``effort_limit``, ``state_timeout``,
 ``lockstep``, ``publish_state``. ``config/controller.yaml`` documents all of them. Gains a
-launch does not set default to :data:`fost_controller.core.simulator.DEFAULT_GAINS` (joint
+launch does not set default to :data:`fost_controller.core.gains.DEFAULT_GAINS` (joint
 ``i``; joints beyond its length take its last entry). Updates are
 validated in the on-set callback and *staged* in the post-set callback; the control cycle
 applies everything staged before it computes, so an atomic multi-parameter set takes effect at
@@ -51,8 +51,8 @@ Composition (``graph_container``): ``ControllerNode(wired_inputs=('joint_states'
 'reference'))`` creates no subscription for the named inputs; the container calls
 :meth:`ControllerNode.on_joint_state` / :meth:`ControllerNode.on_reference` directly and
 connects to :attr:`ControllerNode.commands_out` / :attr:`ControllerNode.state_out`
-(:class:`arm_sim.graph_io.Outlet`). The handlers take CDR bytes (the subscriptions are raw and
-decode with :class:`arm_sim.graph_io.JointStateCodec`) or message objects; the command goes out
+(:class:`fost_ros.composition.Outlet`). The handlers take CDR bytes (the subscriptions are raw and
+decode with :class:`fost_ros.cdr.JointStateCodec`) or message objects; the command goes out
 as CDR bytes (a raw sink gets them, another a fresh message). The ControllerState message is
 preallocated and refilled every cycle, so an in-process sink must copy what it keeps before it
 returns; it is filled and written only while it has a reader (a subscription or a sink). The
@@ -71,20 +71,14 @@ from collections.abc import Collection
 from typing import Any
 
 import numpy as np
-import rclpy
-from arm_sim.graph_io import (
-    Counters,
-    encode_command,
-    encode_command_cdr,
-    joint_state_codec,
-    JointStateData,
-    node_main,
-    ns_to_stamp,
-    Outlet,
-    Rejected,
-    StampPairer,
-    validate_joint_state,
-)
+from fost_msgs.msg import ControllerState, JointControllerState, NodeCounters
+from fost_ros.cdr import JointStateData, encode_command_cdr, joint_state_codec
+from fost_ros.composition import Outlet
+from fost_ros.counters import Counters
+from fost_ros.pairing import StampPairer
+from fost_ros.runtime import node_main
+from fost_ros.stamps import encode_command, ns_to_stamp
+from fost_ros.validation import Rejected, validate_joint_state
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -100,7 +94,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from fost_msgs.msg import ControllerState, JointControllerState, NodeCounters
 from fost_controller.core.controllers import (
     GAIN_MAX,
     ControllerConfig,
@@ -108,7 +101,7 @@ from fost_controller.core.controllers import (
     FostController,
     JointGains,
 )
-from fost_controller.core.simulator import DEFAULT_GAINS, SimulationConfig
+from fost_controller.core.gains import DEFAULT_GAINS, check_effort_limit
 
 __all__ = ['GAIN_PARAMETERS', 'WIRABLE_INPUTS', 'ControllerNode', 'main']
 
@@ -180,7 +173,7 @@ class ControllerNode(Node):
     """
 
     #: The input handlers take CDR bytes as well as message objects (JointState or
-    #: :class:`arm_sim.graph_io.JointStateData`).
+    #: :class:`fost_ros.cdr.JointStateData`).
     cdr_inputs = True
 
     def __init__(self, *, wired_inputs: Collection[str] = (), **node_kwargs: Any) -> None:
@@ -477,7 +470,7 @@ class ControllerNode(Node):
     @staticmethod
     def _check_option(name: str, value: Any) -> None:
         if name == 'effort_limit':
-            SimulationConfig(effort_limit=value)
+            check_effort_limit(value)
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         proposed: dict[int, dict[str, float]] = {}

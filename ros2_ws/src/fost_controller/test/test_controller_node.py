@@ -22,16 +22,6 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 import yaml  # noqa: E402
-from arm_sim.graph_io import command_stamp_ns  # noqa: E402
-from arm_sim.testing import NodeHarness  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
-
-from fost_msgs.msg import ControllerState, NodeCounters  # noqa: E402
 from fost_controller.controller_node import (  # noqa: E402
     GAIN_PARAMETERS,
     WIRABLE_INPUTS,
@@ -43,7 +33,16 @@ from fost_controller.core.controllers import (  # noqa: E402
     FostController,
     JointGains,
 )
-from fost_controller.core.simulator import DEFAULT_GAINS  # noqa: E402
+from fost_msgs.msg import ControllerState, NodeCounters  # noqa: E402
+from fost_ros.stamps import command_stamp_ns  # noqa: E402
+from fost_ros.testing import NodeHarness  # noqa: E402
+from fost_controller.core.gains import DEFAULT_GAINS  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
 
 pytestmark = pytest.mark.graph
 

@@ -10,10 +10,9 @@ import time
 import pytest
 
 rclpy = pytest.importorskip('rclpy')
+from fost_msgs.msg import ControllerState, JointControllerState, NodeCounters  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-
-from fost_msgs.msg import ControllerState, JointControllerState, NodeCounters  # noqa: E402
 
 PUBLISHER = textwrap.dedent('''
     import sys, time

@@ -1,9 +1,0 @@
-"""``python -m fost_controller.analysis BAG... --out DIR`` (see :mod:`.cli`)."""
-
-from __future__ import annotations
-
-import sys
-
-from .cli import main
-
-sys.exit(main())

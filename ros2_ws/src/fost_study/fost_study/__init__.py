@@ -1,0 +1,1 @@
+"""Experiments with the FOST controllers on the simulated arm (downstream of both)."""

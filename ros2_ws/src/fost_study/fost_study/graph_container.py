@@ -1,0 +1,425 @@
+"""The node graph of a study: its plan (nodes, parameters, remaps) and a composed container.
+
+:func:`plan_graph` is the one description of the graph of ``docs/design.md`` for a study case:
+which nodes run, their parameters and their topic remaps. ``scripts/run_graph`` starts one
+process per :class:`NodeSpec` from it, ``launch/study.launch.py`` turns it into ``launch_ros``
+``Node`` actions, and :func:`main` (console script ``graph_container``) creates all the nodes in
+one process under one executor::
+
+    graph_container --study noise --magnitude 0.01 --controller fostfpid [--params-file F]
+        [--mode lockstep|realtime] [--duration S] [--seed N] [--all-stages] [--intra-process]
+        [--executor events|single] [--ros-args ...]
+
+With ``--intra-process`` the lockstep data path is wired directly: every node is created with
+``wired_inputs`` naming the inputs another node of the process produces (no subscription is
+made for them), and the producer's :class:`fost_ros.composition.Outlet` calls the consumer's input
+handler (``on_command``, ``on_joint_state``, ``on_reference``) inside its
+publish. Every topic is still published (recorders and other processes see the whole graph).
+The plant never steps inside such a call chain (see :mod:`arm_sim.plant_node`).
+
+Stages per study (``--all-stages`` starts all of them, the idle ones with amplitude 0, which is
+exactly transparent):
+
+=====================  ==========================================================
+tracking, mass         plant, reference, controller (mass: ``m3 = magnitude``)
+input_disturbance      + disturbance node, input path (eq. 48, ``A = magnitude``)
+output_disturbance     + disturbance node, output path (eq. 49, ``A = magnitude``)
+noise                  + noise node (eq. 50, ``per = magnitude``, ``seed``)
+=====================  ==========================================================
+
+The magnitudes follow :class:`fost_study.simulator.StudyCase` (validated by it) and
+the signal defaults are the simulator's, so a lockstep run equals
+``simulate(gains, StudyCase(study, magnitude, seed, duration), engine='classes')``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    'CONTROLLERS',
+    'HANDLERS',
+    'MODES',
+    'GraphOptions',
+    'NodeSpec',
+    'add_graph_arguments',
+    'main',
+    'options_from_args',
+    'params_yaml',
+    'plan_graph',
+]
+
+CONTROLLERS = ('fostfpid', 'fofpid', 'iostfpid')
+MODES = ('lockstep', 'realtime')
+#: Input role -> handler method of the consuming node (in-process delivery).
+HANDLERS = {'commands': 'on_command', 'joint_states': 'on_joint_state',
+            'reference': 'on_reference'}
+#: Largest sensor-noise level the noise node accepts (its parameter range).
+NOISE_PER_MAX = 1e6
+#: Realtime mode: largest step gap the streaming stages bridge (a lost message).
+REALTIME_MAX_GAP = 1000
+#: Lockstep with a recorder: steps the plant may run ahead of the recorder's progress.
+RECORDER_WINDOW = 200
+
+
+@dataclass(frozen=True)
+class GraphOptions:
+    """What to run: a study case, a controller and how.
+
+    Parameters
+    ----------
+    study, magnitude, seed : see :class:`fost_study.simulator.StudyCase`.
+    controller : str
+        ``fostfpid``, ``fofpid`` or ``iostfpid``.
+    gains_file : str or None
+        ROS 2 parameters file of the controller node (``fost_controller: ros__parameters:
+        joint1: {kp, kd, kupd, kupi, mu, lambda} ...``); None: the node's defaults
+        (``simulator.DEFAULT_GAINS``).
+    mode : str
+        ``lockstep`` or ``realtime``.
+    duration : float
+        Simulated seconds (a multiple of ``h``); 0 = unbounded.
+    h : float
+        Step (s).
+    all_stages : bool
+        Start the disturbance (both paths) and noise nodes whatever the study.
+    use_sim_time : bool
+        Nodes other than the plant run on ``/clock``.
+    record : str or None
+        Bag directory for ``recorder_node`` (started by ``scripts/run_graph``, never composed).
+    extra_subscribers : int
+        Subscribers of ``/joint_states`` outside the graph the plant waits for (a test's).
+    realtime_loop : str
+        The plant's real-time loop (``thread`` or ``timer``).
+    recorder_window : int
+        Lockstep: steps the plant may run ahead of a recorder's progress (0 = do not wait;
+        ``record`` implies :data:`RECORDER_WINDOW`; a container whose recorder runs in another
+        process is told so with ``--recorder-window``).
+
+    """
+
+    study: str = 'tracking'
+    magnitude: float = 0.0
+    controller: str = 'fostfpid'
+    gains_file: str | None = None
+    mode: str = 'lockstep'
+    duration: float = 10.0
+    seed: int = 0
+    h: float = 1e-3
+    all_stages: bool = False
+    use_sim_time: bool = True
+    record: str | None = None
+    extra_subscribers: int = 0
+    realtime_loop: str = 'thread'
+    recorder_window: int = 0
+
+    def __post_init__(self) -> None:
+        from fost_study.simulator import StudyCase
+
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f'controller = {self.controller!r} is not one of {CONTROLLERS}')
+        if self.mode not in MODES:
+            raise ValueError(f'mode = {self.mode!r} is not one of {MODES}')
+        if not (math.isfinite(self.duration) and self.duration >= 0):
+            raise ValueError(f'duration = {self.duration!r} must be finite >= 0 (0 = unbounded)')
+        if self.extra_subscribers < 0:
+            raise ValueError(f'extra_subscribers = {self.extra_subscribers!r} must be >= 0')
+        if not 0 <= self.recorder_window <= 1_000_000:
+            raise ValueError(f'recorder_window = {self.recorder_window!r} is not in 0..1000000')
+        if self.realtime_loop not in ('thread', 'timer'):
+            raise ValueError(f'realtime_loop = {self.realtime_loop!r} is not thread or timer')
+        # the study case validates study, magnitude, seed, h and duration (a multiple of h)
+        StudyCase(self.study, self.magnitude, self.seed, self.duration or self.h, self.h)
+        if self.study == 'noise' and self.magnitude > NOISE_PER_MAX:
+            raise ValueError(f'magnitude (study noise) = {self.magnitude!r} is out of range; '
+                             f"valid range: 0 ... {NOISE_PER_MAX:g} (the noise node's 'per')")
+        if self.gains_file is not None and not Path(self.gains_file).is_file():
+            raise ValueError(f'params file {self.gains_file!r} does not exist')
+
+    @property
+    def stages(self) -> tuple[bool, bool, bool]:
+        """``(input disturbance, output disturbance, noise)`` nodes/paths present."""
+        a = self.all_stages
+        return (a or self.study == 'input_disturbance', a or self.study == 'output_disturbance',
+                a or self.study == 'noise')
+
+
+@dataclass
+class NodeSpec:
+    """One node of the graph: where its executable is, its parameters and topics."""
+
+    name: str
+    package: str
+    executable: str
+    module: str
+    cls: str
+    parameters: dict[str, Any]
+    remaps: list[tuple[str, str]] = field(default_factory=list)
+    params_files: list[str] = field(default_factory=list)
+    #: input role -> topic it reads (after remapping)
+    inputs: dict[str, str] = field(default_factory=dict)
+    #: Outlet attribute -> topic it publishes
+    outputs: dict[str, str] = field(default_factory=dict)
+    wired_inputs: tuple[str, ...] = ()
+
+    def ros_args(self, params_file: str | None = None, *, targeted: bool = False) -> list[str]:
+        """``--ros-args`` for this node (``targeted``: remaps prefixed ``<name>:``)."""
+        args = ['--ros-args']
+        for f in ([params_file] if params_file else []) + self.params_files:
+            args += ['--params-file', f]
+        for a, b in self.remaps:
+            args += ['-r', f'{self.name}:{a}:={b}' if targeted else f'{a}:={b}']
+        return args
+
+
+def plan_graph(opts: GraphOptions, *, composed: bool = False,
+               intra_process: bool = False) -> list[NodeSpec]:
+    """Return the nodes of ``opts``'s graph, the plant last (it starts the clock).
+
+    ``intra_process`` (composed only) fills :attr:`NodeSpec.wired_inputs` with the inputs
+    produced by another node of the process.
+    """
+    if intra_process and not composed:
+        raise ValueError('intra_process needs composed')
+    s_in, s_out, s_noise = opts.stages
+    study, mag, h = opts.study, float(opts.magnitude), float(opts.h)
+    ust = bool(opts.use_sim_time)
+    gap = REALTIME_MAX_GAP if opts.mode == 'realtime' else 0
+    specs: list[NodeSpec] = []
+
+    specs.append(NodeSpec(
+        'reference', 'arm_sim', 'reference_node', 'arm_sim.reference_node', 'ReferenceNode',
+        {'h': h, 'use_sim_time': ust}, inputs={'joint_states': '/joint_states'},
+        outputs={'reference_out': '/reference'}))
+
+    meas = '/joint_states'
+    if s_in or s_out:
+        d = NodeSpec('disturbance', 'arm_sim', 'disturbance_node', 'arm_sim.disturbance_node',
+                     'DisturbanceNode',
+                     {'h': h, 'use_sim_time': ust, 'max_gap': gap, 'input_enabled': s_in,
+                      'output_enabled': s_out,
+                      'input_amplitude': mag if study == 'input_disturbance' else 0.0,
+                      'output_amplitude': mag if study == 'output_disturbance' else 0.0})
+        if s_in:
+            d.inputs['commands'] = '/fost_controller/commands'
+            d.outputs['commands_out'] = '/fost_controller/commands/disturbed'
+        if s_out:
+            d.inputs['joint_states'] = '/joint_states'
+            d.outputs['joint_states_out'] = '/joint_states/disturbed'
+            meas = '/joint_states/disturbed'
+        specs.append(d)
+    if s_noise:
+        nz = NodeSpec('noise', 'arm_sim', 'noise_node', 'arm_sim.noise_node', 'NoiseNode',
+                      {'h': h, 'use_sim_time': ust, 'max_gap': gap, 'seed': int(opts.seed),
+                       'per': mag if study == 'noise' else 0.0},
+                      inputs={'joint_states': meas, 'reference': '/reference'},
+                      outputs={'joint_states_out': '/joint_states/measured'})
+        if meas != '/joint_states/disturbed':
+            nz.remaps.append(('/joint_states/disturbed', meas))
+        specs.append(nz)
+        meas = '/joint_states/measured'
+
+    ctrl = NodeSpec('fost_controller', 'fost_controller', 'controller_node',
+                    'fost_controller.controller_node', 'ControllerNode',
+                    {'controller_type': opts.controller, 'h': h, 'lockstep': True,
+                     'use_sim_time': ust},
+                    inputs={'joint_states': meas, 'reference': '/reference'},
+                    outputs={'commands_out': '/fost_controller/commands',
+                             'state_out': '/fost_controller/state'})
+    if meas != '/joint_states':
+        ctrl.remaps.append(('/joint_states', meas))
+    if opts.gains_file:
+        ctrl.params_files.append(str(Path(opts.gains_file).resolve()))
+    specs.append(ctrl)
+
+    commands = '/fost_controller/commands/disturbed' if s_in else '/fost_controller/commands'
+    plant_params: dict[str, Any] = {
+        'mode': opts.mode, 'duration': float(opts.duration), 'h': h, 'commands_topic': commands,
+        'initial_state': 'reference', 'use_sim_time': False,
+        'realtime_loop': opts.realtime_loop,
+    }
+    if study == 'mass':
+        plant_params['m3'] = mag
+    window = opts.recorder_window or (RECORDER_WINDOW if opts.record else 0)
+    if window and opts.mode == 'lockstep':
+        # flow control: the plant stays within this many steps of what the recorder has
+        # written (the data publishers keep 1000 samples, so nothing a recorder misses is lost)
+        plant_params['recorder_window'] = int(window)
+    plant = NodeSpec('plant', 'arm_sim', 'plant_node', 'arm_sim.plant_node', 'PlantNode',
+                     plant_params, inputs={'commands': commands},
+                     outputs={'clock_out': '/clock', 'joint_states_out': '/joint_states'})
+    specs.append(plant)
+
+    if intra_process:
+        produced = {t for s in specs for t in s.outputs.values()}
+        for s in specs:
+            s.wired_inputs = tuple(r for r, t in s.inputs.items() if t in produced)
+    # subscribers of /joint_states the plant waits for before it publishes state 0
+    subs = sum(1 for s in specs if '/joint_states' in
+               [t for r, t in s.inputs.items() if r not in s.wired_inputs])
+    plant.parameters['wait_for_subscribers'] = (subs + (1 if opts.record else 0)
+                                                + int(opts.extra_subscribers))
+    return specs
+
+
+def recorder_spec(opts: GraphOptions) -> NodeSpec:
+    """Return the recorder node of ``opts.record`` (a process of its own, never composed)."""
+    if not opts.record:
+        raise ValueError('no record path')
+    config = {'study': opts.study, 'magnitude': opts.magnitude, 'controller': opts.controller,
+              'seed': opts.seed, 'duration': opts.duration, 'h': opts.h, 'mode': opts.mode,
+              'all_stages': opts.all_stages, 'gains_file': opts.gains_file,
+              'effort_limit': 200.0}
+    return NodeSpec('recorder', 'fost_study', 'recorder_node',
+                    'fost_study.recorder_node', 'RecorderNode',
+                    {'output': str(Path(opts.record).resolve()), 'use_sim_time': opts.use_sim_time,
+                     'run_config': json.dumps(config, sort_keys=True)})
+
+
+def params_yaml(specs: Sequence[NodeSpec]) -> str:
+    """Return a ROS 2 parameters file (YAML): a ``<node>: ros__parameters:`` per spec."""
+    import yaml
+
+    doc = {s.name: {'ros__parameters': dict(s.parameters)} for s in specs}
+    return yaml.safe_dump(doc, sort_keys=False, default_flow_style=False)
+
+
+# ---------------------------------------------------------------------------------------------
+# command line (shared with scripts/run_graph)
+# ---------------------------------------------------------------------------------------------
+
+def add_graph_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the study/graph options (those of :class:`GraphOptions`) to a parser."""
+    from fost_study.simulator import STUDIES
+
+    p.add_argument('--study', choices=STUDIES, default='tracking')
+    p.add_argument('--magnitude', type=float, default=0.0,
+                   help='study magnitude (A in N*m, A in rad, per, or m3 in kg)')
+    p.add_argument('--controller', choices=CONTROLLERS, default='fostfpid')
+    p.add_argument('--params-file', dest='gains_file', default=None,
+                   help='ROS 2 parameters file of the controller (its gains)')
+    p.add_argument('--mode', choices=MODES, default='lockstep')
+    p.add_argument('--duration', type=float, default=10.0, help='simulated s (0 = unbounded)')
+    p.add_argument('--seed', type=int, default=0, help='sensor-noise seed')
+    p.add_argument('--all-stages', action='store_true',
+                   help='start the disturbance and noise nodes whatever the study')
+    p.add_argument('--no-sim-time', dest='use_sim_time', action='store_false',
+                   help='nodes run on wall time instead of /clock')
+    p.add_argument('--extra-subscribers', type=int, default=0,
+                   help='external /joint_states subscribers the plant waits for')
+    p.add_argument('--realtime-loop', choices=('thread', 'timer'), default='thread')
+    p.add_argument('--recorder-window', type=int, default=0,
+                   help='lockstep: steps the plant may run ahead of a recorder in another '
+                        'process (0: no recorder; run_graph --record sets it)')
+
+
+def options_from_args(ns: argparse.Namespace, record: str | None = None) -> GraphOptions:
+    """Build :class:`GraphOptions` from parsed :func:`add_graph_arguments` options."""
+    return GraphOptions(study=ns.study, magnitude=ns.magnitude, controller=ns.controller,
+                        gains_file=ns.gains_file, mode=ns.mode, duration=ns.duration,
+                        seed=ns.seed, all_stages=ns.all_stages, use_sim_time=ns.use_sim_time,
+                        record=record, extra_subscribers=ns.extra_subscribers,
+                        realtime_loop=ns.realtime_loop, recorder_window=ns.recorder_window)
+
+
+def _split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
+    if '--ros-args' in argv:
+        i = argv.index('--ros-args')
+        return argv[:i], argv[i:]
+    return argv, []
+
+
+def build_nodes(specs: Sequence[NodeSpec], context: Any) -> list[Any]:
+    """Instantiate the spec'd node classes in ``context``; wire the in-process inputs."""
+    nodes: dict[str, Any] = {}
+    try:
+        for s in specs:
+            cls = getattr(importlib.import_module(s.module), s.cls)
+            nodes[s.name] = cls(wired_inputs=s.wired_inputs, context=context)
+    except BaseException:
+        for n in nodes.values():
+            n.destroy_node()
+        raise
+    for s in specs:  # consumer s, input role -> producer outlet on the same topic
+        raw = bool(getattr(nodes[s.name], 'cdr_inputs', False))  # takes CDR bytes as well
+        for role in s.wired_inputs:
+            topic = s.inputs[role]
+            handler = getattr(nodes[s.name], HANDLERS[role])
+            for p in specs:
+                for attr, t in p.outputs.items():
+                    if t == topic:
+                        outlet = getattr(nodes[p.name], attr)
+                        if outlet.publisher.topic_name != topic:
+                            raise RuntimeError(f'{p.name}.{attr} publishes '
+                                               f'{outlet.publisher.topic_name}, planned {topic}')
+                        outlet.connect(handler, raw=raw)
+    return [nodes[s.name] for s in specs]
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run a study's nodes in one process (see the module docstring); exit code 1 on failure."""
+    import rclpy
+    from fost_ros.runtime import CONFIG_ERRORS, make_executor, run_nodes
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+
+    argv = list(sys.argv[1:] if args is None else args)
+    ours, ros = _split_ros_args(argv)
+    parser = argparse.ArgumentParser(prog='graph_container', description=__doc__.split('\n')[0])
+    add_graph_arguments(parser)
+    parser.add_argument('--intra-process', action='store_true',
+                        help='deliver the data path in-process (Outlet.connect)')
+    parser.add_argument('--executor', choices=('events', 'single'), default=None)
+    ns = parser.parse_args(ours)
+    try:
+        opts = options_from_args(ns)
+    except ValueError as exc:
+        parser.error(str(exc))
+    specs = plan_graph(opts, composed=True, intra_process=ns.intra_process)
+    fd, path = tempfile.mkstemp(prefix='graph_container_', suffix='.yaml')
+    with os.fdopen(fd, 'w') as f:
+        f.write(params_yaml(specs))
+    ctx_args = ['--ros-args', '--params-file', path]
+    for s in specs:
+        ctx_args += s.ros_args(targeted=True)[1:]
+    if ros:
+        ctx_args += ros[1:]
+    context = rclpy.Context()
+    nodes: list[Any] = []
+    code = 0
+    try:
+        rclpy.init(args=['graph_container', *ctx_args], context=context,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        nodes = build_nodes(specs, context)
+        wiring = ({s.name: s.wired_inputs for s in specs} if ns.intra_process
+                  else 'none (DDS between the nodes)')
+        nodes[0].get_logger().info(f'graph_container: {[s.name for s in specs]} in one '
+                                   f'process; in-process wiring {wiring}')
+        code = run_nodes(nodes, executor=make_executor(ns.executor, context=context))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        codes = [n.exit_request.code for n in nodes
+                 if getattr(getattr(n, 'exit_request', None), 'code', None) is not None]
+        code = max(codes, default=0)  # e.g. a FAILED run stays a failure
+    except CONFIG_ERRORS as exc:
+        print(f'graph_container: configuration error: {exc}', file=sys.stderr)
+        code = 2
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=context)
+        os.unlink(path)
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,504 @@
+r"""Recorder: write the arm graph's topics to a self-describing rosbag2 (MCAP or SQLite3).
+
+``rosbag2``/``ros2 bag`` are not installable next to the ROS 2 wheels, so the project records
+with rclpy + rosbags: every subscription is ``raw=True`` (the callback receives the CDR bytes
+as published, nothing is deserialised) and the bytes go straight into
+``rosbags.rosbag2.Writer(path, version=9, storage_plugin=MCAP|SQLITE3)``. Each connection is
+added with a typestore that knows the Jazzy standard types and the ``fost_msgs`` types
+(:func:`fost_study.analysis.typestore.project_typestore`), so the bag carries every
+message definition and RIHS01 hash and can be read without this workspace.
+
+Parameters
+----------
+output : str
+    Bag directory to create (required). An existing path is never overwritten: the node
+    refuses to start with an error naming it.
+topics : string array
+    Topic names or glob patterns (``fnmatch``; ``*`` also matches ``/``). Default: every topic
+    of ``docs/design.md`` (:data:`DEFAULT_TOPICS`, the counters as ``/*/counters``). Names of
+    known type are subscribed at once; the others (and pattern matches) as soon as they appear
+    in the graph, which is polled every ``poll_period`` seconds.
+storage : str
+    ``mcap`` (default) or ``sqlite3``.
+compression : str
+    ``none`` (default) or ``zstd``: MCAP chunks (storage-level) or SQLite3 messages
+    (message-level) compressed with zstd; about 3x smaller, read by rosbags and by ``mcap``.
+run_config : str
+    JSON object describing the run (controller type, gains, study, case, seed, revision, ...).
+    Stored as the bag's ``custom_data['run_config']`` in ``metadata.yaml`` and as
+    ``run_config.json`` beside it (written when the bag is opened, so it survives a crash).
+    On the command line a JSON object must be quoted as a YAML string:
+    ``-p "run_config:='{\"study\": \"tracking\"}'"``; ``run_config_file`` avoids that.
+run_config_file : str
+    Path of a JSON file with the run configuration (used when ``run_config`` is empty/``{}``).
+qos_depth : int
+    History depth of the subscriptions (default 1000; >= 1).
+poll_period : float
+    Graph polling period for topics that appear later (s of wall time, default 0.5; > 0).
+counters_period : float
+    Period of ``~/counters`` (``fost_msgs/NodeCounters``, s of wall time, default 1.0; > 0).
+progress_topic : str
+    Where the recorder reports how far it has written (``builtin_interfaces/msg/Time``: the
+    stamp of the latest ``/joint_states`` message written), every ``progress_every`` such
+    messages; default ``/recorder/progress``, empty = off. A lockstep plant with
+    ``recorder_window > 0`` never runs more than that many steps ahead of it, so a recording
+    is lossless however fast the graph runs (flow control, see ``docs/design.md``).
+progress_every : int
+    Report progress every this many ``/joint_states`` messages written (default 20; >= 1).
+executor : str
+    ``events`` (default: rclpy's experimental C++ ``EventsExecutor``, about 1.5x the
+    throughput here) or ``single`` (``SingleThreadedExecutor``). Either is lossless behind a
+    lockstep plant's flow control (``recorder_window``, set by ``scripts/run_graph --record``);
+    without it (realtime mode, another graph) a recorder that cannot keep up loses what falls
+    out of the publishers' history (1000 samples on the data path), and the analysis refuses
+    such a bag ("messages lost").
+
+Message time
+------------
+The bag timestamp of a message is its **receive time on the node's clock**, the semantics of
+``ros2 bag record``: simulated time when ``use_sim_time`` is true (the latest ``/clock``; 0 before
+the first one), wall time otherwise. Analysis never uses it: it aligns the steps by the
+``header.stamp`` inside the messages (and the ``joints@<sec>.<nanosec>`` tag of the commands).
+
+QoS: reliable, volatile, depth ``qos_depth``; ``/plant/status`` transient local (its latched
+status is delivered even when the recorder starts later). If a publisher of a recorded topic
+offers only best effort, the subscription is re-created best effort (a reliable reader would
+receive nothing from it).
+
+Shutdown
+--------
+SIGINT and SIGTERM only set a flag; the spin loop then drains what the middleware has already
+delivered (until ``0.2 s`` without a message, at most ``2 s``) and the writer is closed in a
+``finally``, which writes the MCAP summary and ``metadata.yaml``: the bag is complete. A
+``SIGKILL`` cannot be handled: the bag then has no ``metadata.yaml`` and the MCAP file no
+summary, and only its completed 1 MiB chunks are on disk (see :mod:`fost_study.analysis.bag`,
+which reports such a bag as truncated).
+
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import importlib
+import json
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import rclpy
+from fost_ros.cdr import header_stamp_ns
+from fost_ros.validation import Rejected
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+from rosbags.typesys import get_types_from_msg
+
+from fost_study.analysis.typestore import project_typestore
+
+__all__ = ['DEFAULT_TOPICS', 'KNOWN_TYPES', 'RecorderNode', 'main']
+
+#: Types of the graph's topics (``docs/design.md``), subscribed before they appear.
+KNOWN_TYPES: dict[str, str] = {
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/joint_states': 'sensor_msgs/msg/JointState',
+    '/joint_states/disturbed': 'sensor_msgs/msg/JointState',
+    '/joint_states/measured': 'sensor_msgs/msg/JointState',
+    '/reference': 'sensor_msgs/msg/JointState',
+    '/fost_controller/commands': 'std_msgs/msg/Float64MultiArray',
+    '/fost_controller/commands/disturbed': 'std_msgs/msg/Float64MultiArray',
+    '/fost_controller/state': 'fost_msgs/msg/ControllerState',
+    '/plant/status': 'fost_msgs/msg/RunStatus',
+    '/parameter_events': 'rcl_interfaces/msg/ParameterEvent',
+}
+
+#: Every topic of ``docs/design.md``; ``/*/counters`` are the nodes' ``fost_msgs/NodeCounters``.
+DEFAULT_TOPICS: list[str] = [*KNOWN_TYPES, '/*/counters']
+
+#: The topic whose written stamps ``progress_topic`` reports (the plant's state, one a step).
+PROGRESS_SOURCE = '/joint_states'
+
+#: Topics whose subscription is transient local.
+LATCHED_TOPICS = frozenset({'/plant/status'})
+
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+
+_DRAIN_IDLE_S = 0.2
+_DRAIN_MAX_S = 2.0
+
+
+def _is_pattern(name: str) -> bool:
+    return any(c in name for c in '*?[')
+
+
+def _import_msg_class(msgtype: str) -> Any:
+    """``'pkg/msg/Name'`` -> the rclpy message class (ImportError/AttributeError if absent)."""
+    pkg, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+
+
+@dataclass
+class _Topic:
+    name: str
+    msgtype: str
+    connection: Any
+    subscription: Any
+    reliability: ReliabilityPolicy
+    written: int = 0
+
+
+class RecorderError(RuntimeError):
+    """A fatal configuration error of the recorder (bad parameter, existing output)."""
+
+
+class RecorderNode(Node):
+    """Record topics of the arm graph into a rosbag2 written by rosbags.
+
+    The writer is opened in the constructor and closed by :meth:`close` (idempotent); the
+    owner must call it in a ``finally`` (``main`` does).
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('recorder', **kwargs)
+        self._writer: Writer | None = None
+        self._topics: dict[str, _Topic] = {}
+        self._skipped: dict[str, str] = {}
+        self._write_errors = 0
+        self.last_write = time.monotonic()
+        self._closed = False
+
+        output = self.declare_parameter('output', '').value
+        topics = self.declare_parameter('topics', DEFAULT_TOPICS).value
+        storage = self.declare_parameter('storage', 'mcap').value
+        compression = self.declare_parameter('compression', 'none').value
+        run_config = self.declare_parameter('run_config', '{}').value
+        run_config_file = self.declare_parameter('run_config_file', '').value
+        depth = self.declare_parameter('qos_depth', 1000).value
+        poll = self.declare_parameter('poll_period', 0.5).value
+        counters_period = self.declare_parameter('counters_period', 1.0).value
+        executor_kind = self.declare_parameter('executor', 'events').value
+        progress_topic = self.declare_parameter('progress_topic', '/recorder/progress').value
+        progress_every = self.declare_parameter('progress_every', 20).value
+
+        if not output:
+            raise RecorderError('parameter output (bag directory) is required, got ""')
+        self.output = Path(output).expanduser().resolve()
+        if self.output.exists():
+            raise RecorderError(
+                f'output {self.output} exists already; refusing to overwrite a bag '
+                '(choose a new path or delete it)'
+            )
+        if storage not in STORAGES:
+            raise RecorderError(f'storage must be one of {sorted(STORAGES)}, got {storage!r}')
+        if compression not in ('none', 'zstd'):
+            raise RecorderError(f'compression must be none or zstd, got {compression!r}')
+        if executor_kind not in ('events', 'single'):
+            raise RecorderError(f'executor must be events or single, got {executor_kind!r}')
+        self.executor_kind = str(executor_kind)
+        if not isinstance(depth, int) or depth < 1:
+            raise RecorderError(f'qos_depth must be an integer >= 1, got {depth!r}')
+        if not isinstance(progress_every, int) or progress_every < 1:
+            raise RecorderError(f'progress_every must be an integer >= 1, got {progress_every!r}')
+        self._progress_every = int(progress_every)
+        self._progress_pub: Any = None
+        self._time_cls: Any = None
+        self._states_written = 0
+        self._last_matched: dict[str, int] = {}
+        for pname, pval in (('poll_period', poll), ('counters_period', counters_period)):
+            if not isinstance(pval, (int, float)) or not pval > 0:
+                raise RecorderError(f'{pname} must be a number > 0 (s), got {pval!r}')
+        source = 'run_config'
+        if run_config_file and (run_config or '{}').strip() == '{}':
+            try:
+                run_config = Path(run_config_file).read_text(encoding='utf8')
+            except OSError as exc:
+                raise RecorderError(f'run_config_file {run_config_file!r}: {exc}') from None
+            source = f'run_config_file {run_config_file}'
+        try:
+            config = json.loads(run_config or '{}')
+        except json.JSONDecodeError as exc:
+            raise RecorderError(f'{source} is not valid JSON ({exc}): {run_config!r}') from None
+        if not isinstance(config, dict):
+            raise RecorderError(f'run_config must be a JSON object, got {run_config!r}')
+        self.run_config: dict[str, Any] = config
+        self.storage = storage
+        self._depth = int(depth)
+        self._wanted = [str(t) for t in topics]
+        if not self._wanted:
+            raise RecorderError('topics must name at least one topic or pattern')
+
+        self._typestore = project_typestore()
+        self._writer = Writer(self.output, version=9, storage_plugin=STORAGES[storage])
+        if compression == 'zstd':
+            self._writer.set_compression(
+                CompressionMode.STORAGE if storage == 'mcap' else CompressionMode.MESSAGE,
+                CompressionFormat.ZSTD)
+        self._writer.open()
+        try:
+            config_text = json.dumps(config, indent=2, sort_keys=True)
+            (self.output / 'run_config.json').write_text(config_text + '\n', encoding='utf8')
+            self._writer.set_custom_data('run_config', json.dumps(config, sort_keys=True))
+            self._counters_pub = self.create_publisher(
+                self._msg_class('fost_msgs/msg/NodeCounters'), '~/counters',
+                QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            if progress_topic:
+                self._time_cls = self._msg_class('builtin_interfaces/msg/Time')
+                self._progress_pub = self.create_publisher(
+                    self._time_cls, str(progress_topic),
+                    QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+            for name in self._wanted:
+                if not _is_pattern(name) and name in KNOWN_TYPES:
+                    self._subscribe(name, KNOWN_TYPES[name])
+            self._poll()
+        except BaseException:
+            self.close()
+            raise
+        # wall-clock timers: with use_sim_time the node clock stands still until the run starts
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(float(poll), self._poll, clock=steady)
+        self.create_timer(float(counters_period), self.publish_counters, clock=steady)
+        self.publish_counters()
+        self.get_logger().info(
+            f'recording to {self.output} ({storage}); topics: {", ".join(self._wanted)}'
+        )
+
+    # -- subscriptions -------------------------------------------------------------------------
+    def _msg_class(self, msgtype: str) -> Any:
+        return _import_msg_class(msgtype)
+
+    def _ensure_type(self, msgtype: str) -> None:
+        """Register ``msgtype`` from its installed ``.msg`` file if the typestore lacks it."""
+        if msgtype in self._typestore.fielddefs:
+            return
+        from ament_index_python.packages import get_package_share_directory
+
+        pkg, kind, name = msgtype.split('/')
+        path = Path(get_package_share_directory(pkg)) / kind / f'{name}.msg'
+        self._typestore.register(get_types_from_msg(path.read_text(encoding='utf8'), msgtype))
+
+    def _qos(self, topic: str, reliability: ReliabilityPolicy) -> QoSProfile:
+        durability = (DurabilityPolicy.TRANSIENT_LOCAL if topic in LATCHED_TOPICS
+                      else DurabilityPolicy.VOLATILE)
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self._depth,
+                          reliability=reliability, durability=durability)
+
+    def _subscribe(self, topic: str, msgtype: str,
+                   reliability: ReliabilityPolicy = ReliabilityPolicy.RELIABLE) -> None:
+        if topic in self._topics or topic in self._skipped:
+            return
+        try:
+            cls = self._msg_class(msgtype)
+            self._ensure_type(msgtype)
+        except Exception as exc:  # noqa: BLE001 - any failure means: cannot record this type
+            self._skipped[topic] = f'{msgtype}: {exc}'
+            self.get_logger().warning(f'not recording {topic}: type {msgtype} unavailable ({exc})')
+            return
+        assert self._writer is not None
+        conn = self._writer.add_connection(topic, msgtype, typestore=self._typestore)
+        entry = _Topic(topic, msgtype, conn, None, reliability)
+        entry.subscription = self.create_subscription(
+            cls, topic, lambda data, e=entry: self._on_message(e, data),
+            self._qos(topic, reliability), raw=True)
+        self._topics[topic] = entry
+
+    def _wanted_match(self, topic: str) -> bool:
+        return any(fnmatch.fnmatchcase(topic, w) if _is_pattern(w) else topic == w
+                   for w in self._wanted)
+
+    def matched(self) -> dict[str, int]:
+        """Publishers matched (DDS level) with each subscription: what is being heard."""
+        return {t.name: t.subscription.get_publisher_count() for t in self._topics.values()}
+
+    def _poll(self) -> None:
+        """Subscribe to wanted topics that appeared; downgrade to best effort if needed.
+
+        Also publishes ``~/counters`` at once when a subscription's matched publishers changed
+        (a supervisor waits for them before it starts a run).
+        """
+        matched = self.matched()
+        if matched != self._last_matched:
+            self._last_matched = matched
+            self.publish_counters()
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._skipped or not self._wanted_match(topic):
+                continue
+            entry = self._topics.get(topic)
+            if entry is None:
+                if len(types) > 1:
+                    self.get_logger().warning(
+                        f'{topic} has several types {types}; using {types[0]}')
+                self._subscribe(topic, types[0], self._offered_reliability(topic))
+            elif entry.msgtype not in types:
+                self.get_logger().warning(
+                    f'{topic} is published as {types}, recorded as {entry.msgtype}', once=True)
+            elif (entry.reliability == ReliabilityPolicy.RELIABLE
+                  and self._offered_reliability(topic) == ReliabilityPolicy.BEST_EFFORT):
+                self.get_logger().info(f'{topic}: a publisher is best effort; resubscribing')
+                self.destroy_subscription(entry.subscription)
+                entry.reliability = ReliabilityPolicy.BEST_EFFORT
+                entry.subscription = self.create_subscription(
+                    self._msg_class(entry.msgtype), topic,
+                    lambda data, e=entry: self._on_message(e, data),
+                    self._qos(topic, entry.reliability), raw=True)
+
+    def _offered_reliability(self, topic: str) -> ReliabilityPolicy:
+        for info in self.get_publishers_info_by_topic(topic):
+            if info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT:
+                return ReliabilityPolicy.BEST_EFFORT
+        return ReliabilityPolicy.RELIABLE
+
+    # -- writing -------------------------------------------------------------------------------
+    def _on_message(self, entry: _Topic, data: bytes) -> None:
+        if self._writer is None:
+            return
+        try:
+            self._writer.write(entry.connection, self.get_clock().now().nanoseconds, data)
+        except Exception as exc:  # noqa: BLE001 - count, log, keep recording the rest
+            self._write_errors += 1
+            self.get_logger().error(f'writing {entry.name} failed: {exc}',
+                                    throttle_duration_sec=1.0)
+            return
+        entry.written += 1
+        self.last_write = time.monotonic()
+        if entry.name == PROGRESS_SOURCE and self._progress_pub is not None:
+            self._states_written += 1
+            if self._states_written % self._progress_every == 0:
+                self._report_progress(data)
+
+    def _report_progress(self, data: bytes) -> None:
+        """Publish the stamp of a written ``/joint_states`` message (CDR) on progress_topic."""
+        try:
+            ns = header_stamp_ns(data)
+        except Rejected:
+            return
+        sec, nsec = divmod(ns, 1_000_000_000)
+        self._progress_pub.publish(self._time_cls(sec=sec, nanosec=nsec))
+
+    def counts(self) -> dict[str, int]:
+        """Messages written per topic."""
+        return {t.name: t.written for t in self._topics.values()}
+
+    def publish_counters(self) -> None:
+        """Publish ``~/counters``: ``written`` (total), ``written:<topic>``, ``write_errors``,
+        ``skipped_topics`` and ``matched:<topic>`` (publishers the subscription is matched with)."""
+        if self._closed:
+            return
+        counts = self.counts()
+        matched = self.matched()
+        names = ['written', *[f'written:{t}' for t in counts], 'write_errors', 'skipped_topics',
+                 *[f'matched:{t}' for t in matched]]
+        values = [sum(counts.values()), *counts.values(), self._write_errors, len(self._skipped),
+                  *matched.values()]
+        msg = self._msg_class('fost_msgs/msg/NodeCounters')(
+            node=self.get_fully_qualified_name(), names=names, values=values,
+            last_rejection='; '.join(f'{k}: {v}' for k, v in self._skipped.items()))
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._counters_pub.publish(msg)
+
+    def close(self) -> None:
+        """Close the bag (MCAP summary + ``metadata.yaml``) and log the counts; idempotent."""
+        if self._closed:
+            return
+        self.publish_counters()
+        self._closed = True
+        writer, self._writer = self._writer, None
+        if writer is None:
+            return
+        try:
+            writer.close()
+        except Exception:
+            writer.abort()
+            raise
+        counts = self.counts()
+        summary = ', '.join(f'{t} {n}' for t, n in sorted(counts.items()))
+        self.get_logger().info(
+            f'closed {self.output}: {sum(counts.values())} messages ({summary or "none"}); '
+            f'write errors {self._write_errors}'
+        )
+
+
+class _StopFlag:
+    """Set by SIGINT/SIGTERM; the spin loop checks it (no exception inside a write)."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __call__(self, signum: int, frame: FrameType | None) -> None:
+        self.signum = signum
+
+
+def make_executor(kind: str) -> Any:
+    """Return the executor of the recorder.
+
+    ``'events'``: rclpy's C++ ``EventsExecutor`` (several times less overhead per message);
+    ``'single'``: the Python ``SingleThreadedExecutor``.
+    """
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def spin_until_stopped(node: RecorderNode, executor: Any, stop: _StopFlag) -> None:
+    """Spin until ``stop`` is set or the context shuts down, then drain delivered messages."""
+    while stop.signum is None and rclpy.ok(context=node.context):
+        executor.spin_once(timeout_sec=0.1)
+    start = time.monotonic()
+    idle_since = time.monotonic()
+    while rclpy.ok(context=node.context):
+        before = node.last_write
+        executor.spin_once(timeout_sec=0.02)
+        now = time.monotonic()
+        if node.last_write != before:
+            idle_since = now
+        if now - idle_since > _DRAIN_IDLE_S or now - start > _DRAIN_MAX_S:
+            break
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the recorder until SIGINT/SIGTERM; the bag is closed (complete) in every case."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = _StopFlag()
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    node: RecorderNode | None = None
+    code = 0
+    try:
+        try:
+            node = RecorderNode()
+        except RecorderError as exc:
+            print(f'recorder_node: error: {exc}', file=sys.stderr)
+            code = 2
+        if node is not None:
+            executor = make_executor(node.executor_kind)
+            executor.add_node(node)
+            try:
+                spin_until_stopped(node, executor, stop)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                pass
+            finally:
+                executor.remove_node(node)
+    finally:
+        try:
+            if node is not None:
+                node.close()
+                node.destroy_node()
+        finally:
+            for s, h in previous.items():
+                signal.signal(s, h)
+            if rclpy.ok():
+                rclpy.shutdown()
+    if code:
+        sys.exit(code)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,565 @@
+"""Run one study case through the ROS 2 node graph (``scripts/run_graph``).
+
+Every node of :func:`fost_study.graph_container.plan_graph` is started as its own process
+from the installed executable (``ros2_ws/install/<pkg>/lib/<pkg>/<exe>``, exactly what
+``ros2 run <pkg> <exe>`` starts) with ``--ros-args --params-file <generated yaml>`` and its
+``-r from:=to`` remaps; ``--composed`` starts one ``graph_container`` process instead
+(``--intra-process``: in-process delivery on the data path). ``--record BAG`` adds a
+``recorder_node`` process (it is running and subscribed before the plant starts, and stopped
+last so that it drains).
+
+Sequence: every process is started at once, each in its own process group, with
+``PR_SET_PDEATHSIG`` so that no child outlives this process. run_graph waits until every node
+has published its latched ``~/counters`` (constructed, parameters valid) and ``/joint_states``
+has its planned subscribers, then subscribes ``/joint_states`` itself: that "go" subscription is
+the last one the plant waits for (``wait_for_subscribers``) before it publishes state 0, so the
+imports of all processes overlap and nothing (a recorder) misses the start. Then it waits for
+``/plant/status`` FINISHED or FAILED (or a child exiting, the timeout, SIGINT/SIGTERM), stops
+the children (SIGINT to the graph, then to the recorder so that it drains; SIGTERM, then SIGKILL
+after ``--grace`` seconds), collects their exit codes and last counters, and prints the summary.
+Exit status: 0 only when the run FINISHED and every child exited 0; 1 when the run failed or a
+node failed; 2 on a usage or configuration error; 130 when interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import shlex
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+_PR_SET_PDEATHSIG = 1
+_STATE_NAMES = {0: 'RUNNING', 1: 'FINISHED', 2: 'FAILED'}
+
+
+class GraphError(RuntimeError):
+    """A failure to report as one line (no traceback)."""
+
+
+def executable(package: str, exe: str) -> Path:
+    """Path of an installed console script, where ``ros2 run`` looks for it."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    try:
+        prefix = Path(get_package_prefix(package))
+    except PackageNotFoundError:
+        raise GraphError(f'package {package} is not installed (no ament index entry): '
+                         'run scripts/setup, or source the workspace') from None
+    path = prefix / 'lib' / package / exe
+    if not path.is_file():
+        raise GraphError(f'{path} does not exist: run scripts/setup')
+    return path
+
+
+def _libc_prctl() -> Any:
+    if not sys.platform.startswith('linux'):
+        return None
+    import ctypes
+
+    try:
+        return ctypes.CDLL(None).prctl
+    except (OSError, AttributeError):
+        return None
+
+
+_PRCTL = _libc_prctl()
+
+
+def _child_setup(rt_priority: int = 0) -> Any:
+    """Return the pre-exec hook of a child: die with run_graph, optionally SCHED_FIFO."""
+    param = os.sched_param(rt_priority) if rt_priority > 0 else None
+
+    def setup() -> None:  # runs in the child between fork and exec: no imports, no locks
+        if _PRCTL is not None:
+            _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        if param is not None:
+            os.sched_setscheduler(0, os.SCHED_FIFO, param)  # inherited by all its threads
+
+    return setup
+
+
+@dataclass
+class Child:
+    """A started node process (its own process group)."""
+
+    name: str
+    nodes: list[str]
+    cmd: list[str]
+    proc: subprocess.Popen[bytes] | None = None
+    reader: threading.Thread | None = None
+    cpu0: float = 0.0
+    cpu1: float | None = None
+    killed: str = ''
+    tail: list[str] = field(default_factory=list)
+
+    def start(self, env: dict[str, str], echo: bool, rt_priority: int = 0) -> None:
+        """Start the process (own process group), its output prefixed ``[name]`` on stderr."""
+        self.proc = subprocess.Popen(self.cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, env=env, start_new_session=True,
+                                     preexec_fn=_child_setup(rt_priority))
+        self.reader = threading.Thread(target=self._pump, args=(echo,), daemon=True)
+        self.reader.start()
+
+    def _pump(self, echo: bool) -> None:
+        assert self.proc is not None and self.proc.stdout is not None
+        for raw in self.proc.stdout:
+            line = raw.decode('utf8', 'replace').rstrip()
+            self.tail = (self.tail + [line])[-30:]
+            if echo:
+                print(f'[{self.name}] {line}', file=sys.stderr, flush=True)
+
+    @property
+    def pid(self) -> int:
+        """Process id (also the process group id)."""
+        assert self.proc is not None
+        return self.proc.pid
+
+    def alive(self) -> bool:
+        """Return True while the process runs."""
+        return self.proc is not None and self.proc.poll() is None
+
+    def signal(self, sig: int) -> None:
+        """Send ``sig`` to the child's process group."""
+        if self.alive():
+            try:
+                os.killpg(self.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def cpu_seconds(self) -> float | None:
+        """User + system CPU time of the child so far (psutil), None if gone."""
+        try:
+            import psutil
+
+            t = psutil.Process(self.pid).cpu_times()
+            return float(t.user + t.system)
+        except Exception:  # noqa: BLE001 - gone or psutil missing
+            return None
+
+
+class Monitor:
+    """run_graph's own rclpy node: /plant/status and every node's ~/counters."""
+
+    def __init__(self, node_names: list[str]) -> None:
+        import rclpy
+        from fost_msgs.msg import NodeCounters, RunStatus
+        from fost_ros.qos import QOS_LATCHED
+        from fost_ros.runtime import make_executor
+        from rclpy.signals import SignalHandlerOptions
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(f'run_graph_{os.getpid()}', context=self.context)
+        self.executor = make_executor(context=self.context)
+        self.executor.add_node(self.node)
+        self.status: tuple[int, int, float, str] | None = None
+        self.started = False
+        self._go: Any = None
+        self.status_wall: dict[int, float] = {}
+        self.counters: dict[str, dict[str, int]] = {}
+        self.last_rejection: dict[str, str] = {}
+        self.node.create_subscription(RunStatus, '/plant/status', self._on_status, QOS_LATCHED)
+        for name in node_names:
+            self.node.create_subscription(
+                NodeCounters, f'/{name}/counters',
+                lambda m, n=name: self._on_counters(n, m), QOS_LATCHED)
+
+    def _on_status(self, msg: Any) -> None:
+        self.status = (int(msg.state), int(msg.steps), float(msg.sim_time), str(msg.detail))
+        self.status_wall.setdefault(int(msg.state), time.monotonic())
+
+    def _on_counters(self, name: str, msg: Any) -> None:
+        self.counters[name] = dict(zip(msg.names, (int(v) for v in msg.values), strict=True))
+        self.last_rejection[name] = str(msg.last_rejection)
+
+    def spin(self, seconds: float) -> None:
+        """Process callbacks for about ``seconds``."""
+        end = time.monotonic() + seconds
+        while True:
+            left = end - time.monotonic()
+            if left <= 0:
+                break
+            self.executor.spin_once(timeout_sec=min(left, 0.05))
+
+    def go(self) -> None:
+        """Subscribe /joint_states (best effort): the plant, waiting for it, starts the run."""
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+
+        self._go = self.node.create_subscription(
+            JointState, '/joint_states', self._on_go,
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
+
+    def _on_go(self, data: bytes) -> None:
+        self.started = True
+
+    def ungo(self) -> None:
+        """Drop the go subscription once the run has started (it only gated the start)."""
+        if self._go is not None:
+            self.node.destroy_subscription(self._go)
+            self._go = None
+
+    def subscribers(self, topic: str) -> int:
+        """Subscriptions of ``topic`` in the graph (discovery)."""
+        return self.node.count_subscribers(topic)
+
+    def close(self) -> None:
+        """Destroy the node and shut the context down."""
+        try:
+            self.executor.shutdown(timeout_sec=1.0)
+        except Exception:  # noqa: BLE001
+            pass
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+
+class _Interrupted:
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        self.signum = signum
+
+
+def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list[Child],
+                                                                             list[Any]]:
+    """Return the processes to start (recorder first, plant last) and the node specs."""
+    from fost_study.graph_container import (
+        RECORDER_WINDOW,
+        params_yaml,
+        plan_graph,
+        recorder_spec,
+    )
+
+    specs = plan_graph(opts, composed=args.composed, intra_process=args.intra_process)
+    extra = [recorder_spec(opts)] if opts.record else []
+    params = tmp / 'params.yaml'
+    params.write_text(params_yaml(specs + extra), encoding='utf8')
+    children: list[Child] = []
+    for s in extra:
+        children.append(Child(s.name, [s.name], [str(executable(s.package, s.executable)),
+                                                  *s.ros_args(str(params))]))
+    if args.composed:
+        cmd = [str(executable('fost_study', 'graph_container')),
+               *container_args(args, opts.extra_subscribers + (1 if opts.record else 0))]
+        if opts.record:
+            cmd += ['--recorder-window', str(RECORDER_WINDOW)]
+        if args.intra_process:
+            cmd.append('--intra-process')
+        if args.executor:
+            cmd += ['--executor', args.executor]
+        children.append(Child('graph_container', [s.name for s in specs], cmd))
+    else:
+        for s in specs:
+            children.append(Child(s.name, [s.name], [str(executable(s.package, s.executable)),
+                                                      *s.ros_args(str(params))]))
+    for item in args.exe or []:  # experiments: run a node through another command line
+        name, _, command = item.partition('=')
+        match = [c for c in children if c.name == name]
+        if not match or not command:
+            raise GraphError(f'--exe {item!r}: expected NODE=COMMAND with NODE one of '
+                             f'{[c.name for c in children]}')
+        match[0].cmd = [*shlex.split(command), *match[0].cmd[1:]]
+    return children, specs + extra
+
+
+def container_args(args: argparse.Namespace, extra_subscribers: int) -> list[str]:
+    """Return the study options as graph_container takes them."""
+    out = ['--study', args.study, '--magnitude', repr(args.magnitude), '--controller',
+           args.controller, '--mode', args.mode, '--duration', repr(args.duration), '--seed',
+           str(args.seed), '--extra-subscribers', str(extra_subscribers),
+           '--realtime-loop', args.realtime_loop]
+    if args.gains_file:
+        out += ['--params-file', str(Path(args.gains_file).resolve())]
+    if args.all_stages:
+        out.append('--all-stages')
+    if not args.use_sim_time:
+        out.append('--no-sim-time')
+    return out
+
+
+def stop_children(children: list[Child], grace: float, monitor: Monitor | None) -> None:
+    """SIGINT the graph, then the recorder; escalate to SIGTERM and SIGKILL after ``grace``."""
+    groups = [[c for c in children if c.name != 'recorder'],
+              [c for c in children if c.name == 'recorder']]
+    for group in groups:
+        for c in group:
+            c.signal(signal.SIGINT)
+        for sig, label in ((signal.SIGTERM, 'SIGTERM'), (signal.SIGKILL, 'SIGKILL')):
+            end = time.monotonic() + grace
+            while any(c.alive() for c in group) and time.monotonic() < end:
+                if monitor is not None:
+                    monitor.spin(0.05)
+                else:
+                    time.sleep(0.05)
+            for c in group:
+                if c.alive():
+                    c.killed = label
+                    c.signal(sig)
+        for c in group:
+            if c.proc is not None:
+                try:
+                    c.proc.wait(timeout=grace)
+                except subprocess.TimeoutExpired:
+                    pass
+    if monitor is not None:
+        monitor.spin(0.1)
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    """Start, supervise and stop the graph; return the summary (``summary['ok']``)."""
+    from fost_study.graph_container import options_from_args
+
+    try:
+        opts = options_from_args(args, record=args.record)
+    except ValueError as exc:
+        raise GraphError(str(exc)) from None
+    # run_graph's own "go" subscription is the last /joint_states subscriber the plant awaits
+    opts = dataclasses.replace(opts, extra_subscribers=opts.extra_subscribers + 1)
+    if args.intra_process and not args.composed:
+        raise GraphError('--intra-process needs --composed')
+    if not 0 <= args.rt_priority <= 99:
+        raise GraphError(f'--rt-priority {args.rt_priority} is not in 0..99')
+    if args.record and Path(args.record).exists():
+        raise GraphError(f'--record {args.record} exists already; choose a new path')
+    tmpdir = tempfile.TemporaryDirectory(prefix='run_graph_')
+    tmp = Path(tmpdir.name)
+    children, specs = build_children(args, opts, tmp)
+    node_names = [s.name for s in specs]
+    if args.dry_run:
+        for c in children:
+            print(' '.join(c.cmd))
+        print(f'# {tmp / "params.yaml"}:\n' + (tmp / 'params.yaml').read_text())
+        return {'ok': True, 'dry_run': True}
+
+    env = dict(os.environ)
+    if args.executor:
+        env['FOST_EXECUTOR'] = args.executor
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    interrupted = _Interrupted()
+    previous = {s: signal.signal(s, interrupted) for s in (signal.SIGINT, signal.SIGTERM)}
+    monitor = Monitor(node_names)
+    t_launch = time.monotonic()
+    failure = ''
+    wall_run: float | None = None
+    cpu_wall = 0.0
+    t_go = t_end = t_stopped = t_launch
+    try:
+        # all at once: the plant holds state 0 until run_graph's own "go" subscription
+        for c in children:
+            c.start(env, not args.quiet, args.rt_priority if c.name != 'recorder' else 0)
+        # ---- wait until every node is constructed (its latched ~/counters arrived)
+        waiting = list(node_names)
+        deadline = time.monotonic() + args.startup_timeout
+        while waiting and not failure and interrupted.signum is None:
+            monitor.spin(0.1)
+            waiting = [n for n in waiting if n not in monitor.counters]
+            dead = [c for c in children if not c.alive()]
+            if dead:
+                tail = '\n    '.join(dead[0].tail[-8:])
+                failure = (f'{dead[0].name} exited with code {dead[0].proc.returncode} during '
+                           f'start-up:\n    {tail}')
+            elif time.monotonic() > deadline:
+                failure = f'nodes {waiting} not up within {args.startup_timeout:g} s'
+        if not failure and interrupted.signum is None:
+            plant_spec = next(s for s in specs if s.name == 'plant')
+            want = plant_spec.parameters['wait_for_subscribers'] - opts.extra_subscribers
+            while (monitor.subscribers('/joint_states') < want and not failure
+                   and time.monotonic() < deadline):
+                monitor.spin(0.05)
+            if opts.record:
+                # the recorder must hear every node's first outputs, not only state 0: wait
+                # until its readers are matched with every graph node's writer (what its
+                # counters report; discovery alone does not mean the first messages reach it)
+                produced = sorted({t for s in specs for t in s.outputs.values()})
+                while not failure:
+                    heard = monitor.counters.get('recorder', {})
+                    deaf = [t for t in produced if heard.get(f'matched:{t}', 0) < 1]
+                    if not deaf:
+                        break
+                    if time.monotonic() > deadline:
+                        failure = (f'the recorder did not match the publishers of {deaf} '
+                                   f'within {args.startup_timeout:g} s')
+                    monitor.spin(0.05)
+                monitor.spin(0.1)
+            monitor.spin(0.2)  # let the participants match each other too
+            monitor.go()  # the plant's last awaited subscriber: it publishes state 0
+        t_go = time.monotonic()
+        t_start = time.monotonic()
+        t_cpu: float | None = None  # CPU is measured from RUNNING (imports done) to the end
+        timeout = args.timeout if args.timeout is not None else (
+            0.0 if opts.duration == 0 else 120.0 + 20.0 * opts.duration)
+        while not failure and interrupted.signum is None:
+            monitor.spin(0.05)
+            st = monitor.status
+            if monitor.started:
+                monitor.ungo()
+            if st is not None and t_cpu is None:
+                t_cpu = time.monotonic()
+                for c in children:
+                    c.cpu0 = c.cpu_seconds() or 0.0
+            if st is not None and st[0] in (1, 2):
+                break
+            dead = [c for c in children if not c.alive()]
+            if dead:
+                tail = '\n    '.join(dead[0].tail[-8:])
+                failure = (f'{dead[0].name} exited with code {dead[0].proc.returncode} before '
+                           f'the run ended:\n    {tail}')
+            elif timeout and time.monotonic() - t_start > timeout:
+                failure = f'no FINISHED/FAILED status within --timeout {timeout:g} s'
+        t_end = time.monotonic()
+        for c in children:
+            c.cpu1 = c.cpu_seconds()
+        cpu_wall = (t_end - t_cpu) if t_cpu is not None else 0.0
+        if monitor.status is not None and monitor.status[0] in (1, 2):
+            monitor.spin(0.3)  # the plant's final counters
+        wall_run = t_end - t_start
+    finally:
+        stop_children(children, args.grace, monitor)
+        t_stopped = time.monotonic()
+        monitor.close()
+        for s, h in previous.items():
+            signal.signal(s, h)
+        tmpdir.cleanup()
+
+    status = monitor.status
+    state = _STATE_NAMES.get(status[0], '?') if status else 'NONE'
+    plant_counters = monitor.counters.get('plant', {})
+    sim_time = status[2] if status else 0.0
+    wall = plant_counters.get('wall_us', 0) / 1e6 or (wall_run or 0.0)
+    nodes: dict[str, Any] = {}
+    for c in children:
+        cpu = None
+        if c.cpu1 is not None and cpu_wall > 0:
+            cpu = 100.0 * (c.cpu1 - c.cpu0) / cpu_wall
+        rc = c.proc.returncode if c.proc is not None else None
+        for n in c.nodes:
+            nodes[n] = {'process': c.name, 'pid': c.proc.pid if c.proc else None,
+                        'exit_code': rc, 'killed': c.killed, 'cpu_pct': cpu,
+                        'counters': monitor.counters.get(n, {}),
+                        'last_rejection': monitor.last_rejection.get(n, '')}
+    bad = [c.name for c in children if c.proc is None or c.proc.returncode != 0 or c.killed]
+    if interrupted.signum is not None and not failure:
+        failure = f'interrupted by signal {interrupted.signum}'
+    if not failure and state != 'FINISHED':
+        failure = f'plant status {state}' + (f': {status[3]}' if status else '')
+    if not failure and bad:
+        failure = f'nodes failed or had to be killed: {bad}'
+    summary = {
+        'ok': not failure, 'failure': failure, 'status': state,
+        'detail': status[3] if status else '', 'steps': status[1] if status else 0,
+        'sim_time': sim_time, 'wall_s': wall, 'startup_s': t_go - t_launch,
+        'run_s': t_end - t_go, 'stop_s': t_stopped - t_end,
+        'rtf': sim_time / wall if wall > 0 else 0.0,
+        'study': opts.study, 'magnitude': opts.magnitude, 'controller': opts.controller,
+        'mode': opts.mode, 'composed': bool(args.composed),
+        'intra_process': bool(args.intra_process), 'all_stages': opts.all_stages,
+        'record': opts.record, 'nodes': nodes,
+        'interrupted': interrupted.signum is not None,
+    }
+    return summary
+
+
+def print_summary(s: dict[str, Any], file: Any = sys.stdout) -> None:
+    """Human-readable summary: the run line, then one line per node."""
+    how = 'composed' + (' intra-process' if s['intra_process'] else '') if s['composed'] else (
+        'separate processes')
+    print(f"run_graph: {s['status']} {s['study']} (magnitude {s['magnitude']:g}) "
+          f"{s['controller']} {s['mode']}, {how}: {s['steps']} steps, {s['sim_time']:.3f} s "
+          f"simulated in {s['wall_s']:.3f} s wall, real-time factor {s['rtf']:.3f}", file=file)
+    if s['detail']:
+        print(f"  plant: {s['detail']}", file=file)
+    print(f"  wall clock: start-up {s['startup_s']:.2f} s, run {s['run_s']:.2f} s, stop "
+          f"{s['stop_s']:.2f} s", file=file)
+    print(f"  {'node':16s} {'pid':>7s} {'exit':>5s} {'cpu%':>6s}  counters (non-zero)",
+          file=file)
+    for name, n in s['nodes'].items():
+        cpu = f"{n['cpu_pct']:.1f}" if n['cpu_pct'] is not None else '-'
+        rc = '-' if n['exit_code'] is None else str(n['exit_code'])
+        if n['killed']:
+            rc += '!'
+        nz = ' '.join(f'{k}={v}' for k, v in n['counters'].items() if v)
+        print(f"  {name:16s} {n['pid'] or '-':>7} {rc:>5s} {cpu:>6s}  {nz}", file=file)
+        if n['last_rejection']:
+            print(f"  {'':16s} last rejection: {n['last_rejection']}", file=file)
+    if not s['ok']:
+        print(f"run_graph: FAILED: {s['failure']}", file=file)
+
+
+def make_parser() -> argparse.ArgumentParser:
+    """Return the command-line parser of scripts/run_graph."""
+    from fost_study.graph_container import add_graph_arguments
+
+    p = argparse.ArgumentParser(prog='run_graph', description=__doc__.split('\n')[0])
+    add_graph_arguments(p)
+    p.add_argument('--composed', action='store_true',
+                   help='all nodes in one graph_container process')
+    p.add_argument('--intra-process', action='store_true',
+                   help='with --composed: in-process delivery on the data path')
+    p.add_argument('--record', default=None, metavar='BAG',
+                   help='record the run to this (new) bag directory with recorder_node')
+    p.add_argument('--executor', choices=('events', 'single'), default=None,
+                   help='executor of the arm_sim nodes and the container ($FOST_EXECUTOR)')
+    p.add_argument('--timeout', type=float, default=None,
+                   help='wall seconds for the run (default 120 + 20 x duration; 0 = none)')
+    p.add_argument('--startup-timeout', type=float, default=90.0,
+                   help='wall seconds for the nodes to come up')
+    p.add_argument('--grace', type=float, default=5.0,
+                   help='seconds between SIGINT, SIGTERM and SIGKILL when stopping')
+    p.add_argument('--rt-priority', type=int, default=0, metavar='P',
+                   help='run the graph processes SCHED_FIFO at priority P (1-99; 0 = normal), '
+                        'as a real robot would; needs the privilege')
+    p.add_argument('--exe', action='append', metavar='NODE=COMMAND',
+                   help='experiments (profiling, another executor): start NODE with COMMAND '
+                        'instead of its installed executable; its --ros-args are appended')
+    p.add_argument('--quiet', action='store_true', help="do not echo the nodes' output")
+    p.add_argument('--json', action='store_true',
+                   help='print the summary as one JSON object on the last line')
+    p.add_argument('--dry-run', action='store_true',
+                   help='print the commands and the parameters file, start nothing')
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of scripts/run_graph."""
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    if args.duration < 0 or not math.isfinite(args.duration):
+        parser.error(f'--duration {args.duration} must be finite >= 0')
+    for flag, value, low in (('--timeout', args.timeout, 0.0), ('--grace', args.grace, None),
+                             ('--startup-timeout', args.startup_timeout, None)):
+        if value is None:
+            continue
+        ok = math.isfinite(value) and (value >= low if low is not None else value > 0)
+        if not ok:
+            parser.error(f'{flag} {value} must be finite and '
+                         + ('>= 0 (0 = none)' if low is not None else '> 0') + ' (s)')
+    try:
+        summary = run(args)
+    except GraphError as exc:
+        print(f'run_graph: error: {exc}', file=sys.stderr)
+        return 2
+    if summary.get('dry_run'):
+        return 0
+    print_summary(summary, sys.stdout if not args.json else sys.stderr)
+    if args.json:
+        print(json.dumps(summary, sort_keys=True), flush=True)
+    if summary['interrupted']:
+        return 130
+    return 0 if summary['ok'] else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

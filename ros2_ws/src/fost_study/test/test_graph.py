@@ -1,0 +1,274 @@
+"""The whole node graph against the offline simulator, in one process and across processes.
+
+The reference is ``simulate(gains, case, engine='classes')`` (the step-by-step loop over the
+core classes the nodes adapt). A lockstep run of the graph must equal it to 1e-9 rad (theta) and
+1e-9 N*m (applied torque, the effort of state k+1):
+
+* in-process: the nodes of :func:`fost_study.graph_container.plan_graph` built in this
+  process with ``--intra-process`` wiring (``build_nodes``), captured through an Outlet sink;
+* across processes: ``scripts/run_graph`` (each node its own process, or ``--composed``), with
+  ``/joint_states`` captured by a subscriber in this process (``--extra-subscribers 1`` makes
+  the plant wait for it).
+
+Cases: tracking, an input disturbance (t >= 2 s, so that run is 2.1 s), an output disturbance
+(t >= 1 s), sensor noise, and the mass study. The real-time mode runs 2 s and reports its
+figures (not held to the targets here: those are ``scripts/bench_graph``'s).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from fost_msgs.msg import RunStatus  # noqa: E402
+from fost_ros.cdr import JointStateCodec  # noqa: E402
+from fost_ros.runtime import make_executor  # noqa: E402
+from fost_study.graph_container import (  # noqa: E402
+    GraphOptions,
+    build_nodes,
+    params_yaml,
+    plan_graph,
+)
+from fost_study.simulator import (  # noqa: E402
+    DEFAULT_GAINS,
+    EpisodeResult,
+    StudyCase,
+    simulate,
+)
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+pytestmark = pytest.mark.graph
+
+ROOT = Path(__file__).resolve().parents[4]
+RUN_GRAPH = ROOT / 'scripts' / 'run_graph'
+INSTALL = ROOT / 'ros2_ws' / 'install'
+JOINTS = ('joint1', 'joint2', 'joint3')
+TOL = 1e-9
+
+
+def _installed() -> str | None:
+    for pkg, exe in (('arm_sim', 'plant_node'), ('fost_controller', 'controller_node'),
+                     ('fost_study', 'graph_container')):
+        if not (INSTALL / pkg / 'lib' / pkg / exe).is_file():
+            return f'{exe} not installed (run scripts/setup)'
+    return None
+
+
+needs_install = pytest.mark.skipif(_installed() is not None, reason=str(_installed()))
+
+
+def offline(case: StudyCase) -> EpisodeResult:
+    """Return the reference episode (classes engine, default gains and configuration)."""
+    return simulate(DEFAULT_GAINS, case, engine='classes')
+
+
+def compare(states: dict[int, tuple[tuple[float, ...], tuple[float, ...]]],
+            case: StudyCase) -> None:
+    """States by step k -> (position, effort) must equal the simulator's theta and tau."""
+    ref = offline(case)
+    n = case.n_steps
+    assert sorted(states) == list(range(n + 1)), 'steps 0..N must all be there'
+    theta = np.array([states[k][0] for k in range(n)])
+    tau = np.array([states[k + 1][1] for k in range(n)])
+    np.testing.assert_allclose(theta, ref.theta, rtol=0, atol=TOL)
+    np.testing.assert_allclose(tau, ref.tau, rtol=0, atol=TOL)
+    assert np.max(np.abs(theta - ref.theta)) <= TOL
+
+
+# ------------------------------------------------------------------------------ in-process
+def run_in_process(opts: GraphOptions, timeout: float = 60.0) -> dict[int, Any]:
+    """Run the composed, intra-process graph here; return the plant's states by step."""
+    specs = plan_graph(opts, composed=True, intra_process=True)
+    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
+        f.write(params_yaml(specs))
+    args = ['--ros-args', '--params-file', f.name]
+    for s in specs:
+        args += s.ros_args(targeted=True)[1:]
+    context = rclpy.Context()
+    rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
+    nodes: list[Any] = []
+    states: dict[int, Any] = {}
+    codec = JointStateCodec(JOINTS)
+    try:
+        nodes = build_nodes(specs, context)
+        plant = nodes[-1]
+
+        def keep(data: bytes) -> None:
+            d = codec.decode(data)
+            states[round(d.stamp_ns / 1e6)] = (d.position, d.effort)
+
+        plant.joint_states_out.connect(keep, raw=True)
+        ex = make_executor('events', context=context)
+        for n in nodes:
+            ex.add_node(n)
+        deadline = time.monotonic() + timeout
+        while plant.run_state == RunStatus.RUNNING and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        assert plant.run_state == RunStatus.FINISHED, plant.counters
+        ex.shutdown(timeout_sec=1.0)
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.shutdown(context=context)
+        os.unlink(f.name)
+    return states
+
+
+@pytest.mark.parametrize(('study', 'magnitude', 'duration', 'all_stages'), [
+    ('tracking', 0.0, 0.3, False),
+    ('input_disturbance', -4.0, 2.05, False),
+    ('output_disturbance', 0.3, 1.1, False),
+    ('noise', 0.01, 0.3, True),
+    ('mass', 0.12, 0.3, False),
+])
+def test_in_process_graph_equals_simulator(study: str, magnitude: float, duration: float,
+                                           all_stages: bool) -> None:
+    """The intra-process composed graph of each study equals simulate(engine='classes')."""
+    opts = GraphOptions(study=study, magnitude=magnitude, duration=duration, seed=3,
+                        all_stages=all_stages)
+    states = run_in_process(opts)
+    compare(states, StudyCase(study, magnitude, 3, duration))
+
+
+# ------------------------------------------------------------------------------ processes
+class Capture:
+    """A /joint_states subscriber in this process, spun in a background thread."""
+
+    def __init__(self) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node('test_graph_capture', context=self.context)
+        self.codec = JointStateCodec(JOINTS)
+        self.states: dict[int, Any] = {}
+        # a passive reader keeps everything it has acknowledged until it takes it
+        qos = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(JointState, '/joint_states', self._on_state, qos,
+                                      raw=True)
+        self.executor = make_executor('events', context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = False
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _on_state(self, data: bytes) -> None:
+        d = self.codec.decode(data)
+        self.states[round(d.stamp_ns / 1e6)] = (d.position, d.effort)
+
+    def _spin(self) -> None:
+        while not self._stop:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        """Stop spinning and shut down."""
+        self._stop = True
+        self._thread.join(timeout=2.0)
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def run_graph(*args: str, timeout: float = 180.0) -> tuple[int, dict[str, Any], str]:
+    """Run scripts/run_graph --json; return (exit code, summary, stderr tail)."""
+    proc = subprocess.run([str(RUN_GRAPH), '--json', '--quiet', *args], capture_output=True,
+                          text=True, timeout=timeout, env=os.environ)
+    last = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else '{}'
+    return proc.returncode, json.loads(last), proc.stderr[-3000:]
+
+
+@needs_install
+@pytest.mark.parametrize(('study', 'magnitude', 'duration', 'extra'), [
+    ('tracking', 0.0, 0.5, ()),
+    ('noise', 0.01, 0.5, ('--all-stages',)),
+    ('output_disturbance', 0.5, 1.05, ('--composed',)),
+    ('input_disturbance', 5.0, 2.02, ('--composed', '--intra-process')),
+])
+def test_graph_processes_equal_simulator(study: str, magnitude: float, duration: float,
+                                         extra: tuple[str, ...]) -> None:
+    """scripts/run_graph in lockstep records /joint_states equal to the simulator (1e-9)."""
+    cap = Capture()
+    try:
+        code, summary, err = run_graph('--study', study, '--magnitude', str(magnitude),
+                                       '--duration', str(duration), '--seed', '2',
+                                       '--extra-subscribers', '1', *extra)
+        time.sleep(0.2)
+    finally:
+        cap.close()
+    assert code == 0, err
+    assert summary['status'] == 'FINISHED' and summary['steps'] == round(duration / 1e-3)
+    compare(cap.states, StudyCase(study, magnitude, 2, duration))
+    plant = summary['nodes']['plant']['counters']
+    assert plant['accepted'] == summary['steps']
+    assert plant['rejected_stale'] == plant['rejected_untagged'] == 0
+
+
+@needs_install
+def test_realtime_mode_two_seconds(record_property: Any) -> None:
+    """A 2 s realtime run finishes its 2000 cycles and reports its timing figures."""
+    code, summary, err = run_graph('--study', 'tracking', '--mode', 'realtime',
+                                   '--duration', '2')
+    assert code == 0, err
+    c = summary['nodes']['plant']['counters']
+    assert summary['status'] == 'FINISHED' and c['cycles'] == 2000
+    rate = c['cycles'] / (c['wall_us'] / 1e6)
+    figures = {'rate_hz': round(rate, 1), 'late_pct': 100.0 * c['late_cycles'] / c['cycles'],
+               'overruns': c['overruns'], 'jitter_us_p99': c['jitter_us_p99'],
+               'latency_us_p50': c['latency_us_p50'], 'latency_us_p99': c['latency_us_p99'],
+               'stale_commands': c['stale_commands']}
+    for k, v in figures.items():
+        record_property(k, v)
+    print('realtime 2 s:', figures, file=sys.stderr)
+    assert 100.0 < rate < 1010.0, figures  # paced by the wall clock (targets: bench_graph)
+
+
+@needs_install
+def test_run_graph_fails_when_a_node_fails(tmp_path: Path) -> None:
+    """A controller that cannot start (gain out of range) makes run_graph exit non-zero."""
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('fost_controller:\n  ros__parameters:\n    joint1.kp: -5.0\n')
+    code, summary, err = run_graph('--study', 'tracking', '--duration', '0.2',
+                                   '--params-file', str(bad), '--startup-timeout', '60')
+    assert code == 1, err
+    assert not summary['ok'] and 'fost_controller' in summary['failure']
+
+
+@needs_install
+def test_run_graph_sigint_stops_every_child() -> None:
+    """SIGINT during a run stops all children (no orphans) and exits 130."""
+    proc = subprocess.Popen([str(RUN_GRAPH), '--json', '--quiet', '--study', 'tracking',
+                             '--duration', '0'], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=os.environ)
+    try:
+        deadline = time.monotonic() + 90
+        kids: list[int] = []
+        while time.monotonic() < deadline and len(kids) < 3:
+            time.sleep(0.5)
+            out = subprocess.run(['pgrep', '-P', str(proc.pid)], capture_output=True,
+                                 text=True).stdout
+            kids = [int(p) for p in out.split()]
+        assert len(kids) == 3, kids
+        time.sleep(2.0)
+        proc.send_signal(signal.SIGINT)
+        stdout, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130
+    summary = json.loads(stdout.strip().splitlines()[-1])
+    assert summary['interrupted'] and summary['steps'] >= 0
+    for pid in kids:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
