@@ -1,0 +1,834 @@
+"""Rigid-body model of a planar serial arm of revolute z-joints (nominal model for baselines).
+
+A generic model, independent of the printed equations of the plant (``arm_sim.dynamics``,
+eqs. 1-19), used by the model-based baseline :mod:`.computed_torque` and as an independent
+check of the plant. It is built from a URDF (:meth:`ArmModel.from_urdf`) or directly from link
+lengths and tip masses (:meth:`ArmModel.from_lengths`).
+
+Geometry (all in the plane of the base frame, SI units: m, kg, rad, s, N·m):
+
+* Joint ``i`` (``i = 1..n``) sits at ``(x_i, y_i)`` with a fixed rotation ``yaw_i`` in the
+  frame of body ``i - 1`` (body 0 = the fixed base). Its axis is ``s_i z`` with ``s_i = +-1``.
+  The absolute angle of body ``i`` is ``phi_i = sum_{k<=i} (yaw_k + s_k q_k)``; with zero yaws
+  and ``s = +1`` the ``q_i`` are the relative angles of the paper (``q_1`` from the base x axis).
+* Body ``i`` is one rigid body: mass ``m_i`` with centre of mass ``c_i`` (body frame) and
+  rotational inertia ``izz_i`` about its centre of mass (zero for the paper's point masses).
+* Gravity is ``(0, -g)`` in the base frame (``g`` = 9.8 m/s^2 by default, the paper's value).
+
+Dynamics: ``tau = M(q) qdd + b(q, qd)`` with
+
+* ``M(q) = sum_i m_i J_i^T J_i + izz_i j_i^T j_i``, where ``J_i`` (2 x n) is the Jacobian of
+  the centre of mass ``c_i`` (column ``k <= i``: ``s_k perp(c_i - p_k)``, ``p_k`` the position
+  of joint ``k`` and ``perp(x, y) = (-y, x)``) and ``j_i`` (1 x n) that of the angle ``phi_i``
+  (``s_k`` for ``k <= i``);
+* ``b(q, qd) = C(q, qd) qd + G(q)`` (Coriolis/centrifugal and gravity torques), computed with
+  the recursive Newton-Euler algorithm (RNEA) at ``qdd = 0``, gravity entered as an upward
+  acceleration ``(0, g)`` of the base.
+
+:meth:`ArmModel.inverse_dynamics` is the full RNEA; the mass matrix comes from the Jacobians, a
+second, independent route (the tests check ``RNEA(q, qd, qdd) = M qdd + b``).
+
+All state methods broadcast over leading dimensions: ``q`` of shape ``(..., n)``.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from numbers import Real
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ['DEFAULT_G', 'PAPER_LENGTHS', 'PAPER_MASSES', 'ArmModel']
+
+#: Gravitational acceleration of the paper (m/s^2), along -y of the base frame.
+DEFAULT_G = 9.8
+
+#: Link lengths l1, l2, l3 of the paper (m).
+PAPER_LENGTHS = (0.8, 0.4, 0.2)
+
+#: Tip masses m1, m2, m3 of the paper (kg), nominal (m3 = 0.1 before the mass study).
+PAPER_MASSES = (0.1, 0.1, 0.1)
+
+#: Roll/pitch (rad) and in-plane axis components below which a URDF element counts as planar.
+_PLANAR_TOL = 1e-12
+
+
+def _real(name: str, value: object, *, low: float | None = None) -> float:
+    """Return ``value`` as a finite float (``>= low`` if given), else raise ValueError."""
+    rng = 'finite' if low is None else f'finite >= {low:g}'
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise ValueError(f'{name} = {value!r} is not a real number; valid range: {rng}')
+    v = float(value)
+    if not math.isfinite(v) or (low is not None and v < low):
+        raise ValueError(f'{name} = {value!r} is out of range; valid range: {rng}')
+    return v
+
+
+def _array(
+    name: str, value: object, shape: tuple[int, ...], *, low: float | None = None
+) -> NDArray[np.float64]:
+    """Return ``value`` as a new read-only finite float64 array of ``shape``, else ValueError."""
+    rng = 'finite' if low is None else f'finite >= {low:g}'
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} = {value!r} is not a numeric array of shape {shape}') from None
+    if arr.shape != shape:
+        raise ValueError(f'{name} must have shape {shape}, got {arr.shape}')
+    bad = ~np.isfinite(arr) if low is None else ~(np.isfinite(arr) & (arr >= low))
+    if np.any(bad):
+        raise ValueError(f'{name} = {arr.tolist()} is out of range; valid range: {rng}')
+    arr.setflags(write=False)
+    return arr
+
+
+class ArmModel:
+    """Planar serial chain of ``n`` revolute z-joints with one rigid body per joint.
+
+    Immutable: the arrays it exposes are read-only; :meth:`with_masses` returns a new model.
+
+    Parameters
+    ----------
+    joint_origins : array_like, shape (n, 3)
+        Row ``i``: ``(x, y, yaw)`` of joint ``i + 1`` in the frame of the body before it (the
+        base for joint 1): position in m, fixed rotation in rad; finite.
+    tip : array_like, shape (2,)
+        Position of the tip (end-effector frame) in the frame of the last body (m); finite.
+    masses : array_like, shape (n,)
+        Mass of each body (kg), finite >= 0.
+    com : array_like, shape (n, 2)
+        Centre of mass of each body in its own frame (m); finite.
+    izz : array_like, shape (n,), optional
+        Rotational inertia of each body about its centre of mass and the z axis (kg·m^2),
+        finite >= 0; default 0 (point masses).
+    axes : array_like, shape (n,), optional
+        Axis sign ``s_i`` of each joint (+1: axis +z, -1: axis -z); default all +1.
+    joint_names : sequence of str, optional
+        Names of the joints; default ``joint1 .. jointn``.
+    effort_limits : array_like, shape (n,), optional
+        Torque limits (N·m), finite > 0 or inf; default inf. Informational (the controllers
+        saturate with their own limits).
+
+    Raises
+    ------
+    ValueError
+        A parameter of the wrong shape or out of range (the message names it, its value and
+        the valid range).
+
+    """
+
+    def __init__(
+        self,
+        joint_origins: ArrayLike,
+        tip: ArrayLike,
+        masses: ArrayLike,
+        com: ArrayLike,
+        izz: ArrayLike | None = None,
+        *,
+        axes: ArrayLike | None = None,
+        joint_names: Sequence[str] | None = None,
+        effort_limits: ArrayLike | None = None,
+    ) -> None:
+        try:
+            n = len(joint_origins)  # type: ignore[arg-type]
+        except TypeError:
+            raise ValueError(
+                f'joint_origins = {joint_origins!r} must be a sequence of (x, y, yaw) rows'
+            ) from None
+        if n < 1:
+            raise ValueError('joint_origins must hold at least one joint; valid range: n >= 1')
+        self._n = n
+        self._origins = _array('joint_origins', joint_origins, (n, 3))
+        self._tip = _array('tip', tip, (2,))
+        self._masses = _array('masses', masses, (n,), low=0.0)
+        self._com = _array('com', com, (n, 2))
+        self._izz = _array('izz', np.zeros(n) if izz is None else izz, (n,), low=0.0)
+        axes_arr = _array('axes', np.ones(n) if axes is None else axes, (n,))
+        if not np.all(np.abs(axes_arr) == 1.0):
+            raise ValueError(f'axes = {axes_arr.tolist()} is out of range; valid values: +1, -1')
+        self._axes = axes_arr
+        if joint_names is None:
+            joint_names = tuple(f'joint{i + 1}' for i in range(n))
+        names = tuple(joint_names)
+        if len(names) != n or not all(isinstance(s, str) and s for s in names):
+            raise ValueError(
+                f'joint_names = {joint_names!r} must be {n} non-empty strings'
+            )
+        if len(set(names)) != n:
+            raise ValueError(f'joint_names = {joint_names!r} must be distinct')
+        self._names = names
+        lim = np.full(n, np.inf) if effort_limits is None else effort_limits
+        lim_arr = np.array(lim, dtype=np.float64)
+        if lim_arr.shape != (n,) or np.any(np.isnan(lim_arr)) or np.any(lim_arr <= 0.0):
+            raise ValueError(
+                f'effort_limits = {lim!r} is out of range; valid range: shape ({n},), > 0 '
+                '(inf allowed)'
+            )
+        lim_arr.setflags(write=False)
+        self._limits = lim_arr
+        if float(np.sum(self._masses)) <= 0.0 and float(np.sum(self._izz)) <= 0.0:
+            raise ValueError(
+                f'masses = {self._masses.tolist()} and izz = {self._izz.tolist()}: the arm '
+                'has no inertia; valid range: some mass or izz > 0'
+            )
+        # Positions of joints 2..n in the previous body frame, the tip in the last body frame.
+        self._offsets = np.concatenate([self._origins[1:, :2], self._tip[None, :]], axis=0)
+        self._lengths = np.hypot(self._offsets[:, 0], self._offsets[:, 1])
+        self._lengths.setflags(write=False)
+        # Prefix / suffix sums over the joint axis as products with triangular matrices:
+        # (x @ prefix)_i = sum_{j<=i} x_j, prefix_excl: j < i, suffix: j >= i, suffix_excl: j > i.
+        self._prefix = np.triu(np.ones((n, n)))
+        self._prefix_excl = np.triu(np.ones((n, n)), 1)
+        self._suffix = np.tril(np.ones((n, n)))
+        self._suffix_excl = np.tril(np.ones((n, n)), -1)
+        # weight[i, k] = s_k if joint k moves body i (k <= i), else 0: the angular Jacobians.
+        self._weight = np.tril(np.ones((n, n))) * self._axes
+        self._rot_inertia = np.einsum('ij,ik,i->jk', self._weight, self._weight, self._izz)
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_lengths(
+        cls,
+        lengths: ArrayLike = PAPER_LENGTHS,
+        masses: ArrayLike = PAPER_MASSES,
+        *,
+        joint_names: Sequence[str] | None = None,
+        effort_limits: ArrayLike | None = None,
+    ) -> ArmModel:
+        """Point masses at the link tips on a straight chain: the paper's arm model.
+
+        Joint ``i + 1`` sits at the tip of link ``i``, ``(l_i, 0)`` in body ``i``'s frame, with
+        zero yaw and axis +z; body ``i``'s mass ``m_i`` is at that tip with ``izz = 0``.
+
+        Parameters
+        ----------
+        lengths : array_like, shape (n,)
+            Link lengths (m), finite > 0; default the paper's ``(0.8, 0.4, 0.2)``.
+        masses : array_like, shape (n,)
+            Tip masses (kg), finite > 0; default the paper's ``(0.1, 0.1, 0.1)``.
+        joint_names, effort_limits
+            As for :class:`ArmModel`.
+
+        Returns
+        -------
+        ArmModel
+
+        """
+        try:
+            n = len(lengths)  # type: ignore[arg-type]
+        except TypeError:
+            raise ValueError(f'lengths = {lengths!r} must be a sequence of floats') from None
+        lens = _array('lengths', lengths, (n,), low=0.0)
+        if n < 1 or np.any(lens <= 0.0):
+            raise ValueError(
+                f'lengths = {lens.tolist()} is out of range; valid range: n >= 1, finite > 0'
+            )
+        m = _array('masses', masses, (n,), low=0.0)
+        if np.any(m <= 0.0):
+            raise ValueError(f'masses = {m.tolist()} is out of range; valid range: finite > 0')
+        origins = np.zeros((n, 3))
+        origins[1:, 0] = lens[:-1]
+        com = np.stack([lens, np.zeros(n)], axis=-1)
+        return cls(
+            origins,
+            (lens[-1], 0.0),
+            m,
+            com,
+            joint_names=joint_names,
+            effort_limits=effort_limits,
+        )
+
+    @classmethod
+    def from_urdf(cls, xml_text: str) -> ArmModel:
+        """Build the model from the text of a URDF of a planar serial chain.
+
+        The chain is followed from the root link (the one link that is no joint's child).
+        ``revolute`` and ``continuous`` joints are the model's joints, in chain order; a
+        ``fixed`` joint welds its child to the current body (its ``<inertial>`` is merged into
+        that body's mass, centre of mass and ``izz``, parallel-axis theorem, exact for planar
+        motion); links welded to the root do not move and their inertials are ignored. The tip
+        of the last body is the origin of the last frame of the chain (a ``tool0`` frame on a
+        fixed joint), or the last body's centre of mass if no frame follows the last joint.
+
+        Planarity is required: every joint axis is ``(0, 0, +-1)`` and every joint origin has
+        zero roll and pitch (tolerance 1e-12); z offsets are ignored (they move along the
+        axes, without effect on planar dynamics). ``izz`` is the zz component of the inertia
+        tensor rotated into the link frame by the inertial's ``rpy``.
+
+        Parameters
+        ----------
+        xml_text : str
+            URDF document (``<robot>`` root).
+
+        Returns
+        -------
+        ArmModel
+            Joint names, effort limits (``<limit effort>``; inf for ``continuous`` joints
+            without one), masses, centres of mass and geometry from the URDF.
+
+        Raises
+        ------
+        ValueError
+            Unparsable XML, not a serial chain, a non-planar or unsupported joint type
+            (prismatic, floating, planar), or an invalid number.
+
+        """
+        if not isinstance(xml_text, str):
+            raise ValueError(f'xml_text must be a str, got {type(xml_text).__name__}')
+        try:
+            root = ET.fromstring(xml_text)
+        except ET.ParseError as exc:
+            raise ValueError(f'xml_text is not well-formed XML: {exc}') from None
+        if root.tag != 'robot':
+            raise ValueError(f'URDF root element must be <robot>, got <{root.tag}>')
+        links = {}
+        for el in root.findall('link'):
+            name = el.get('name')
+            if not name:
+                raise ValueError('URDF <link> without a name')
+            if name in links:
+                raise ValueError(f'URDF link {name!r} defined twice')
+            links[name] = el
+        children: dict[str, ET.Element] = {}
+        child_links = set()
+        for el in root.findall('joint'):
+            name = el.get('name') or '?'
+            parent = _child_attr(el, 'parent', 'link', name)
+            child = _child_attr(el, 'child', 'link', name)
+            for ln in (parent, child):
+                if ln not in links:
+                    raise ValueError(f'URDF joint {name!r} refers to unknown link {ln!r}')
+            if parent in children:
+                raise ValueError(
+                    f'URDF link {parent!r} has more than one child joint '
+                    f'({children[parent].get("name")!r}, {name!r}): not a serial chain'
+                )
+            if child in child_links:
+                raise ValueError(f'URDF link {child!r} is the child of more than one joint')
+            children[parent] = el
+            child_links.add(child)
+        roots = [ln for ln in links if ln not in child_links]
+        if len(roots) != 1:
+            raise ValueError(f'URDF must have exactly one root link, got {roots!r}')
+
+        origins: list[tuple[float, float, float]] = []
+        axes: list[float] = []
+        names: list[str] = []
+        limits: list[float] = []
+        bodies: list[list[tuple[float, float, float, float]]] = []  # (m, x, y, izz) parts
+        # Transform (x, y, yaw) of the current link frame in the current body frame.
+        tx, ty, tyaw = 0.0, 0.0, 0.0
+        link = roots[0]
+        seen = {link}
+        frames_after_last_joint = False
+        while True:
+            if bodies:
+                _merge_inertial(links[link], link, (tx, ty, tyaw), bodies[-1])
+            joint = children.get(link)
+            if joint is None:
+                break
+            jname = joint.get('name') or '?'
+            jtype = joint.get('type')
+            ox, oy, oyaw = _planar_origin(joint.find('origin'), f'joint {jname!r}')
+            # Compose: joint origin expressed in the current body frame.
+            c, s = math.cos(tyaw), math.sin(tyaw)
+            jx, jy, jyaw = tx + c * ox - s * oy, ty + s * ox + c * oy, tyaw + oyaw
+            if jtype in ('revolute', 'continuous'):
+                origins.append((jx, jy, jyaw))
+                axes.append(_axis_sign(joint.find('axis'), jname))
+                names.append(jname)
+                limits.append(_effort(joint.find('limit'), jname, jtype))
+                bodies.append([])
+                tx, ty, tyaw = 0.0, 0.0, 0.0
+                frames_after_last_joint = False
+            elif jtype == 'fixed':
+                tx, ty, tyaw = jx, jy, jyaw
+                frames_after_last_joint = bool(bodies)
+            else:
+                raise ValueError(
+                    f'URDF joint {jname!r} has type {jtype!r}; valid types: revolute, '
+                    'continuous, fixed (planar revolute chain)'
+                )
+            link = _child_attr(joint, 'child', 'link', jname)
+            if link in seen:
+                raise ValueError(f'URDF chain has a loop at link {link!r}')
+            seen.add(link)
+        if not origins:
+            raise ValueError('URDF has no revolute or continuous joint')
+        masses, com, izz = [], [], []
+        for parts in bodies:
+            m, (cx, cy), j = _combine(parts)
+            masses.append(m)
+            com.append((cx, cy))
+            izz.append(j)
+        tip = (tx, ty) if frames_after_last_joint else com[-1]
+        return cls(
+            origins,
+            tip,
+            masses,
+            com,
+            izz,
+            axes=axes,
+            joint_names=names,
+            effort_limits=limits,
+        )
+
+    def with_masses(self, masses: ArrayLike) -> ArmModel:
+        """Return a copy with the body masses replaced (kg), geometry and inertias kept."""
+        return ArmModel(
+            self._origins,
+            self._tip,
+            masses,
+            self._com,
+            self._izz,
+            axes=self._axes,
+            joint_names=self._names,
+            effort_limits=self._limits,
+        )
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def n_joints(self) -> int:
+        """Number of joints ``n``."""
+        return self._n
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names, in chain order."""
+        return self._names
+
+    @property
+    def joint_origins(self) -> NDArray[np.float64]:
+        """``(n, 3)`` rows ``(x, y, yaw)`` of each joint in the previous body frame (m, rad)."""
+        return self._origins
+
+    @property
+    def tip(self) -> NDArray[np.float64]:
+        """Tip position in the last body frame (m), shape (2,)."""
+        return self._tip
+
+    @property
+    def lengths(self) -> NDArray[np.float64]:
+        """Link lengths (m): distance from joint ``i`` to joint ``i + 1`` (to the tip for n)."""
+        return self._lengths
+
+    @property
+    def masses(self) -> NDArray[np.float64]:
+        """Body masses (kg), shape (n,)."""
+        return self._masses
+
+    @property
+    def com(self) -> NDArray[np.float64]:
+        """Centres of mass in the body frames (m), shape (n, 2)."""
+        return self._com
+
+    @property
+    def izz(self) -> NDArray[np.float64]:
+        """Rotational inertias about the centres of mass (kg·m^2), shape (n,)."""
+        return self._izz
+
+    @property
+    def axes(self) -> NDArray[np.float64]:
+        """Axis signs ``s_i`` (+1 or -1), shape (n,)."""
+        return self._axes
+
+    @property
+    def effort_limits(self) -> NDArray[np.float64]:
+        """Torque limits (N·m), shape (n,) (inf where none was given)."""
+        return self._limits
+
+    def __repr__(self) -> str:
+        return (
+            f'ArmModel(joints={list(self._names)}, lengths={self._lengths.tolist()}, '
+            f'masses={self._masses.tolist()}, com={self._com.tolist()}, '
+            f'izz={self._izz.tolist()}, axes={self._axes.tolist()})'
+        )
+
+    # ------------------------------------------------------------------ kinematics
+    def _vec(self, name: str, x: ArrayLike) -> NDArray[np.float64]:
+        a = np.asarray(x, dtype=np.float64)
+        if a.shape[-1:] != (self._n,):
+            raise ValueError(f'{name} must have shape (..., {self._n}), got {a.shape}')
+        return a
+
+    def _kin(self, q: NDArray[np.float64]) -> _Kin:
+        """Planar kinematics of every body, as x/y component arrays of shape (..., n).
+
+        ``phi_i = sum_{k<=i} (yaw_k + s_k q_k)``; ``seg_i = R(phi_i) o_{i+1}`` is the segment
+        from joint ``i`` to joint ``i + 1`` (to the tip for the last body); joint positions
+        ``p_i = p_1 + sum_{k<i} seg_k`` (``p_1`` = joint 1's origin); ``rc_i = R(phi_i) com_i``
+        is the vector from joint ``i`` to the centre of mass ``c_i = p_i + rc_i``.
+        """
+        phi = (self._origins[:, 2] + self._axes * q) @ self._prefix
+        cos, sin = np.cos(phi), np.sin(phi)
+        ox, oy = self._offsets[:, 0], self._offsets[:, 1]
+        sx, sy = cos * ox - sin * oy, sin * ox + cos * oy
+        px = self._origins[0, 0] + sx @ self._prefix_excl
+        py = self._origins[0, 1] + sy @ self._prefix_excl
+        cx, cy = self._com[:, 0], self._com[:, 1]
+        rx, ry = cos * cx - sin * cy, sin * cx + cos * cy
+        return _Kin(px, py, sx, sy, rx, ry)
+
+    def forward_kinematics(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Positions of the tips of the links in the base frame.
+
+        The tip of link ``i < n`` is joint ``i + 1``; the tip of link ``n`` is :attr:`tip`.
+        For the paper's arm, ``x_i = sum_{k<=i} l_k cos(q_1 + ... + q_k)`` and
+        ``y_i = sum_{k<=i} l_k sin(q_1 + ... + q_k)``.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Joint angles (rad).
+
+        Returns
+        -------
+        ndarray, shape (..., n, 2)
+            ``[[x_1, y_1], ..., [x_n, y_n]]`` (m); y points up (against gravity).
+
+        """
+        k = self._kin(self._vec('q', q))
+        return np.stack([k.px + k.sx, k.py + k.sy], axis=-1)
+
+    def com_positions(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Centres of mass of the bodies in the base frame (m), shape (..., n, 2)."""
+        k = self._kin(self._vec('q', q))
+        return np.stack([k.px + k.rx, k.py + k.ry], axis=-1)
+
+    def _jac(self, k: _Kin) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Return the x and y rows of the com Jacobians, ``Jx[..., i, j] = d x_{c,i} / d q_j``."""
+        # d[..., i, j] = c_i - p_j; column j of J_i is s_j perp(c_i - p_j) for j <= i.
+        dx = (k.px + k.rx)[..., :, None] - k.px[..., None, :]
+        dy = (k.py + k.ry)[..., :, None] - k.py[..., None, :]
+        return -dy * self._weight, dx * self._weight
+
+    def com_jacobians(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Jacobians ``J_i = d c_i / d q`` of the centres of mass.
+
+        Column ``k`` of ``J_i`` is ``s_k perp(c_i - p_k)`` for ``k <= i`` and 0 otherwise
+        (``perp(x, y) = (-y, x)``).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Joint angles (rad).
+
+        Returns
+        -------
+        ndarray, shape (..., n, 2, n)
+            ``J[..., i, :, k]`` in m/rad.
+
+        """
+        jx, jy = self._jac(self._kin(self._vec('q', q)))
+        return np.stack([jx, jy], axis=-2)
+
+    # ------------------------------------------------------------------ dynamics
+    def _mass(self, k: _Kin) -> NDArray[np.float64]:
+        jx, jy = self._jac(k)
+        mjx = self._masses[:, None] * jx
+        mjy = self._masses[:, None] * jy
+        return (
+            np.swapaxes(jx, -1, -2) @ mjx + np.swapaxes(jy, -1, -2) @ mjy + self._rot_inertia
+        )
+
+    def _rnea(
+        self,
+        k: _Kin,
+        qd: NDArray[np.float64],
+        qdd: NDArray[np.float64] | None,
+        g: float,
+    ) -> NDArray[np.float64]:
+        omega = (self._axes * qd) @ self._prefix
+        w2 = omega * omega
+        if qdd is None:
+            # alpha = 0 (bias only): fewer terms.
+            tx, ty = -w2 * k.sx, -w2 * k.sy
+            ax = tx @ self._prefix_excl - w2 * k.rx
+            ay = g + ty @ self._prefix_excl - w2 * k.ry
+            moment = 0.0
+        else:
+            alpha = (self._axes * qdd) @ self._prefix
+            tx = -alpha * k.sy - w2 * k.sx
+            ty = alpha * k.sx - w2 * k.sy
+            ax = tx @ self._prefix_excl - alpha * k.ry - w2 * k.rx
+            ay = g + ty @ self._prefix_excl + alpha * k.rx - w2 * k.ry
+            moment = self._izz * alpha
+        fx, fy = self._masses * ax, self._masses * ay
+        # f_{i+1} = sum_{j>i} F_j, n_i = sum_{j>=i} (moment + rc x F + seg x f_next)_j.
+        gx, gy = fx @ self._suffix_excl, fy @ self._suffix_excl
+        terms = moment + (k.rx * fy - k.ry * fx) + (k.sx * gy - k.sy * gx)
+        return self._axes * (terms @ self._suffix)
+
+    def mass_matrix(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Mass matrix ``M(q) = sum_i m_i J_i^T J_i + izz_i j_i^T j_i`` (kg·m^2).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Joint angles (rad).
+
+        Returns
+        -------
+        ndarray, shape (..., n, n)
+            Symmetric positive (semi-)definite mass matrix.
+
+        """
+        return self._mass(self._kin(self._vec('q', q)))
+
+    def inverse_dynamics(
+        self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, g: float = DEFAULT_G
+    ) -> NDArray[np.float64]:
+        """Joint torques ``tau = M(q) qdd + C(q, qd) qd + G(q)`` by recursive Newton-Euler.
+
+        Forward recursion (base to tip), with the base accelerating at ``(0, g)`` to account
+        for gravity ``(0, -g)``: ``omega_i = omega_{i-1} + s_i qd_i``,
+        ``alpha_i = alpha_{i-1} + s_i qdd_i``, joint acceleration
+        ``a_{p,i} = a_{p,i-1} + alpha_{i-1} perp(seg_{i-1}) - omega_{i-1}^2 seg_{i-1}``,
+        centre-of-mass acceleration ``a_{c,i} = a_{p,i} + alpha_i perp(rc_i) - omega_i^2 rc_i``
+        and force ``F_i = m_i a_{c,i}``. Backward recursion (tip to base): joint force
+        ``f_i = F_i + f_{i+1}``, moment about joint ``i``
+        ``n_i = izz_i alpha_i + rc_i x F_i + seg_i x f_{i+1} + n_{i+1}``, ``tau_i = s_i n_i``.
+        The recursions are evaluated as prefix and suffix sums over the joints.
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (..., n)
+            Joint angles (rad), velocities (rad/s) and accelerations (rad/s^2); broadcast.
+        g : float
+            Gravitational acceleration along -y of the base frame (m/s^2), finite.
+
+        Returns
+        -------
+        ndarray, shape (..., n)
+            Joint torques (N·m).
+
+        """
+        gv = _real('g', g)
+        qa, qda, qdda = np.broadcast_arrays(
+            self._vec('q', q), self._vec('qd', qd), self._vec('qdd', qdd)
+        )
+        return self._rnea(self._kin(qa), qda, qdda, gv)
+
+    def bias(self, q: ArrayLike, qd: ArrayLike, g: float = DEFAULT_G) -> NDArray[np.float64]:
+        """Bias torques ``b(q, qd) = C(q, qd) qd + G(q)`` (N·m): RNEA at ``qdd = 0``.
+
+        ``tau = M(q) qdd + b(q, qd)``.
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., n)
+            Joint angles (rad) and velocities (rad/s).
+        g : float
+            Gravitational acceleration along -y (m/s^2).
+
+        Returns
+        -------
+        ndarray, shape (..., n)
+
+        """
+        gv = _real('g', g)
+        qa, qda = np.broadcast_arrays(self._vec('q', q), self._vec('qd', qd))
+        return self._rnea(self._kin(qa), qda, None, gv)
+
+    def mass_matrix_and_bias(
+        self, q: ArrayLike, qd: ArrayLike, g: float = DEFAULT_G
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(M(q), b(q, qd))`` sharing one kinematics pass (shapes (..., n, n) and (..., n))."""
+        gv = _real('g', g)
+        qa, qda = np.broadcast_arrays(self._vec('q', q), self._vec('qd', qd))
+        k = self._kin(qa)
+        return self._mass(k), self._rnea(k, qda, None, gv)
+
+    def gravity(self, q: ArrayLike, g: float = DEFAULT_G) -> NDArray[np.float64]:
+        """Gravity torques ``G(q) = dV/dq`` (N·m), shape (..., n): RNEA at ``qd = qdd = 0``."""
+        qa = self._vec('q', q)
+        return self.bias(qa, np.zeros_like(qa), g)
+
+    def forward_dynamics(
+        self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, g: float = DEFAULT_G
+    ) -> NDArray[np.float64]:
+        """Joint accelerations ``qdd = M(q)^-1 (tau - b(q, qd))`` (rad/s^2), shape (..., n).
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., n)
+            Joint angles (rad) and velocities (rad/s).
+        tau : array_like, shape (..., n)
+            Joint torques (N·m).
+        g : float
+            Gravitational acceleration along -y (m/s^2).
+
+        """
+        m, b = self.mass_matrix_and_bias(q, qd, g)
+        rhs = self._vec('tau', tau) - b
+        m = np.broadcast_to(m, rhs.shape[:-1] + m.shape[-2:])
+        return np.linalg.solve(m, rhs[..., None])[..., 0]
+
+    def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
+        """Kinetic energy ``T = sum_i m_i |J_i qd|^2 / 2 + izz_i (j_i qd)^2 / 2`` (J)."""
+        qda = self._vec('qd', qd)
+        qa = np.broadcast_to(self._vec('q', q), qda.shape)
+        jx, jy = self._jac(self._kin(qa))
+        vx = np.einsum('...ik,...k->...i', jx, qda)
+        vy = np.einsum('...ik,...k->...i', jy, qda)
+        w = (self._axes * qda) @ self._prefix
+        return 0.5 * np.sum(self._masses * (vx * vx + vy * vy) + self._izz * w * w, axis=-1)
+
+    def potential_energy(self, q: ArrayLike, g: float = DEFAULT_G) -> NDArray[np.float64]:
+        """Gravitational potential energy ``V = g sum_i m_i y_{c,i}`` (J), zero at base height."""
+        gv = _real('g', g)
+        k = self._kin(self._vec('q', q))
+        return gv * np.sum(self._masses * (k.py + k.ry), axis=-1)
+
+
+class _Kin(NamedTuple):
+    """Kinematic quantities of :meth:`ArmModel._kin`, x/y components, each shape (..., n)."""
+
+    px: NDArray[np.float64]
+    py: NDArray[np.float64]
+    sx: NDArray[np.float64]
+    sy: NDArray[np.float64]
+    rx: NDArray[np.float64]
+    ry: NDArray[np.float64]
+
+
+# ---------------------------------------------------------------------- URDF helpers
+def _child_attr(el: ET.Element, tag: str, attr: str, owner: str) -> str:
+    sub = el.find(tag)
+    value = None if sub is None else sub.get(attr)
+    if not value:
+        raise ValueError(f'URDF joint {owner!r} lacks <{tag} {attr}="...">')
+    return value
+
+
+def _floats(text: str | None, default: tuple[float, ...], what: str) -> tuple[float, ...]:
+    if text is None:
+        return default
+    try:
+        vals = tuple(float(t) for t in text.split())
+    except ValueError:
+        raise ValueError(f'URDF {what} = {text!r} is not a list of numbers') from None
+    if len(vals) != len(default) or not all(math.isfinite(v) for v in vals):
+        raise ValueError(f'URDF {what} = {text!r} must be {len(default)} finite numbers')
+    return vals
+
+
+def _planar_origin(el: ET.Element | None, what: str) -> tuple[float, float, float]:
+    """``(x, y, yaw)`` of an ``<origin>`` element; roll and pitch must be zero."""
+    if el is None:
+        return 0.0, 0.0, 0.0
+    x, y, _ = _floats(el.get('xyz'), (0.0, 0.0, 0.0), f'{what} origin xyz')
+    roll, pitch, yaw = _floats(el.get('rpy'), (0.0, 0.0, 0.0), f'{what} origin rpy')
+    if abs(roll) > _PLANAR_TOL or abs(pitch) > _PLANAR_TOL:
+        raise ValueError(
+            f'URDF {what} origin rpy = ({roll!r}, {pitch!r}, {yaw!r}): roll and pitch must '
+            'be 0 (planar chain about z); valid range: |roll|, |pitch| <= 1e-12'
+        )
+    return x, y, yaw
+
+
+def _axis_sign(el: ET.Element | None, jname: str) -> float:
+    # URDF's default axis is (1, 0, 0), not planar about z.
+    ax = _floats(None if el is None else el.get('xyz'), (1.0, 0.0, 0.0), f'joint {jname!r} axis')
+    norm = math.sqrt(sum(a * a for a in ax))
+    if norm == 0.0 or abs(ax[0]) > _PLANAR_TOL * norm or abs(ax[1]) > _PLANAR_TOL * norm:
+        raise ValueError(
+            f'URDF joint {jname!r} axis = {ax!r}; valid values: (0, 0, +-1) (planar chain)'
+        )
+    return 1.0 if ax[2] > 0.0 else -1.0
+
+
+def _effort(el: ET.Element | None, jname: str, jtype: str | None) -> float:
+    if el is None or el.get('effort') is None:
+        if jtype == 'revolute':
+            raise ValueError(f'URDF revolute joint {jname!r} lacks <limit effort="...">')
+        return math.inf
+    (eff,) = _floats(el.get('effort'), (0.0,), f'joint {jname!r} limit effort')
+    if eff <= 0.0:
+        raise ValueError(
+            f'URDF joint {jname!r} limit effort = {eff!r} is out of range; valid range: > 0'
+        )
+    return eff
+
+
+def _rpy_matrix(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
+    """URDF rotation ``Rz(yaw) Ry(pitch) Rx(roll)``."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    return rz @ ry @ rx
+
+
+def _merge_inertial(
+    link_el: ET.Element,
+    link: str,
+    frame: tuple[float, float, float],
+    parts: list[tuple[float, float, float, float]],
+) -> None:
+    """Append the link's ``<inertial>`` to ``parts`` as ``(m, x, y, izz)`` in the body frame.
+
+    ``frame`` is ``(x, y, yaw)`` of the link frame in the body frame; ``izz`` is about the
+    part's own centre of mass.
+    """
+    inertial = link_el.find('inertial')
+    if inertial is None:
+        return
+    what = f'link {link!r} inertial'
+    mass_el = inertial.find('mass')
+    (m,) = _floats(None if mass_el is None else mass_el.get('value'), (0.0,), f'{what} mass')
+    if m < 0.0:
+        raise ValueError(f'URDF {what} mass = {m!r} is out of range; valid range: >= 0')
+    org = inertial.find('origin')
+    x, y, _ = _floats(None if org is None else org.get('xyz'), (0.0, 0.0, 0.0), f'{what} xyz')
+    rpy = _floats(None if org is None else org.get('rpy'), (0.0, 0.0, 0.0), f'{what} rpy')
+    izz = 0.0
+    tensor = inertial.find('inertia')
+    if tensor is not None:
+        comps = {}
+        for key in ('ixx', 'ixy', 'ixz', 'iyy', 'iyz', 'izz'):
+            (comps[key],) = _floats(tensor.get(key, '0'), (0.0,), f'{what} {key}')
+        inertia = np.array(
+            [
+                [comps['ixx'], comps['ixy'], comps['ixz']],
+                [comps['ixy'], comps['iyy'], comps['iyz']],
+                [comps['ixz'], comps['iyz'], comps['izz']],
+            ]
+        )
+        rot = _rpy_matrix(*rpy)
+        izz = float((rot @ inertia @ rot.T)[2, 2])
+        if izz < 0.0:
+            raise ValueError(f'URDF {what} izz = {izz!r} is out of range; valid range: >= 0')
+    fx, fy, fyaw = frame
+    c, s = math.cos(fyaw), math.sin(fyaw)
+    bx, by = fx + c * x - s * y, fy + s * x + c * y
+    parts.append((m, bx, by, izz))
+
+
+def _combine(
+    parts: list[tuple[float, float, float, float]],
+) -> tuple[float, tuple[float, float], float]:
+    """Mass, centre of mass and ``izz`` about it of rigidly joined parts (parallel axes).
+
+    ``m = sum m_k``, ``c = sum m_k c_k / m``, ``izz = sum izz_k + m_k |c_k - c|^2``. A single
+    part is returned unchanged (no rounding); a massless body has its centre at the origin.
+    """
+    if not parts:
+        return 0.0, (0.0, 0.0), 0.0
+    if len(parts) == 1:
+        m, x, y, j = parts[0]
+        return m, ((x, y) if m > 0.0 else (0.0, 0.0)), j
+    m = sum(p[0] for p in parts)
+    if m > 0.0:
+        cx = sum(p[0] * p[1] for p in parts) / m
+        cy = sum(p[0] * p[2] for p in parts) / m
+    else:
+        cx = cy = 0.0
+    j = sum(p[3] + p[0] * ((p[1] - cx) ** 2 + (p[2] - cy) ** 2) for p in parts)
+    return m, (cx, cy), j
