@@ -1,9 +1,13 @@
-"""The gains schema: controller names, gain fields, defaults and the effort limit.
+"""The gains schema: controller names, per-joint gain fields, units, defaults, effort limit.
 
 One place for what the node, the tuner and the studies must agree on (``docs/design.md``):
-the controller types (:class:`~.controllers.ControllerType`), the six per-joint fields of
-:class:`~.controllers.JointGains` and their ROS parameter names (``joint<i>.<name>``), the
-default gains and the check of the torque limit.
+
+* the controller names: the paper's fuzzy family (:class:`~.controllers.ControllerType`:
+  ``fostfpid``, ``fofpid``, ``iostfpid``) and the baselines ``pid`` (:mod:`.pid`) and
+  ``computed_torque`` (:mod:`.computed_torque`);
+* the per-joint gain fields of each controller (:data:`GAIN_FIELDS_OF`), their units and ROS
+  parameter names (``joint<i>.<name>``, :func:`ros_gain_name`);
+* the default gains and the check of the torque limit.
 """
 
 from __future__ import annotations
@@ -14,7 +18,11 @@ from numbers import Real
 from .controllers import ControllerType, JointGains
 
 __all__ = [
+    'BASELINES',
     'CONTROLLERS',
+    'FUZZY_CONTROLLERS',
+    'GAIN_FIELDS_OF',
+    'GAIN_UNITS',
     'DEFAULT_GAINS',
     'GAIN_FIELDS',
     'JOINTS',
@@ -23,13 +31,32 @@ __all__ = [
     'ros_gain_name',
 ]
 
-#: Controller type names, as ``controller_type`` and the tools spell them.
-CONTROLLERS: tuple[str, ...] = tuple(t.value for t in ControllerType)
+#: The paper's fuzzy controllers (:class:`ControllerType`), in the paper's order.
+FUZZY_CONTROLLERS: tuple[str, ...] = tuple(t.value for t in ControllerType)
+#: Baselines on the same plant: a discrete PID per joint and computed torque (nominal model).
+BASELINES: tuple[str, ...] = ('pid', 'computed_torque')
+#: Every ``controller_type``, as the node, the tuner and the studies spell it.
+CONTROLLERS: tuple[str, ...] = FUZZY_CONTROLLERS + BASELINES
 #: Fields of :class:`JointGains`, in the order of a gain vector (per joint).
 GAIN_FIELDS: tuple[str, ...] = ('kp', 'kd', 'kupd', 'kupi', 'mu', 'lam')
+#: Per-joint gain fields of each controller, in the order of its gain vector.
+#: pid: ``u = kp e + ki I[e] + kd D_f[e]`` (``tf``: derivative filter time constant);
+#: computed_torque: ``tau = M(q) (rdd + kp e + kd ed + ki I[e]) + b(q, qd)``.
+GAIN_FIELDS_OF: dict[str, tuple[str, ...]] = {
+    **{c: GAIN_FIELDS for c in FUZZY_CONTROLLERS},
+    'pid': ('kp', 'ki', 'kd', 'tf'),
+    'computed_torque': ('kp', 'ki', 'kd'),
+}
+#: Units of each field per controller family (for descriptors, bounds and docs).
+GAIN_UNITS: dict[str, dict[str, str]] = {
+    'fuzzy': {'kp': '1/rad', 'kd': 's^mu/rad', 'kupd': 'N*m', 'kupi': 'N*m/s^lambda',
+              'mu': '1', 'lam': '1'},
+    'pid': {'kp': 'N*m/rad', 'ki': 'N*m/(rad*s)', 'kd': 'N*m*s/rad', 'tf': 's'},
+    'computed_torque': {'kp': '1/s^2', 'ki': '1/s^3', 'kd': '1/s'},
+}
 #: ROS parameter name of each field (``lambda`` is a Python keyword, hence ``lam`` in code).
 ROS_NAMES: dict[str, str] = {'kp': 'kp', 'kd': 'kd', 'kupd': 'kupd', 'kupi': 'kupi', 'mu': 'mu',
-                             'lam': 'lambda'}
+                             'lam': 'lambda', 'ki': 'ki', 'tf': 'tf'}
 #: Joint names of the arm, as ``/joint_states`` names them.
 JOINTS: tuple[str, ...] = ('joint1', 'joint2', 'joint3')
 
