@@ -74,8 +74,7 @@ def test_run_graph_dry_run_shows_the_processes() -> None:
 
 
 def test_run_graph_rejects_bad_options() -> None:
-    """A magnitude the study cannot take, --intra-process alone or a negative recorder window is
-    a usage error (exit 2)."""
+    """A bad magnitude, --intra-process alone or a negative recorder window exit 2 (usage)."""
     for args in (['--study', 'tracking', '--magnitude', '1.0'],
                  ['--study', 'noise', '--magnitude', '-0.1'],
                  ['--intra-process'], ['--recorder-window', '-1']):

@@ -155,6 +155,7 @@ def accel(
         ``[m1, m2, m3, l1, l2, l3, g]``.
     out3 : ndarray, shape (3,)
         Output: joint accelerations (rad/s^2).
+
     """
     a1, a2, a3 = _accel3(q0, q1, q2, qd0, qd1, qd2, t0, t1, t2, prm)
     out3[0] = a1
@@ -219,6 +220,7 @@ def rk4_step(x: np.ndarray, tau: np.ndarray, h: float, prm: np.ndarray, out: np.
         ``[m1, m2, m3, l1, l2, l3, g]``.
     out : ndarray, shape (6,)
         Output: the state at ``t + h``. May be the same array as ``x``.
+
     """
     y0, y1, y2, y3, y4, y5 = _rk4(
         x[0], x[1], x[2], x[3], x[4], x[5], tau[0], tau[1], tau[2], h, prm
@@ -249,6 +251,7 @@ def rk4_step_batch(
         ``[m1, m2, m3, l1, l2, l3, g]``.
     OUT : ndarray, shape (P, 6)
         Output states at ``t + h``. May be the same array as ``X``.
+
     """
     for i in range(X.shape[0]):
         y0, y1, y2, y3, y4, y5 = _rk4(
@@ -278,6 +281,7 @@ def first_order_lag(p: np.ndarray, a: float, b: float, out: np.ndarray) -> None:
         Filter coefficients.
     out : ndarray, shape (n,)
         Output samples (may not alias ``p``).
+
     """
     x = 0.0
     for k in range(p.shape[0]):

@@ -66,6 +66,7 @@ class ArmParams:
         Link lengths (m), finite > 0.
     g : float
         Gravitational acceleration (m/s^2), finite >= 0, acting along -y.
+
     """
 
     m1: float = 0.1
@@ -120,6 +121,7 @@ def mass_matrix(q: np.ndarray, p: ArmParams) -> np.ndarray:
     -------
     ndarray, shape (..., 3, 3)
         D in kg·m^2.
+
     """
     _, th2, th3 = _angles(q)
     m1, m2, m3, l1, l2, l3 = p.m1, p.m2, p.m3, p.l1, p.l2, p.l3
@@ -166,6 +168,7 @@ def centrifugal(q: np.ndarray, qd: np.ndarray, p: ArmParams) -> np.ndarray:
     -------
     ndarray, shape (..., 3)
         P in N·m (products of squared joint velocities).
+
     """
     _, th2, th3 = _angles(q)
     w1, w2, w3 = _rates(qd)
@@ -195,6 +198,7 @@ def coriolis(q: np.ndarray, qd: np.ndarray, p: ArmParams) -> np.ndarray:
     -------
     ndarray, shape (..., 3)
         R in N·m (products of distinct joint velocities).
+
     """
     _, th2, th3 = _angles(q)
     w1, w2, w3 = _rates(qd)
@@ -224,6 +228,7 @@ def gravity(q: np.ndarray, p: ArmParams) -> np.ndarray:
     -------
     ndarray, shape (..., 3)
         Gravity torques in N·m.
+
     """
     th1, th2, th3 = _angles(q)
     m1, m2, m3, l1, l2, l3, g = p.m1, p.m2, p.m3, p.l1, p.l2, p.l3, p.g
@@ -252,6 +257,7 @@ def forward_dynamics(
     -------
     ndarray, shape (..., 3)
         Joint accelerations (rad/s^2).
+
     """
     tau = np.asarray(tau, dtype=np.float64)
     rhs = tau - centrifugal(q, qd, p) - coriolis(q, qd, p) - gravity(q, p)
@@ -273,6 +279,7 @@ def link_tip_positions(q: np.ndarray, p: ArmParams) -> np.ndarray:
     -------
     ndarray, shape (..., 3, 2)
         ``[[x1, y1], [x2, y2], [x3, y3]]`` in m; y points up (against gravity).
+
     """
     th1, th2, th3 = _angles(q)
     a1, a12, a123 = th1, th1 + th2, th1 + th2 + th3
@@ -299,6 +306,7 @@ def forward_kinematics(q: np.ndarray, p: ArmParams) -> np.ndarray:
     -------
     ndarray, shape (..., 2)
         ``(x, y)`` in m.
+
     """
     return link_tip_positions(q, p)[..., 2, :]
 
@@ -320,6 +328,7 @@ def kinetic_energy(q: np.ndarray, qd: np.ndarray, p: ArmParams) -> np.ndarray:
     -------
     ndarray, shape (...)
         Kinetic energy in J.
+
     """
     th1, th2, th3 = _angles(q)
     w1, w2, w3 = _rates(qd)
@@ -347,13 +356,14 @@ def potential_energy(q: np.ndarray, p: ArmParams) -> np.ndarray:
     -------
     ndarray, shape (...)
         Potential energy in J.
+
     """
     y = link_tip_positions(q, p)[..., 1]
     return p.g * (p.m1 * y[..., 0] + p.m2 * y[..., 1] + p.m3 * y[..., 2])
 
 
 def rk4_step_numpy(x: np.ndarray, tau: np.ndarray, h: float, p: ArmParams) -> np.ndarray:
-    """Reference classic RK4 step (numpy) of ``xdot = [qd, forward_dynamics(q, qd, tau)]``.
+    """Take one classic RK4 step (numpy reference) of ``xdot = [qd, forward_dynamics(q, qd, tau)]``.
 
     Parameters
     ----------
@@ -370,6 +380,7 @@ def rk4_step_numpy(x: np.ndarray, tau: np.ndarray, h: float, p: ArmParams) -> np
     -------
     ndarray, shape (..., 6)
         The state at ``t + h``.
+
     """
     x = np.asarray(x, dtype=np.float64)
 
@@ -403,6 +414,7 @@ class PlantConfig:
         Torque saturation (N·m), finite > 0; torques are clipped to ``[-limit, limit]``.
     max_velocity : float
         Divergence threshold on ``|theta_dot_i|`` (rad/s), finite > 0.
+
     """
 
     params: ArmParams = field(default_factory=ArmParams)
@@ -442,6 +454,7 @@ class Plant:
         Step, saturation, divergence threshold and physical parameters.
     q0, qd0 : array_like, shape (3,)
         Initial joint angles (rad) and velocities (rad/s).
+
     """
 
     def __init__(
@@ -537,6 +550,7 @@ class Plant:
         PlantDivergedError
             If the new state is non-finite or some ``|theta_dot_i| > max_velocity``; the state
             and time are then left unchanged.
+
         """
         applied = np.clip(_vec3('tau', tau), -self._limit, self._limit)
         rk4_step(self._x, applied, self._h, self._prm, self._x_new)

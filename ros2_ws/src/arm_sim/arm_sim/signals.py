@@ -97,6 +97,7 @@ def reference(
     -------
     ndarray, shape (..., 3)
         Reference angles (rad).
+
     """
     t = np.asarray(t, dtype=np.float64)
     ph = np.asarray(phases, dtype=np.float64)
@@ -117,6 +118,7 @@ class ReferenceConfig:
         Frequency (Hz), finite >= 0; the paper's ``0.2 pi`` rad/s is 0.1 Hz.
     phases : tuple of 3 floats
         Phase of each joint (rad), finite.
+
     """
 
     amplitude: float = 1.0
@@ -141,12 +143,12 @@ class Reference:
         self.config = ReferenceConfig() if config is None else config
 
     def value(self, t: float | np.ndarray) -> np.ndarray:
-        """Reference angles (rad) at time ``t`` (s); shape ``(..., 3)``."""
+        """Return the reference angles (rad) at time ``t`` (s); shape ``(..., 3)``."""
         c = self.config
         return reference(t, float(c.amplitude), c.omega, c.phases)
 
     def at_step(self, k: int | np.ndarray, h: float) -> np.ndarray:
-        """Reference angles (rad) at ``t = k * h``."""
+        """Return the reference angles (rad) at ``t = k * h``."""
         return self.value(np.asarray(k) * h)
 
 
@@ -167,6 +169,7 @@ class InputDisturbanceConfig:
         Switch-on time (s), finite >= 0; the paper uses 2.
     t_off : float
         Switch-off time (s), finite >= t_on; the paper uses 6.
+
     """
 
     amplitude: float = 0.0
@@ -191,6 +194,7 @@ class InputDisturbance:
         ``A`` (N·m).
     t_on, t_off : float
         Switch-on and switch-off times (s).
+
     """
 
     def __init__(self, amplitude: float = 0.0, t_on: float = 2.0, t_off: float = 6.0) -> None:
@@ -237,6 +241,7 @@ class OutputDisturbanceConfig:
         Time constant of the first-order filter ``1 / (tau s + 1)`` (s), finite > 0; paper: 1.
     h : float
         Sample time (s), finite > 0 (the plant's 1 ms).
+
     """
 
     amplitude: float = 0.0
@@ -277,6 +282,7 @@ class OutputDisturbance:
         Pulse height ``A`` (rad).
     period, duty, t_on, tau_filter, h : float
         See :class:`OutputDisturbanceConfig`.
+
     """
 
     def __init__(
@@ -324,7 +330,7 @@ class OutputDisturbance:
         return np.where(high, self._amp, 0.0)
 
     def sample(self, k: int) -> np.ndarray:
-        """Filtered disturbance (rad) at step ``k`` on each joint, shape (3,).
+        """Return the filtered disturbance (rad) at step ``k`` on each joint, shape (3,).
 
         Must be called with ``k = 0, 1, 2, ...`` in order after construction or :meth:`reset`.
 
@@ -332,6 +338,7 @@ class OutputDisturbance:
         ------
         ValueError
             If ``k`` is not the expected next step.
+
         """
         if k != self._k:
             raise ValueError(
@@ -345,11 +352,12 @@ class OutputDisturbance:
         return np.full(3, x)
 
     def trajectory(self, n_steps: int) -> np.ndarray:
-        """Filtered disturbance (rad) for steps ``0 .. n_steps - 1``, bit-equal to ``sample``.
+        """Return the filtered disturbance (rad) of steps ``0 .. n_steps - 1`` (= ``sample``).
 
         Returns
         -------
         ndarray, shape (n_steps,)
+
         """
         if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
             raise ValueError(f'n_steps = {n_steps!r} must be an integer >= 0')
@@ -376,6 +384,7 @@ class SensorNoiseConfig:
     seed : int or None
         Seed for ``numpy.random.default_rng``, an integer >= 0 (None: fresh entropy, not
         reproducible).
+
     """
 
     per: float = 0.0
@@ -403,6 +412,7 @@ class SensorNoise:
         Seed for ``numpy.random.default_rng``; ignored if ``rng`` is given.
     rng : numpy.random.Generator, optional
         Injected generator. :meth:`reset` restores the state it had at construction.
+
     """
 
     def __init__(
@@ -433,6 +443,7 @@ class SensorNoise:
         ----------
         theta_r : array_like, shape (3,)
             Instantaneous reference angles (rad), finite.
+
         """
         try:
             r = np.array(theta_r, dtype=np.float64)

@@ -1,5 +1,7 @@
-"""Tests of the plant core: printed eqs. 1-19 vs. an independent Lagrangian derivation, energy
-conservation, RK4 convergence order, numba kernels vs. the numpy reference, and Plant behaviour.
+"""Tests of the plant core.
+
+Printed eqs. 1-19 vs. an independent Lagrangian derivation, energy conservation, RK4
+convergence order, numba kernels vs. the numpy reference, and Plant behaviour.
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ def lagrangian_terms():
     masses = [m1, m2, m3]
     x = y = vx = vy = sp.Integer(0)
     kin = pot = sp.Integer(0)
-    for mi, li, ai, adi in zip(masses, lengths, a, ad):
+    for mi, li, ai, adi in zip(masses, lengths, a, ad, strict=True):
         x, y = x + li * sp.cos(ai), y + li * sp.sin(ai)
         vx, vy = vx - li * sp.sin(ai) * adi, vy + li * sp.cos(ai) * adi
         kin += mi * (vx**2 + vy**2) / 2
@@ -334,7 +336,7 @@ def test_plant_config_rejects_bad_values(name, value):
 
 
 def test_plant_saturates_torque():
-    """step clips tau to +-effort_limit, returns the applied torque, and integrates with it."""
+    """Step clips tau to +-effort_limit, returns the applied torque, and integrates with it."""
     cfg = PlantConfig(effort_limit=200.0)
     plant = Plant(cfg, q0=(0.1, 0.2, 0.3))
     ref = Plant(cfg, q0=(0.1, 0.2, 0.3))
@@ -349,7 +351,7 @@ def test_plant_saturates_torque():
     'tau', [[math.nan, 0.0, 0.0], [0.0, math.inf, 0.0], [1.0, 2.0], [[1.0, 2.0, 3.0]], 'abc']
 )
 def test_plant_rejects_bad_tau(tau):
-    """step raises ValueError naming 'tau' for non-finite or mis-shaped torque; state is kept."""
+    """Step raises ValueError naming 'tau' for non-finite or mis-shaped torque; state is kept."""
     plant = Plant(PlantConfig(), q0=(0.1, 0.2, 0.3))
     before = plant.state
     with pytest.raises(ValueError, match='tau'):
@@ -373,7 +375,7 @@ def test_plant_divergence_raises_and_keeps_state():
 
 
 def test_plant_time_is_step_counter_times_h():
-    """t is exactly k * h after many steps (no accumulated drift) and reset restores t = 0."""
+    """T is exactly k * h after many steps (no accumulated drift) and reset restores t = 0."""
     h = 1e-3
     plant = Plant(PlantConfig(h=h), q0=(0.0, -math.pi / 4, -math.pi / 2))
     for _ in range(10_000):

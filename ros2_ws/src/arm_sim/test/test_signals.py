@@ -1,5 +1,6 @@
-"""Tests of the Section 6-7 signal generators: reference (eqs. 43-45), input disturbance (eq. 48),
-filtered output disturbance (eq. 49, vs. the closed-form response of 1/(s+1)) and sensor noise
+"""Tests of the Section 6-7 signal generators.
+
+Reference (eqs. 43-45), input disturbance (eq. 48), filtered output disturbance (eq. 49, vs. the closed-form response of 1/(s+1)) and sensor noise
 (eq. 50).
 """
 
@@ -73,7 +74,7 @@ def test_reference_config_rejects_bad_values(kwargs, name):
 
 
 def test_input_disturbance_on_off_exact_steps():
-    """d = A on all joints exactly for steps 2000..5999 (2 s <= t < 6 s) at h = 1 ms, else 0."""
+    """D = A on all joints exactly for steps 2000..5999 (2 s <= t < 6 s) at h = 1 ms, else 0."""
     dist = InputDisturbance(amplitude=-3.5)
     k = np.arange(10_001)
     d = dist.at_step(k, H)
@@ -153,7 +154,7 @@ def test_output_disturbance_streaming_equals_trajectory():
 
 
 def test_output_disturbance_sample_order_enforced():
-    """sample raises ValueError naming the expected step when called out of order."""
+    """Sample raises ValueError naming the expected step when called out of order."""
     od = OutputDisturbance(amplitude=0.1)
     od.sample(0)
     od.sample(1)
@@ -227,7 +228,7 @@ def test_sensor_noise_injected_generator_and_reset():
 
 
 def test_sensor_noise_zero_per_transparent():
-    """per = 0 adds exactly nothing: theta + noise == theta bit for bit."""
+    """Per = 0 adds exactly nothing: theta + noise == theta bit for bit."""
     noise = SensorNoise(per=0.0, seed=1)
     theta = np.array([0.3, -0.7, 1.1])
     for r in reference(np.arange(1000) * H):
@@ -248,7 +249,7 @@ def test_sensor_noise_rejects_bad_config(kwargs, name):
 
 
 def test_sensor_noise_rejects_bad_reference():
-    """sample raises ValueError naming theta_r for a non-finite or mis-shaped reference."""
+    """Sample raises ValueError naming theta_r for a non-finite or mis-shaped reference."""
     noise = SensorNoise(per=0.01, seed=0)
     for bad in ([0.0, math.nan, 0.0], [1.0, 2.0]):
         with pytest.raises(ValueError, match='theta_r'):

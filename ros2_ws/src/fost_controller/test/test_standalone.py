@@ -1,5 +1,8 @@
-"""controller_node stands alone: it starts and answers joint states with the plant and the
-experiment packages not importable (what a robot computer without the simulator has)."""
+"""controller_node stands alone, without the plant and the experiment packages.
+
+It starts and answers joint states with ``arm_sim`` and ``fost_study`` not importable, which
+is what a robot computer without the simulator has.
+"""
 
 from __future__ import annotations
 
@@ -46,7 +49,7 @@ print(got[0][0], len(got[0][1]), all(v == v for v in got[0][1]))
 
 
 def test_controller_node_runs_without_plant_and_study() -> None:
-    """With arm_sim and fost_study blocked, the node answers a state with a tagged 3-torque command."""
+    """With arm_sim and fost_study blocked, a state gets a tagged command of 3 torques."""
     proc = subprocess.run([sys.executable, '-c', _ANSWER], capture_output=True, text=True,
                           timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr[-3000:]

@@ -46,8 +46,11 @@ def _message(names: list[str], pos: list[float], vel: list[float], eff: list[flo
 @pytest.mark.parametrize('names, nv, ne, frame_id', LAYOUTS)
 def test_joint_state_codec_matches_rclpy(names: list[str], nv: int, ne: int, frame_id: str,
                                          monkeypatch: pytest.MonkeyPatch) -> None:
-    """encode -> rclpy deserializes the same message; rclpy's bytes (padding left as garbage)
-    decode on the fast path; another layout falls back to the generic parser, same values."""
+    """Our bytes deserialize in rclpy; rclpy's decode on the fast path; other layouts fall back.
+
+    rclpy leaves alignment padding as garbage; another layout takes the generic parser and
+    gives the same values.
+    """
     rng = np.random.default_rng(len(names) + nv)
     pos, vel, eff = (rng.normal(size=n).tolist() for n in (len(names), nv, ne))
     codec = JointStateCodec(names, nv, ne, frame_id)

@@ -33,11 +33,12 @@ def revision() -> str:
     if root is None:
         return 'unknown'
     try:
-        sha = subprocess.run(['git', '-C', str(root), 'rev-parse', '--short=12', 'HEAD'],
-                             capture_output=True, text=True, check=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(['git', '-C', str(root), 'status', '--porcelain',
-                                '--untracked-files=no'],
-                               capture_output=True, text=True, check=True, timeout=10).stdout.strip()
+        def git(*args: str) -> str:
+            return subprocess.run(['git', '-C', str(root), *args], capture_output=True,
+                                  text=True, check=True, timeout=10).stdout.strip()
+
+        sha = git('rev-parse', '--short=12', 'HEAD')
+        dirty = git('status', '--porcelain', '--untracked-files=no')
         return sha + ('-dirty' if dirty else '')
     except (OSError, subprocess.SubprocessError):
         return 'unknown'
