@@ -318,7 +318,7 @@ def ring(size: int, laps: int, timeout: float) -> dict[str, Any]:
 
 
 def transport(laps: int, timeout: float) -> dict[str, Any]:
-    """Measure the ``transport_*`` figures: a 2-process ping-pong and a 5-process ring (lockstep chain)."""
+    """Measure the ``transport_*`` figures: 2-process ping-pong, 5-process lockstep ring."""
     fig: dict[str, Any] = {}
     two = ring(2, laps, timeout)
     five = ring(5, max(laps // 2, 1), timeout)

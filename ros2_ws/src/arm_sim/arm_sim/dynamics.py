@@ -363,7 +363,7 @@ def potential_energy(q: np.ndarray, p: ArmParams) -> np.ndarray:
 
 
 def rk4_step_numpy(x: np.ndarray, tau: np.ndarray, h: float, p: ArmParams) -> np.ndarray:
-    """Take one classic RK4 step (numpy reference) of ``xdot = [qd, forward_dynamics(q, qd, tau)]``.
+    """Take one RK4 step (numpy reference) of ``xdot = [qd, forward_dynamics(q, qd, tau)]``.
 
     Parameters
     ----------

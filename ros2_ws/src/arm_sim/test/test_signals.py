@@ -1,7 +1,7 @@
 """Tests of the Section 6-7 signal generators.
 
-Reference (eqs. 43-45), input disturbance (eq. 48), filtered output disturbance (eq. 49, vs. the closed-form response of 1/(s+1)) and sensor noise
-(eq. 50).
+Reference (eqs. 43-45), input disturbance (eq. 48), filtered output disturbance (eq. 49, vs.
+the closed-form response of 1/(s+1)) and sensor noise (eq. 50).
 """
 
 from __future__ import annotations

@@ -11,7 +11,8 @@ The nodes, their parameters and their remaps come from
 processes: the same executables (``plant_node``, ``reference_node``, ``disturbance_node``,
 ``noise_node`` of arm_sim; ``controller_node`` of fost_controller; with ``record``,
 ``recorder_node`` of fost_study), the same parameters, the same ``-r from:=to`` remaps. The
-plant runs with ``exit_on_finish``: when the run FINISHED (or FAILED) it exits and the launch shuts down.
+plant runs with ``exit_on_finish``: when the run FINISHED (or FAILED) it exits and the launch
+shuts down.
 The composed variant is ``ros2 run fost_study graph_container --study ...``.
 """
 
