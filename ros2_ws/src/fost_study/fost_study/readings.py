@@ -1,0 +1,211 @@
+"""Readings of the paper: every choice the paper leaves open, as one validated option set.
+
+The paper (``paper-notes.md``, "Readings still open") fixes the plant, the controllers, the
+metric and the protocol, but several details that decide the comparison are garbled or absent.
+A :class:`Reading` names one value for each; the simulator, the graph nodes, the tuner, the
+studies and the reproduction campaign all take it, and every result records it
+(:meth:`Reading.to_dict`). Command-line tools take ``--reading FILE.yaml`` and repeated
+``--set key=value`` (:func:`add_reading_arguments`, :func:`reading_from_args`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    'ALPHA_INTEGRAL',
+    'AS_PRINTED',
+    'NOISE_LAWS',
+    'OUTPUT_METRICS',
+    'READING_HELP',
+    'Reading',
+    'ReadingError',
+    'add_reading_arguments',
+    'reading_from_args',
+]
+
+ALPHA_INTEGRAL = ('outside', 'inside')
+OUTPUT_METRICS = ('plant_output', 'true')
+NOISE_LAWS = ('uniform_pm1', 'uniform_01')
+INITIAL_STATES = ('reference', 'zero')
+
+#: What each key means (``--help`` of every tool that runs episodes lists this).
+READING_HELP: dict[str, str] = {
+    'gl_memory': 'samples L of both Grünwald-Letnikov operators: an integer >= 1 (100 as '
+                 'printed, 1000), or "full" (every sample since t = 0)',
+    'alpha_integral': 'where the self-tuning factor acts on the integral path of eq. 41: '
+                      '"outside" (alpha * kupi * I^lambda[U]) or "inside" '
+                      '(kupi * I^lambda[alpha * U])',
+    'output_metric': 'IAE of the output-disturbance study on "plant_output" (theta + d, what '
+                     'the sensor reads) or "true" (theta)',
+    'noise_hold': 'sensor-noise sample-and-hold time in s, a multiple of h (0.001 = a new draw '
+                  'every step; Simulink random blocks default to 0.1)',
+    'noise_law': 'sensor-noise law: "uniform_pm1" (rand on [-1, 1]) or "uniform_01" '
+                 '(MATLAB rand on [0, 1])',
+    'initial_state': 'arm at t = 0: "reference" (theta(0) = r(0), at rest) or "zero"',
+}
+
+
+class ReadingError(ValueError):
+    """A reading key or value that is not valid (the message names both and the valid set)."""
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One reading of the paper's open choices (see :data:`READING_HELP` for each field).
+
+    Parameters
+    ----------
+    gl_memory : int or 'full'
+        GL memory ``L`` (samples); ``'full'`` keeps every sample since t = 0.
+    alpha_integral : {'outside', 'inside'}
+        Place of ``alpha`` on the integral path of eq. 41.
+    output_metric : {'plant_output', 'true'}
+        Signal whose IAE scores the output-disturbance study.
+    noise_hold : float
+        Sample-and-hold time of the sensor noise (s), > 0.
+    noise_law : {'uniform_pm1', 'uniform_01'}
+        Distribution of ``rand`` in eq. 50.
+    initial_state : {'reference', 'zero'}
+        Initial arm state.
+    name : str
+        A label for tables and file names (not part of the physics).
+
+    """
+
+    gl_memory: int | str = 100
+    alpha_integral: str = 'outside'
+    output_metric: str = 'plant_output'
+    noise_hold: float = 0.001
+    noise_law: str = 'uniform_pm1'
+    initial_state: str = 'reference'
+    name: str = 'as_printed'
+
+    def __post_init__(self) -> None:
+        m = self.gl_memory
+        if isinstance(m, str) and m.strip().lower() == 'full':
+            object.__setattr__(self, 'gl_memory', 'full')
+        elif isinstance(m, bool) or not isinstance(m, int) or m < 1:
+            raise ReadingError(f'gl_memory = {m!r} must be an integer >= 1 or "full"')
+        for key, valid in (('alpha_integral', ALPHA_INTEGRAL), ('output_metric', OUTPUT_METRICS),
+                           ('noise_law', NOISE_LAWS), ('initial_state', INITIAL_STATES)):
+            if getattr(self, key) not in valid:
+                raise ReadingError(f'{key} = {getattr(self, key)!r} is not one of {valid}')
+        h = self.noise_hold
+        if isinstance(h, bool) or not isinstance(h, (int, float)) or not math.isfinite(h) \
+                or h <= 0.0:
+            raise ReadingError(f'noise_hold = {h!r} must be a finite time > 0 (s)')
+        object.__setattr__(self, 'noise_hold', float(h))
+        if not isinstance(self.name, str) or not self.name:
+            raise ReadingError(f'name = {self.name!r} must be a non-empty string')
+
+    def memory_samples(self, n_steps: int) -> int:
+        """Return ``L`` for an episode of ``n_steps`` steps (``'full'``: ``max(n_steps, 1)``)."""
+        return max(int(n_steps), 1) if self.gl_memory == 'full' else int(self.gl_memory)
+
+    def noise_hold_steps(self, h: float) -> int:
+        """Return the noise hold in steps of ``h``; ``ReadingError`` unless a multiple of h."""
+        n = round(self.noise_hold / h)
+        if n < 1 or abs(n * h - self.noise_hold) > 1e-9 * max(h, self.noise_hold):
+            raise ReadingError(f'noise_hold = {self.noise_hold!r} s is not a positive multiple '
+                               f'of h = {h!r} s')
+        return n
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the reading as plain values (for records, summaries and bag metadata)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> Reading:
+        """Build from a mapping of known keys; an unknown key is a :class:`ReadingError`."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ReadingError(f'unknown reading key(s) {unknown}; known: {sorted(known)}')
+        return cls(**dict(values))
+
+    def with_values(self, **values: Any) -> Reading:
+        """Return a copy with some keys replaced (validated like the constructor)."""
+        return Reading.from_mapping({**self.to_dict(), **values})
+
+    def changes_from(self, base: Reading) -> dict[str, Any]:
+        """Return the keys (other than ``name``) whose value differs from ``base``."""
+        a, b = self.to_dict(), base.to_dict()
+        return {k: v for k, v in a.items() if k != 'name' and b[k] != v}
+
+
+#: The paper as printed, with the project's settled readings (paper-notes.md).
+AS_PRINTED = Reading()
+
+
+def _parse_value(key: str, text: str) -> Any:
+    if key == 'gl_memory':
+        if text.strip().lower() == 'full':
+            return 'full'
+        try:
+            return int(text)
+        except ValueError:
+            raise ReadingError(f'--set gl_memory={text!r}: an integer or "full"') from None
+    if key == 'noise_hold':
+        try:
+            return float(text)
+        except ValueError:
+            raise ReadingError(f'--set noise_hold={text!r}: a time in s, e.g. 0.1') from None
+    return text
+
+
+def _parse_sets(sets: Sequence[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for spec in sets:
+        key, sep, text = spec.partition('=')
+        key = key.strip()
+        if not sep or not key:
+            raise ReadingError(f'--set {spec!r}: expected KEY=VALUE, e.g. gl_memory=1000')
+        if key not in READING_HELP and key != 'name':
+            raise ReadingError(f'--set {spec!r}: unknown key {key!r}; known: '
+                               f'{sorted([*READING_HELP, "name"])}')
+        out[key] = _parse_value(key, text.strip())
+    return out
+
+
+def load_reading(path: Path) -> Reading:
+    """Read a reading from a YAML file (a mapping of keys, optionally under ``reading:``)."""
+    import yaml
+
+    try:
+        doc = yaml.safe_load(Path(path).read_text(encoding='utf8'))
+    except OSError as exc:
+        raise ReadingError(f'--reading {str(path)!r}: cannot read the file ({exc.strerror})') \
+            from None
+    except yaml.YAMLError as exc:
+        raise ReadingError(f'--reading {str(path)!r}: not valid YAML ({exc})') from None
+    if isinstance(doc, dict) and isinstance(doc.get('reading'), dict):
+        doc = doc['reading']
+    if not isinstance(doc, dict):
+        raise ReadingError(f'--reading {str(path)!r}: expected a mapping key: value')
+    return Reading.from_mapping(doc)
+
+
+def add_reading_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--reading FILE.yaml`` and ``--set KEY=VALUE`` (with every key explained)."""
+    keys = '; '.join(f'{k}: {v}' for k, v in READING_HELP.items())
+    group = parser.add_argument_group(
+        'reading of the paper', 'the choices the paper leaves open (default: as printed, '
+        f'{AS_PRINTED.to_dict()}). Keys: {keys}')
+    group.add_argument('--reading', type=Path, default=None, metavar='FILE.yaml',
+                       help='a reading as a YAML mapping of the keys below')
+    group.add_argument('--set', dest='reading_set', action='append', default=[],
+                       metavar='KEY=VALUE', help='override one key (repeatable; after --reading)')
+
+
+def reading_from_args(args: argparse.Namespace) -> Reading:
+    """Return the reading selected by :func:`add_reading_arguments`'s options."""
+    base = load_reading(args.reading) if getattr(args, 'reading', None) else AS_PRINTED
+    sets = _parse_sets(getattr(args, 'reading_set', []) or [])
+    return base.with_values(**sets) if sets else base

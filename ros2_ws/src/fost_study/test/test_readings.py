@@ -1,0 +1,85 @@
+"""Readings of the paper as one validated option set: defaults, validation, CLI, round trip."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pytest
+from fost_study.readings import (
+    AS_PRINTED,
+    READING_HELP,
+    Reading,
+    ReadingError,
+    add_reading_arguments,
+    reading_from_args,
+)
+
+
+def _parse(argv: list[str]) -> Reading:
+    p = argparse.ArgumentParser()
+    add_reading_arguments(p)
+    return reading_from_args(p.parse_args(argv))
+
+
+def test_as_printed_is_the_documented_default() -> None:
+    """The default reading is L = 100, alpha outside, IAE on y, 1 ms noise on [-1, 1]."""
+    assert AS_PRINTED.to_dict() == {
+        'gl_memory': 100, 'alpha_integral': 'outside', 'output_metric': 'plant_output',
+        'noise_hold': 0.001, 'noise_law': 'uniform_pm1', 'initial_state': 'reference',
+        'name': 'as_printed'}
+
+
+@pytest.mark.parametrize('values, match', [
+    ({'gl_memory': 0}, 'gl_memory'), ({'gl_memory': 'some'}, 'gl_memory'),
+    ({'gl_memory': True}, 'gl_memory'), ({'alpha_integral': 'middle'}, 'alpha_integral'),
+    ({'output_metric': 'y'}, 'output_metric'), ({'noise_hold': 0.0}, 'noise_hold'),
+    ({'noise_hold': float('nan')}, 'noise_hold'), ({'noise_law': 'gauss'}, 'noise_law'),
+    ({'initial_state': 'rest'}, 'initial_state'), ({'colour': 1}, 'unknown reading key'),
+])
+def test_invalid_values_are_named(values: dict, match: str) -> None:
+    """Every invalid key or value raises ReadingError naming it."""
+    with pytest.raises(ReadingError, match=match):
+        Reading.from_mapping(values)
+
+
+def test_full_memory_and_hold_steps() -> None:
+    """'full' memory spans the episode; the noise hold converts to steps only on the h grid."""
+    r = Reading(gl_memory='FULL', noise_hold=0.1)
+    assert r.gl_memory == 'full' and r.memory_samples(10_000) == 10_000
+    assert Reading(gl_memory=1000).memory_samples(10_000) == 1000
+    assert r.noise_hold_steps(1e-3) == 100 and AS_PRINTED.noise_hold_steps(1e-3) == 1
+    with pytest.raises(ReadingError, match='multiple'):
+        Reading(noise_hold=0.0015).noise_hold_steps(1e-3)
+
+
+def test_cli_file_then_sets(tmp_path: Path) -> None:
+    """--reading FILE then --set KEY=VALUE (later wins); the file may nest under 'reading:'."""
+    f = tmp_path / 'r.yaml'
+    f.write_text('reading:\n  gl_memory: 1000\n  noise_hold: 0.01\n  name: long\n')
+    r = _parse(['--reading', str(f), '--set', 'alpha_integral=inside', '--set', 'gl_memory=full'])
+    assert (r.gl_memory, r.noise_hold, r.alpha_integral, r.name) == ('full', 0.01, 'inside',
+                                                                    'long')
+    assert r.changes_from(AS_PRINTED) == {'gl_memory': 'full', 'noise_hold': 0.01,
+                                          'alpha_integral': 'inside'}
+    assert _parse([]) == AS_PRINTED
+
+
+@pytest.mark.parametrize('argv, match', [
+    (['--set', 'gl_memory'], 'KEY=VALUE'), (['--set', 'speed=3'], 'unknown key'),
+    (['--set', 'gl_memory=ten'], 'integer'), (['--set', 'noise_hold=slow'], 'time'),
+])
+def test_bad_cli_values(argv: list[str], match: str) -> None:
+    """Malformed --set options are ReadingErrors that say what was expected."""
+    with pytest.raises(ReadingError, match=match):
+        _parse(argv)
+
+
+def test_help_lists_every_key() -> None:
+    """--help explains every reading key."""
+    p = argparse.ArgumentParser()
+    add_reading_arguments(p)
+    text = p.format_help()
+    for key in READING_HELP:
+        assert key in text
+    assert set(READING_HELP) | {'name'} == set(AS_PRINTED.to_dict())
