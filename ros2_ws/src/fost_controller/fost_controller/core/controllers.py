@@ -45,6 +45,7 @@ from ._jit import (
     reset_loop,
     set_loop_gains,
 )
+from .exact import pow_exact
 from .fuzzy import (
     LAYER1_CONFIG,
     LAYER2_CONFIG,
@@ -614,8 +615,8 @@ def pack(controller: FostController) -> Packed:
         g,
         wd,
         wi,
-        h ** (-g[:, 4]),
-        h ** g[:, 5],
+        pow_exact(h, -g[:, 4]),
+        pow_exact(h, g[:, 5]),
         c._gl_d.history,
         c._gl_i.history,
         np.full(n, c._gl_d.position, dtype=np.int64),

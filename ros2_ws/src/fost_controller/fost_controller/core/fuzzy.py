@@ -19,6 +19,11 @@ Inference (the project's reading of the paper, ``design/paper-notes.md``):
 * inputs outside the universe are saturated to it; if every strength is 0 (impossible with
   Gaussians, guarded anyway) the output is the centre of the output universe.
 
+Every number is the same on every CPU (:mod:`.exact`): the output-MF tables come from
+:func:`~.exact.exp_exact` (correctly rounded, cached per configuration), input memberships from
+:func:`~.exact.exp_fast` (the bits of the kernels' scalar ``exp``), and the centroid sums use
+numpy's element-wise products and fixed-order pairwise ``sum``, not BLAS (``@``).
+
 Rule tables are given as printed (rows DE, columns E, order VN NM NS ZE PS PM VP), with the
 extraction's look-alike Greek/Cyrillic letters written in ASCII. Table 3 spells its output
 terms two ways; :data:`OUTPUT_ALIASES` maps Mudi-Pal's spelling onto Table 1's ordered set
@@ -27,6 +32,7 @@ terms two ways; :data:`OUTPUT_ALIASES` maps Mudi-Pal's spelling onto Table 1's o
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -35,6 +41,8 @@ from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from .exact import LN2, exp_exact, exp_fast
 
 __all__ = [
     'LAYER1_CONFIG',
@@ -148,9 +156,13 @@ def _universe(value: object, name: str) -> tuple[float, float]:
 
 
 def _crossing_sigma(lo: float, hi: float, n_terms: int) -> float:
-    """Sigma such that neighbouring Gaussians (centre spacing ``(hi-lo)/(n-1)``) cross at 0.5."""
+    """Sigma such that neighbouring Gaussians (centre spacing ``(hi-lo)/(n-1)``) cross at 0.5.
+
+    ``ln 2`` is the correctly rounded constant :data:`~.exact.LN2` (what ``math.log(2.0)``
+    returns, without depending on the libm build); ``sqrt`` is correctly rounded everywhere.
+    """
     spacing = (hi - lo) / (n_terms - 1)
-    return spacing / (2.0 * math.sqrt(2.0 * math.log(2.0)))
+    return spacing / (2.0 * math.sqrt(2.0 * LN2))
 
 
 @dataclass(frozen=True)
@@ -234,9 +246,34 @@ LAYER1_CONFIG = MamdaniConfig(universe_out=(-1.0, 1.0))
 LAYER2_CONFIG = MamdaniConfig(universe_out=(0.0, 1.0))
 
 
+def _gauss_k(sigma: float) -> float:
+    """``k = 1 / (2 sigma^2)`` of ``exp(-(x - c)^2 k)``, from IEEE products (no libm ``pow``)."""
+    return 1.0 / (2.0 * (sigma * sigma))
+
+
 def _gauss(x: NDArray[np.float64], c: NDArray[np.float64], k: float) -> NDArray[np.float64]:
+    """Per-step Gaussian memberships ``exp(-(x - c)^2 k)`` via :func:`~.exact.exp_fast`."""
     d = x - c
-    return np.exp(-(d * d) * k)
+    return exp_fast(-(d * d) * k)
+
+
+@functools.lru_cache(maxsize=64)
+def _output_mfs(universe_out: tuple[float, float], n_terms: int, n_points: int) -> NDArray:
+    """Output-MF table ``mu_k(y_j) = exp(-(y_j - c_k)^2 / (2 sigma^2))``, shape (T, M), read-only.
+
+    ``exp`` is :func:`~.exact.exp_exact` (correctly rounded, the same on every CPU; numpy's
+    ``np.exp`` rounds differently on AVX-512 and AVX2/SSE machines). It costs ~50 us per entry,
+    so the table is cached per ``(universe_out, n_terms, n_points)``; controllers built again
+    with the same configuration (the tuner builds thousands) reuse it.
+    """
+    lo, hi = universe_out
+    grid = np.linspace(lo, hi, n_points)
+    centres = np.linspace(lo, hi, n_terms)
+    k = _gauss_k(_crossing_sigma(lo, hi, n_terms))
+    d = grid[None, :] - centres[:, None]
+    table = exp_exact(-(d * d) * k)
+    table.setflags(write=False)
+    return table
 
 
 class MamdaniLayer:
@@ -283,12 +320,11 @@ class MamdaniLayer:
         self.rules = np.array(rules_arr, dtype=np.int64)
         self.centres_in = config.centres_in
         self.sigma_in = config.sigma_in
-        self.k_in = 1.0 / (2.0 * self.sigma_in**2)
+        self.k_in = _gauss_k(self.sigma_in)
         self.grid = config.grid
         self.centres_out = config.centres_out
         self.sigma_out = config.sigma_out
-        k_out = 1.0 / (2.0 * self.sigma_out**2)
-        self.mf_out = _gauss(self.grid[None, :], self.centres_out[:, None], k_out)
+        self.mf_out = _output_mfs(config.universe_out, t, config.n_points)
         self.centre_out = 0.5 * (config.universe_out[0] + config.universe_out[1])
         self._flat_rules = self.rules.ravel()
         self._term_rules = [np.flatnonzero(self._flat_rules == k) for k in range(t)]
@@ -312,9 +348,11 @@ class MamdaniLayer:
 
     def term_strengths(self, e: ArrayLike, de: ArrayLike) -> NDArray[np.float64]:
         """Output-term strengths ``s_k = max_{r -> k} min(mu_E, mu_DE)``, shape ``S + (T,)``."""
-        mu_e = self.memberships(e)
-        mu_de = self.memberships(de)
-        mu_e, mu_de = np.broadcast_arrays(mu_e, mu_de)
+        ea, dea = np.broadcast_arrays(
+            np.asarray(e, dtype=np.float64), np.asarray(de, dtype=np.float64)
+        )
+        mu = self.memberships(np.stack([ea, dea]))  # one exp_fast call for both inputs
+        mu_e, mu_de = mu[0], mu[1]
         t = self.config.n_terms
         fire = np.minimum(mu_de[..., :, None], mu_e[..., None, :]).reshape(
             mu_e.shape[:-1] + (t * t,)
@@ -344,7 +382,7 @@ class MamdaniLayer:
             raise ValueError('DE must not contain NaN')
         agg = self.aggregate(ea, dea)
         den = agg.sum(axis=-1)
-        num = agg @ self.grid
+        num = (agg * self.grid).sum(axis=-1)  # not ``agg @ grid``: BLAS sums CPU-dependently
         safe = np.where(den > 0.0, den, 1.0)
         out = np.where(den > 0.0, num / safe, self.centre_out)
         if out.ndim == 0:

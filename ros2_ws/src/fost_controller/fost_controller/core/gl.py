@@ -8,7 +8,9 @@ as zero. Integer orders use the same operator: ``g = 1`` is the backward differe
 ``(x_k - x_{k-1}) / h`` and ``g = -1`` the ``L``-sample rectangular sum ``h sum x``.
 
 This module is the plain-numpy reference; the controller kernel uses
-:func:`fost_controller.core._jit.gl_dot` on the same ring-buffer layout.
+:func:`fost_controller.core._jit.gl_dot` on the same ring-buffer layout. The scale ``h^-g`` is
+:func:`~.exact.pow_exact` (correctly rounded, the same on every CPU; numpy's array ``**``
+rounds differently on AVX-512 and AVX2/SSE machines).
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from numbers import Integral, Real
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from .exact import pow_exact
 
 __all__ = [
     'MAX_ORDER',
@@ -124,7 +128,7 @@ class GLOperator:
             )
         self._orders = orders_arr.copy()
         self._weights = weights
-        self._scale = self._h ** (-self._orders)
+        self._scale = pow_exact(self._h, -self._orders)
 
     @property
     def n_channels(self) -> int:
@@ -153,7 +157,7 @@ class GLOperator:
 
     @property
     def scale(self) -> NDArray[np.float64]:
-        """Copy of ``h ** -order`` per channel, shape (N,)."""
+        """Copy of ``h ** -order`` per channel (:func:`~.exact.pow_exact`), shape (N,)."""
         return self._scale.copy()
 
     @property
