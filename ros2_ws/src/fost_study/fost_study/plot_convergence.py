@@ -23,7 +23,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-CONTROLLERS = ('fostfpid', 'fofpid', 'iostfpid')
+from fost_controller.core.gains import FUZZY_CONTROLLERS as CONTROLLERS
+
 COLORS = {'fostfpid': 'tab:blue', 'fofpid': 'tab:orange', 'iostfpid': 'tab:green'}
 #: The paper's tracking OBFs (Section 6).
 PAPER_OBF = {'fostfpid': 0.0022, 'fofpid': 0.0090, 'iostfpid': 0.0340}

@@ -39,14 +39,13 @@ import time
 from pathlib import Path
 from typing import Any
 
+from fost_controller.core.gains import FUZZY_CONTROLLERS as CONTROLLERS
+
 from fost_study.provenance import revision
 
-CONTROLLERS = ('fostfpid', 'fofpid', 'iostfpid')
 #: The case the paper details with per-case figures (Sections 6-7).
 TYPICAL = {'tracking': 0.0, 'input_disturbance': 5.0, 'output_disturbance': 0.5,
            'noise': 0.01, 'mass': 0.125}
-_ROS_NAMES = {'kp': 'kp', 'kd': 'kd', 'kupd': 'kupd', 'kupi': 'kupi', 'mu': 'mu',
-              'lambda': 'lam'}
 
 
 def shipped_params_dir() -> Path:
@@ -63,10 +62,11 @@ class StudyError(RuntimeError):
 def load_gains(controller: str, params_dir: Path) -> tuple[tuple[Any, ...], str]:
     """Gains of ``controller`` from ``<params_dir>/<controller>.yaml``, else DEFAULT_GAINS.
 
-    Returns ``(gains, source)``; ``source`` is the file or ``'simulator.DEFAULT_GAINS'``.
+    The file is read by :func:`fost_controller.params_file.read_params_file` (its
+    ``controller_type``, when given, must be ``controller``). Returns ``(gains, source)``;
+    ``source`` is the file or ``'simulator.DEFAULT_GAINS'``.
     """
-    import yaml
-    from fost_controller.core.controllers import JointGains
+    from fost_controller.params_file import ParamsFileError, read_params_file
 
     from fost_study.simulator import DEFAULT_GAINS
 
@@ -74,34 +74,19 @@ def load_gains(controller: str, params_dir: Path) -> tuple[tuple[Any, ...], str]
     if not path.is_file():
         return tuple(DEFAULT_GAINS), 'simulator.DEFAULT_GAINS'
     try:
-        doc = yaml.safe_load(path.read_text(encoding='utf8')) or {}
-        params = next(v['ros__parameters'] for v in doc.values()
-                      if isinstance(v, dict) and 'ros__parameters' in v)
-        gains = []
-        for j in ('joint1', 'joint2', 'joint3'):
-            block = params.get(j)
-            if block is None:  # flattened 'joint1.kp' keys
-                block = {k.split('.', 1)[1]: v for k, v in params.items()
-                         if k.startswith(f'{j}.')}
-            gains.append(JointGains(**{_ROS_NAMES[k]: float(block[k]) for k in _ROS_NAMES}))
-    except (StopIteration, KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
-        raise StudyError(f'{path}: not a gains params file ({type(exc).__name__}: {exc}); '
-                         'expected fost_controller: ros__parameters: joint1: {kp, kd, kupd, '
-                         'kupi, mu, lambda}') from None
-    return tuple(gains), str(path)
+        gains = read_params_file(path, controller).joint_gains()
+    except ParamsFileError as exc:
+        raise StudyError(f'{exc}; expected fost_controller: ros__parameters: joint1: {{kp, kd, '
+                         'kupd, kupi, mu, lambda}') from None
+    return gains, str(path)
 
 
 def write_params(gains: tuple[Any, ...], controller: str, path: Path) -> Path:
-    """Write a controller params file (the tuner's format: joint gains only) for ``gains``."""
-    lines = [f'# {controller} gains used by scripts/run_study (simulator.DEFAULT_GAINS).',
-             'fost_controller:', '  ros__parameters:']
-    for j, g in zip(('joint1', 'joint2', 'joint3'), gains, strict=True):
-        lines.append(f'    {j}:')
-        for ros, fld in _ROS_NAMES.items():
-            lines.append(f'      {ros}: {getattr(g, fld)!r}')
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text('\n'.join(lines) + '\n', encoding='utf8')
-    return path
+    """Write a controller params file (controller type and joint gains) for ``gains``."""
+    from fost_controller.params_file import ControllerParams, write_params_file
+
+    header = (f'{controller} gains used by scripts/run_study (simulator.DEFAULT_GAINS).',)
+    return write_params_file(path, ControllerParams(controller, tuple(gains), header=header))
 
 
 class Progress:
@@ -192,7 +177,6 @@ def _graph_run(case: Any, controller: str, params: Path, bag: Path, args: argpar
 def run_study(args: argparse.Namespace) -> int:
     """Run the study (graph or offline), then write the analysis; returns the exit status."""
     from fost_study import simulator
-
     from fost_study.analysis.bag import BagError, read_bag, resolve_bag
     from fost_study.analysis.cli import analyze_runs
     from fost_study.analysis.report import print_table

@@ -1,0 +1,315 @@
+"""Command line of ``scripts/tune``: parse, tune with the cuckoo search, write, apply.
+
+See :mod:`fost_study.tuning` for the search space, the outputs and the exit statuses.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shlex
+import sys
+import textwrap
+import time
+from collections.abc import Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from fost_controller.core.gains import FUZZY_CONTROLLERS
+from fost_controller.params_file import gains_block
+
+from fost_study.provenance import machine, revision
+from fost_study.tuning.apply import apply_to_node
+from fost_study.tuning.errors import (
+    EXIT_APPLY_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_STOPPED,
+    EXIT_USAGE,
+    StopRequestedError,
+    TuneError,
+)
+from fost_study.tuning.objective import make_space_objective
+from fost_study.tuning.progress import Progress
+from fost_study.tuning.records import json_dump, resimulate, vector_gains, write_params_yaml
+from fost_study.tuning.space import (
+    BOUND_UNITS,
+    BOUNDS_RATIONALE,
+    DEFAULT_BOUNDS,
+    FIELDS,
+    SCALE_FIELDS,
+    build_space,
+    load_bounds_file,
+    natural_vector,
+    param_names,
+    parse_bound,
+)
+
+__all__ = ['build_parser', 'main', 'run']
+
+
+def _bounds_help() -> str:
+    rows = []
+    for f, (lo, hi) in DEFAULT_BOUNDS.items():
+        scale = 'log10' if f in SCALE_FIELDS else 'linear'
+        text = f'{f:<5} [{lo:g}, {hi:g}] {BOUND_UNITS[f]} ({scale}): {BOUNDS_RATIONALE[f]}'
+        rows.append(textwrap.fill(text, 92, initial_indent='  ', subsequent_indent='        '))
+    return '\n'.join(rows)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the command-line parser of ``scripts/tune``."""
+    p = argparse.ArgumentParser(
+        prog='scripts/tune',
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description='Tune the 18 gains of one controller with the cuckoo search (Yang & Deb '
+                    '2009) on the batched offline simulator; write a controller_node params '
+                    'YAML and a JSON record.',
+        epilog=textwrap.fill(
+            'Default search bounds (natural units, every joint; kp, kd, kupd, kupi searched as '
+            'log10, mu and lambda linearly; iostfpid fixes mu = lambda = 1 and searches 12 '
+            'gains):', 94) + '\n' + _bounds_help() + '\n\n' + textwrap.fill(
+            'Override with --bounds FILE.yaml ("kp: [10.0, 1e5]" per line, optionally under '
+            '"bounds:") and/or --bound NAME=LO:HI (NAME: kp ... lambda for all joints, or kp1, '
+            'lambda3 for one joint).', 94) + '\n\n' + textwrap.fill(
+            'Exit status: 0 done, 1 --apply failed, 2 bad arguments, 3 stopped by --stop-after, '
+            '130 interrupted.', 94))
+    p.add_argument('--controller', required=True, choices=FUZZY_CONTROLLERS)
+    p.add_argument('--out', required=True, type=Path, metavar='FILE.yaml',
+                   help='params file to write (controller_node --ros-args --params-file)')
+    p.add_argument('--record', type=Path, metavar='FILE.json',
+                   help='tuning record (default: the --out path with suffix .json)')
+    p.add_argument('--seed', type=int, default=0, help='cuckoo-search seed (default 0)')
+    p.add_argument('--iterations', type=int, default=100, help='max iterations (default 100)')
+    p.add_argument('--nests', type=int, default=25, help='number of nests (default 25)')
+    p.add_argument('--pa', type=float, default=0.25, help='discovery probability (default 0.25)')
+    p.add_argument('--beta', type=float, default=1.5, help='Levy exponent (default 1.5)')
+    p.add_argument('--step-scale', type=float, default=0.01,
+                   help="Yang's alpha0 of the Levy step (default 0.01)")
+    p.add_argument('--tol', type=float, default=1e-9,
+                   help='stop when the best OBF is <= tol (default 1e-9)')
+    p.add_argument('--bounds', type=Path, metavar='FILE.yaml', help='bounds file (see below)')
+    p.add_argument('--bound', action='append', default=[], metavar='NAME=LO:HI',
+                   help='override one bound (natural units); repeatable; after --bounds')
+    p.add_argument('--gain-scale', choices=('log10', 'linear'), default='log10',
+                   help='search kp, kd, kupd, kupi as log10 (default) or linearly')
+    p.add_argument('--workers', type=int, default=None,
+                   help='parallel workers (default os.cpu_count()); 1 = serial')
+    p.add_argument('--executor', choices=('thread', 'process'), default='thread',
+                   help='ThreadPoolExecutor (default; the kernel releases the GIL) or '
+                        'ProcessPoolExecutor')
+    p.add_argument('--checkpoint', type=Path, metavar='FILE.npz',
+                   help='rewrite a resumable checkpoint after every iteration')
+    p.add_argument('--resume', action='store_true', help='continue from --checkpoint')
+    p.add_argument('--stop-after', type=int, metavar='K',
+                   help='stop after iteration K, leaving the checkpoint (exit status 3)')
+    p.add_argument('--case', default='tracking',
+                   help='study of the tuning case (default tracking, as the paper)')
+    p.add_argument('--magnitude', type=float, default=0.0,
+                   help='magnitude of a non-tracking --case (see simulator.STUDY_UNITS)')
+    p.add_argument('--case-seed', type=int, default=0, help='sensor-noise seed of the case')
+    p.add_argument('--duration', type=float, default=10.0, help='episode length, s (default 10)')
+    p.add_argument('--apply', metavar='NODE',
+                   help='push the result to this running controller node (set atomically)')
+    p.add_argument('--apply-timeout', type=float, default=10.0, metavar='S',
+                   help='timeout of each --apply service call (default 10 s)')
+    p.add_argument('--quiet', action='store_true', help='no progress bar')
+    return p
+
+
+def _settings(args: argparse.Namespace) -> Any:
+    from fost_study.cuckoo_search import CuckooSettings
+
+    try:
+        return CuckooSettings(n_nests=args.nests, pa=args.pa, beta=args.beta,
+                              step_scale=args.step_scale, max_iter=args.iterations,
+                              tol=args.tol, seed=args.seed)
+    except ValueError as exc:
+        flag = {'n_nests': '--nests', 'max_iter': '--iterations', 'step_scale': '--step-scale'}
+        msg = str(exc)
+        for k, v in flag.items():
+            msg = msg.replace(k, v)
+        raise TuneError(msg) from None
+
+
+def _case(args: argparse.Namespace) -> Any:
+    from fost_study.simulator import StudyCase
+
+    try:
+        return StudyCase(args.case, args.magnitude, args.case_seed, args.duration)
+    except ValueError as exc:
+        raise TuneError(f'--case/--magnitude/--duration: {exc}') from None
+
+
+def _executor(kind: str, workers: int) -> Executor | None:
+    if workers == 1:
+        return None
+    return ThreadPoolExecutor(workers) if kind == 'thread' else ProcessPoolExecutor(workers)
+
+
+def _check_meta(path: Path, meta: dict[str, Any], resume: bool) -> None:
+    """Write (fresh run) or compare (resume) the checkpoint's sidecar description."""
+    side = path.with_name(path.name + '.tune.json')
+    if not resume:
+        json_dump(side, meta)
+        return
+    try:
+        saved = json.loads(side.read_text(encoding='utf8'))
+    except FileNotFoundError:
+        return  # a bare CSA checkpoint: its own settings/bounds check still applies
+    except (OSError, ValueError) as exc:
+        raise TuneError(f'cannot read {str(side)!r}: {exc}') from None
+    diff = [f'{k}: checkpoint {saved.get(k)!r} != run {v!r}' for k, v in meta.items()
+            if saved.get(k) != v]
+    if diff:
+        raise TuneError(f'cannot resume {str(path)!r}: ' + '; '.join(diff))
+
+
+def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """Tune, write the YAML and JSON, optionally apply; return the exit status."""
+    from fost_study.cuckoo_search import CheckpointMismatchError, CuckooSearch
+    from fost_study.simulator import SimulationConfig, make_objective
+
+    if args.resume and args.checkpoint is None:
+        raise TuneError('--resume needs --checkpoint FILE')
+    if args.stop_after is not None and (args.checkpoint is None or args.stop_after < 0):
+        raise TuneError('--stop-after K needs --checkpoint FILE and K >= 0')
+    if args.out.suffix not in ('.yaml', '.yml'):
+        raise TuneError(f'--out {str(args.out)!r}: expected a .yaml file name')
+    record = args.record if args.record is not None else args.out.with_suffix('.json')
+    workers = (os.cpu_count() or 1) if args.workers is None else args.workers
+    if workers < 1:
+        raise TuneError(f'--workers {workers}: must be >= 1')
+    overrides = load_bounds_file(args.bounds) if args.bounds is not None else []
+    overrides += [parse_bound(s) for s in args.bound]
+    space = build_space(args.controller, overrides, args.gain_scale)
+    settings = _settings(args)
+    case = _case(args)
+    config = SimulationConfig()
+    inner = make_objective(args.controller, case, config)
+    objective = make_space_objective(space, inner)
+    bounds = space.csa_bounds()
+    meta = {'controller': args.controller, 'case': case.case_id,
+            'gain_scale': args.gain_scale}
+    if args.checkpoint is not None:
+        _check_meta(args.checkpoint, meta, args.resume)
+
+    progress = Progress(args.controller, settings.max_iter, settings.n_nests, args.stop_after,
+                        quiet=args.quiet)
+    executor = _executor(args.executor, workers)
+    load_start = machine()['load_average']
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+    try:
+        search = CuckooSearch(objective, bounds, settings, executor=executor,
+                              chunks=workers if executor is not None else None)
+        result = search.run(checkpoint=args.checkpoint, resume=args.resume, callback=progress)
+    except StopRequestedError as stop:
+        progress.close()
+        print(f'[tune] stopped after iteration {stop.args[0]} (--stop-after); checkpoint '
+              f'{args.checkpoint}; continue with --resume', file=sys.stderr)
+        return EXIT_STOPPED
+    except KeyboardInterrupt:
+        progress.close()
+        hint = (f'; checkpoint {args.checkpoint}, continue with --resume' if args.checkpoint
+                else '')
+        print(f'[tune] interrupted{hint}', file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (CheckpointMismatchError, FileNotFoundError) as exc:
+        raise TuneError(str(exc)) from None
+    finally:
+        if executor is not None:
+            executor.shutdown(wait=True, cancel_futures=True)
+    progress.close()
+    segment_s = time.perf_counter() - t0
+    segment_cpu_s = time.process_time() - c0
+
+    x18 = natural_vector(space, result.best_x)
+    metrics = resimulate(args.controller, x18, case, config)
+    mach = machine()
+    mach['load_average_start'] = load_start
+    mach['load_average_end'] = mach.pop('load_average')
+    csa = result.to_dict()
+    data: dict[str, Any] = {
+        'format': 'fost-tune-record',
+        'version': 1,
+        'controller': args.controller,
+        'case': {'study': case.study, 'magnitude': case.magnitude, 'seed': case.seed,
+                 'duration': case.duration, 'h': case.h, 'case_id': case.case_id},
+        'objective': 'OBF = 0.999 IAE + 0.001 IACCO (eqs. 46-47), IAE on the true position, '
+                     'IACCO on the applied torque; diverged candidates cost inf',
+        'seed': settings.seed,
+        'settings': csa['settings'],
+        'gain_scale': args.gain_scale,
+        'bounds': space.to_dict(),
+        'bounds_rationale': {f: BOUNDS_RATIONALE[f] for f in FIELDS},
+        'search_space': csa['bounds'],
+        'history': csa['history'],
+        'best_f': csa['best_f'],
+        'best_x_search_space': csa['best_x'],
+        'best_vector': {n: float(v) for n, v in zip(param_names(), x18, strict=True)},
+        'best_gains': gains_block(args.controller, vector_gains(x18)),
+        'best': metrics,
+        'iterations': result.iterations,
+        'stopped_by': result.stopped_by,
+        'evaluations': result.n_evaluations,
+        'wall_time_s': result.wall_time_s,
+        'evaluations_per_s': result.n_evaluations / result.wall_time_s
+        if result.wall_time_s > 0 else None,
+        'resumed': bool(args.resume),
+        'last_segment_s': segment_s,
+        'last_segment_cpu_s': segment_cpu_s,
+        'last_segment_parallelism': segment_cpu_s / segment_s if segment_s > 0 else None,
+        'executor': args.executor if executor is not None else 'serial',
+        'workers': workers,
+        'machine': mach,
+        'revision': revision(),
+        'command': 'scripts/tune ' + shlex.join(list(argv)),
+        'params_file': str(args.out),
+        'created': time.strftime('%Y-%m-%dT%H:%M:%S%z'),
+    }
+    if not metrics['diverged'] and math.isfinite(result.best_f):
+        data['best_f_minus_resimulated'] = result.best_f - metrics['obf']
+    try:
+        rec_rel = os.path.relpath(record, args.out.parent)
+    except ValueError:
+        rec_rel = str(record)
+    obf_text = ('diverged' if metrics['diverged'] else
+                f'OBF {metrics["obf"]:.6g} (IAE {metrics["iae"]:.6g} rad*s, '
+                f'IACCO {metrics["iacco"]:.6g} N*m*s)')
+    header = [
+        f'Tuned gains of the {args.controller} controller (scripts/tune, cuckoo search), '
+        f'case {case.case_id} ({case.duration:g} s):',
+        f'{obf_text}.',
+        f'Seed {settings.seed}; {settings.n_nests} nests, pa {settings.pa:g}, beta '
+        f'{settings.beta:g}, {result.iterations} iterations, {result.n_evaluations} '
+        f'evaluations, {result.wall_time_s:.0f} s on {mach["cpu_count"]} CPUs.',
+        f'Bounds, history and per-link metrics: {rec_rel}',
+        'Load: ros2 run fost_controller controller_node --ros-args --params-file <this file>',
+    ]
+    write_params_yaml(args.out, args.controller, x18, config, header)
+    json_dump(record, data)
+    print(f'[tune] {args.controller}: {obf_text}; {result.n_evaluations} evaluations in '
+          f'{result.wall_time_s:.1f} s ({data["evaluations_per_s"] or 0:.1f}/s); wrote '
+          f'{args.out} and {record}', file=sys.stderr)
+    if args.apply:
+        if not apply_to_node(args.apply, args.controller, x18, args.apply_timeout):
+            return EXIT_APPLY_FAILED
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: parse ``argv`` (default ``sys.argv[1:]``), run, return the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(argv)
+    try:
+        return run(args, argv)
+    except TuneError as exc:
+        print(f'scripts/tune: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == '__main__':
+    sys.exit(main())

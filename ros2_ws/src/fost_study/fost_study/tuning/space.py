@@ -1,0 +1,308 @@
+"""Search space of ``scripts/tune``: default bounds, bound overrides and the CSA box.
+
+The tuned controllers are the paper's fuzzy family
+(:data:`fost_controller.core.gains.FUZZY_CONTROLLERS`); their 18 decision variables are the
+per-joint gains ``kp1, kd1, kupd1, kupi1, mu1, lam1, kp2, ...``
+(:func:`fost_study.simulator.parameter_names`; fields
+:data:`~fost_controller.core.gains.GAIN_FIELDS`).
+``kp, kd, kupd, kupi`` (:data:`SCALE_FIELDS`) are searched as ``log10`` by default, the orders
+``mu, lam`` linearly; IOSTFPID fixes ``mu = lam = 1`` (12 searched gains). The rationale of the
+default bounds is in :mod:`fost_study.tuning` and :data:`BOUNDS_RATIONALE`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fost_controller.core.gains import FUZZY_CONTROLLERS
+from fost_controller.core.gains import GAIN_FIELDS as FIELDS
+
+from fost_study.tuning.errors import TuneError
+
+__all__ = [
+    'BOUNDS_RATIONALE',
+    'BOUND_UNITS',
+    'DEFAULT_BOUNDS',
+    'FIELDS',
+    'IOSTFPID_FIXED',
+    'SCALE_FIELDS',
+    'SearchSpace',
+    'build_space',
+    'expand_population',
+    'load_bounds_file',
+    'natural_vector',
+    'param_names',
+    'parse_bound',
+]
+
+#: The gains searched as log10 with ``gain_scale='log10'`` (scale factors spanning decades).
+SCALE_FIELDS: tuple[str, ...] = FIELDS[:4]
+#: The fractional orders (searched linearly).
+ORDER_FIELDS: tuple[str, ...] = FIELDS[4:]
+
+#: Default search bounds in natural units, the same for every joint (see the module docstring).
+DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
+    'kp': (10.0, 1e5),
+    'kd': (1e-3, 1e3),
+    'kupd': (0.1, 200.0),
+    'kupi': (1.0, 2000.0),
+    'mu': (0.01, 0.99),
+    'lam': (0.01, 0.99),
+}
+BOUND_UNITS = {'kp': '1/rad', 'kd': 's^mu/rad', 'kupd': 'N*m', 'kupi': 'N*m/s^lambda',
+               'mu': '1', 'lam': '1'}
+BOUNDS_RATIONALE = {
+    'kp': 'E = sat(kp e) saturates for |e| > 1/kp: 1/kp from 0.1 rad down to 1e-5 rad, a decade '
+          'below the paper-level mean error ~1e-4 rad (IAE ~1e-3 rad*s per link over 10 s)',
+    'kd': 'D^mu e ~ omega^mu e for error content at 10 (1/(L h)) to 1000 (1/h) rad/s; six '
+          'decades around kd ~ kp / omega^mu',
+    'kupd': '|U| <= 1, so kupd is the largest proportional torque; above the 200 N*m limit it '
+            'only steepens the slope (kp does that); 0.1 lets the integral carry the load',
+    'kupi': 'I^lam of a constant U is U (L h)^lam / Gamma(1 + lam) in [0.1 U, U]: up to 2000 '
+            'reaches the 200 N*m limit at lam = 1; the joint-1 gravity torque is <= 3.3 N*m',
+    'mu': 'fractional order in (0, 1), clear of 0 (no derivative) and 1 (integer order)',
+    'lam': 'fractional order in (0, 1), clear of 0 (no integral) and 1 (integer order)',
+}
+#: Fixed orders of IOSTFPID (its controller forces mu = lam = 1).
+IOSTFPID_FIXED = {'mu': 1.0, 'lam': 1.0}
+
+
+def param_names() -> tuple[str, ...]:
+    """Return the 18 names ``kp1, kd1, kupd1, kupi1, mu1, lam1, kp2, ...`` (simulator layout)."""
+    from fost_study.simulator import parameter_names
+
+    names = tuple(parameter_names())
+    expected = tuple(f'{f}{j + 1}' for j in range(3) for f in FIELDS)
+    if names != expected:  # the layout this script's YAML writer assumes
+        raise RuntimeError(f'unexpected simulator.parameter_names(): {names}')
+    return names
+
+
+def _canonical(name: str) -> list[str]:
+    """Names of the 18-vector a bound name refers to (``kp`` -> kp1..kp3, ``lambda2`` -> lam2)."""
+    raw = name.strip()
+    base, joint = raw.rstrip('0123456789'), raw[len(raw.rstrip('0123456789')):]
+    if base == 'lambda':
+        base = 'lam'
+    if base not in FIELDS or (joint and joint not in ('1', '2', '3')):
+        valid = ', '.join(FIELDS + ('lambda',))
+        raise TuneError(
+            f'unknown bound name {name!r}: use a field for all joints ({valid}) or a joint '
+            'parameter such as kp1, kd2, lambda3 (joints 1-3)'
+        )
+    return [f'{base}{joint}'] if joint else [f'{base}{j}' for j in (1, 2, 3)]
+
+
+def _as_float(text: Any, what: str) -> float:
+    if isinstance(text, bool):
+        raise TuneError(f'{what}: {text!r} is not a number')
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        raise TuneError(f'{what}: {text!r} is not a number') from None
+    if not math.isfinite(v):
+        raise TuneError(f'{what}: {text!r} is not a finite number')
+    return v
+
+
+def parse_bound(spec: str) -> tuple[str, float, float]:
+    """Parse ``name=lo:hi`` (natural units) into ``(name, lo, hi)``; TuneError if malformed."""
+    if '=' not in spec or ':' not in spec.split('=', 1)[1]:
+        raise TuneError(f'--bound {spec!r}: expected NAME=LO:HI, e.g. kp=10:1e5 or kd2=0.01:100')
+    name, rng = spec.split('=', 1)
+    lo_text, hi_text = rng.split(':', 1)
+    lo = _as_float(lo_text, f'--bound {spec!r} lower bound')
+    hi = _as_float(hi_text, f'--bound {spec!r} upper bound')
+    return name.strip(), lo, hi
+
+
+def load_bounds_file(path: Path) -> list[tuple[str, float, float]]:
+    """Read ``name: [lo, hi]`` entries (optionally under ``bounds:``) from a YAML/JSON file."""
+    import yaml
+
+    try:
+        doc = yaml.safe_load(path.read_text(encoding='utf8'))
+    except OSError as exc:
+        raise TuneError(f'--bounds {str(path)!r}: cannot read the file ({exc.strerror})') from None
+    except yaml.YAMLError as exc:
+        raise TuneError(f'--bounds {str(path)!r}: not valid YAML ({exc})') from None
+    if isinstance(doc, dict) and isinstance(doc.get('bounds'), dict):
+        doc = doc['bounds']
+    if not isinstance(doc, dict) or not doc:
+        raise TuneError(
+            f'--bounds {str(path)!r}: expected a mapping name: [lo, hi], e.g. "kp: [10.0, 1e5]"'
+        )
+    out = []
+    for name, value in doc.items():
+        if isinstance(value, dict) and {'lower', 'upper'} <= set(value):
+            value = [value['lower'], value['upper']]
+        if not isinstance(value, (list, tuple)) or len(value) != 2:
+            raise TuneError(f'--bounds {str(path)!r}: {name!r} must be [lo, hi], got {value!r}')
+        what = f'--bounds {str(path)!r} entry {name!r}'
+        out.append((str(name), _as_float(value[0], what), _as_float(value[1], what)))
+    return out
+
+
+@dataclass(frozen=True)
+class SearchSpace:
+    """Mapping between the CSA's box and the simulator's 18-vector.
+
+    Attributes
+    ----------
+    controller : str
+    gain_scale : {'log10', 'linear'}
+        How kp, kd, kupd, kupi are searched.
+    bounds : dict
+        ``{name18: (lo, hi)}`` in natural units for the searched entries.
+    fixed : dict
+        ``{name18: value}`` for entries not searched (IOSTFPID's mu, lam = 1).
+
+    """
+
+    controller: str
+    gain_scale: str
+    bounds: dict[str, tuple[float, float]]
+    fixed: dict[str, float]
+
+    @property
+    def searched(self) -> tuple[str, ...]:
+        """Searched 18-vector names, in vector order."""
+        return tuple(n for n in param_names() if n in self.bounds)
+
+    def is_log(self, name: str) -> bool:
+        """Whether ``name`` (an 18-vector name) is searched as log10."""
+        return self.gain_scale == 'log10' and name.rstrip('123') in SCALE_FIELDS
+
+    def csa_bounds(self) -> Any:
+        """Return the CSA :class:`Bounds` (log10 of the gains when ``gain_scale='log10'``)."""
+        from fost_study.cuckoo_search import Bounds
+
+        names, lo, hi = [], [], []
+        for n in self.searched:
+            a, b = self.bounds[n]
+            if self.is_log(n):
+                names.append(f'log10_{n}')
+                lo.append(math.log10(a))
+                hi.append(math.log10(b))
+            else:
+                names.append(n)
+                lo.append(a)
+                hi.append(b)
+        return Bounds(tuple(names), tuple(lo), tuple(hi))
+
+    def transform(self) -> tuple[tuple[int, ...], tuple[bool, ...], tuple[float, ...]]:
+        """``(columns, log_mask, base)``: 18-vector index and log flag per CSA column, base x."""
+        names = param_names()
+        cols = tuple(names.index(n) for n in self.searched)
+        logs = tuple(self.is_log(n) for n in self.searched)
+        base = tuple(self.fixed.get(n, 0.0) for n in names)
+        return cols, logs, base
+
+    def to_vector(self, z: Sequence[float]) -> np.ndarray:
+        """18-vector (natural units) of a CSA point."""
+        return expand_population(np.asarray(z, dtype=np.float64)[None, :],
+                                 *self.transform())[0]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly description (natural units, scale, units, rationale)."""
+        entries = {}
+        for n in param_names():
+            field = n.rstrip('123')
+            if n in self.fixed:
+                entries[n] = {'scale': 'fixed', 'value': self.fixed[n], 'unit': BOUND_UNITS[field],
+                              'reason': 'iostfpid forces mu = lambda = 1'}
+            else:
+                lo, hi = self.bounds[n]
+                entries[n] = {'lower': lo, 'upper': hi,
+                              'scale': 'log10' if self.is_log(n) else 'linear',
+                              'unit': BOUND_UNITS[field]}
+        return entries
+
+
+
+def build_space(controller: str, overrides: Sequence[tuple[str, float, float]] = (),
+                gain_scale: str = 'log10') -> SearchSpace:
+    """Default bounds of ``controller`` with ``overrides`` (``(name, lo, hi)``) applied in order.
+
+    Raises
+    ------
+    TuneError
+        Unknown name, ``lo >= hi``, a range outside the gain's valid range (``[0, GAIN_MAX]``,
+        ``> 0`` on the log10 scale; orders in ``[0, 1]``) or a fixed IOSTFPID order.
+
+    """
+    from fost_controller.core.controllers import GAIN_MAX
+
+    if controller not in FUZZY_CONTROLLERS:
+        raise TuneError(f'unknown controller {controller!r}; choose one of {FUZZY_CONTROLLERS}')
+    if gain_scale not in ('log10', 'linear'):
+        raise TuneError(f"--gain-scale {gain_scale!r}: choose 'log10' or 'linear'")
+    fixed: dict[str, float] = {}
+    bounds: dict[str, tuple[float, float]] = {}
+    for n in param_names():
+        field = n.rstrip('123')
+        if controller == 'iostfpid' and field in IOSTFPID_FIXED:
+            fixed[n] = IOSTFPID_FIXED[field]
+        else:
+            bounds[n] = DEFAULT_BOUNDS[field]
+    for name, lo, hi in overrides:
+        targets = _canonical(name)
+        for n in targets:
+            if n in fixed:
+                raise TuneError(
+                    f'bound {name!r}: {n} is fixed to {fixed[n]:g} for iostfpid (mu = lambda = '
+                    '1) and is not searched'
+                )
+        field = targets[0].rstrip('123')
+        if not lo < hi:
+            raise TuneError(f'bound {name!r}: lower {lo!r} must be < upper {hi!r}')
+        if field in SCALE_FIELDS:
+            if gain_scale == 'log10' and lo <= 0.0:
+                raise TuneError(
+                    f'bound {name!r}: lower {lo!r} must be > 0 when gains are searched as log10 '
+                    '(or use --gain-scale linear)'
+                )
+            if lo < 0.0 or hi > GAIN_MAX:
+                raise TuneError(
+                    f'bound {name!r}: [{lo!r}, {hi!r}] is outside the valid gain range '
+                    f'[0, {GAIN_MAX:g}]'
+                )
+        elif lo < 0.0 or hi > 1.0:
+            raise TuneError(
+                f'bound {name!r}: [{lo!r}, {hi!r}] is outside the valid order range [0, 1]'
+            )
+        for n in targets:
+            bounds[n] = (lo, hi)
+    return SearchSpace(controller, gain_scale, bounds, fixed)
+
+
+
+def expand_population(Z: np.ndarray, columns: Sequence[int], log_mask: Sequence[bool],
+                      base: Sequence[float]) -> np.ndarray:
+    """Return the (P, 18) natural-unit matrix of a (P, d) CSA population.
+
+    ``X[:, columns[i]] = 10**Z[:, i]`` where ``log_mask[i]``, else ``Z[:, i]``; the other
+    entries of X are ``base`` (IOSTFPID's fixed orders).
+    """
+    Z = np.atleast_2d(np.asarray(Z, dtype=np.float64))
+    X = np.tile(np.asarray(base, dtype=np.float64), (Z.shape[0], 1))
+    mask = np.asarray(log_mask, dtype=bool)
+    vals = np.where(mask, 10.0 ** np.where(mask, Z, 0.0), Z)
+    X[:, list(columns)] = vals
+    return X
+
+
+def natural_vector(space: SearchSpace, z: Sequence[float]) -> np.ndarray:
+    """18-vector of a CSA point, clipped into the natural-unit bounds (as the objective does)."""
+    x = space.to_vector(z)
+    for i, n in enumerate(param_names()):
+        if n in space.bounds:
+            lo, hi = space.bounds[n]
+            x[i] = min(max(x[i], lo), hi)
+    return x
+
