@@ -1,14 +1,23 @@
 """Tests of the performance indices (``fost_controller.core.metrics``, eqs. 46-47).
 
 Oracles: hand-computed answers on synthetic signals (constant error, ramp and step torques,
-alternating torque) and the defining sums written as Python loops.
+alternating torque), the defining sums written as Python loops, and the closed-form total
+variation of a sampled sine (``4 A - A sin(2 pi / N)`` over one period of ``N`` samples).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from fost_controller.core.metrics import W1, W2, Metrics, compute_metrics
+from fost_controller.core.metrics import (
+    W1,
+    W2,
+    Metrics,
+    chatter_penalty,
+    compute_metrics,
+    total_variation,
+    tv_ratio,
+)
 
 H = 1e-3
 
@@ -112,3 +121,54 @@ def test_validation(args: tuple, kwargs: dict, match: str) -> None:
     """Shape mismatches, empty runs, non-finite data, h <= 0 and bad options raise ValueError."""
     with pytest.raises(ValueError, match=match):
         compute_metrics(*args, **kwargs)
+
+
+def test_total_variation_of_one_sine_period() -> None:
+    """A sin(2 pi k / N), k < N, from u_-1 = 0: up A, down 2A, up A - A sin(2 pi / N)."""
+    n = 4000
+    amp = np.array([1.5, 0.2, 7.0])
+    u = amp * np.sin(2.0 * np.pi * np.arange(n) / n)[:, None]
+    np.testing.assert_allclose(total_variation(u), amp * (4.0 - np.sin(2.0 * np.pi / n)),
+                               rtol=1e-12)
+
+
+def test_total_variation_is_iacco_over_h_and_loop_sum() -> None:
+    """TV equals IACCO / h and the defining loop sum, with and without u_initial."""
+    rng = np.random.default_rng(3)
+    u = rng.normal(size=(2, 300, 3))
+    z = np.zeros_like(u)
+    np.testing.assert_allclose(total_variation(u), compute_metrics(z, z, u, H).iacco / H,
+                               rtol=1e-12)
+    u0 = np.array([0.5, -1.0, 2.0])
+    loop = np.zeros((2, 3))
+    for b in range(2):
+        for i in range(3):
+            prev = u0[i]
+            for k in range(300):
+                loop[b, i] += abs(u[b, k, i] - prev)
+                prev = u[b, k, i]
+    np.testing.assert_allclose(total_variation(u, u_initial=u0), loop, rtol=1e-12)
+
+
+def test_tv_ratio_and_chatter_penalty() -> None:
+    """The ratio is tv / tv_ref; the penalty the mean excess over 1 (0 if smooth, inf kept)."""
+    ratio = tv_ratio([20.0, 3.0, 0.5], [2.0, 3.0, 1.0])
+    np.testing.assert_array_equal(ratio, [10.0, 1.0, 0.5])
+    assert chatter_penalty(ratio) == pytest.approx(9.0 / 3.0)
+    np.testing.assert_array_equal(chatter_penalty([[1.0, 0.2, 0.9], [2.0, 4.0, 1.0]]),
+                                  [0.0, 4.0 / 3.0])
+    assert chatter_penalty(tv_ratio([np.inf, 1.0, 1.0], 1.0)) == np.inf
+
+
+@pytest.mark.parametrize(('call', 'match'), [
+    (lambda: total_variation(np.zeros(3)), 'u must have shape'),
+    (lambda: total_variation(np.full((4, 3), np.nan)), 'u must be finite'),
+    (lambda: total_variation(np.zeros((4, 3)), u_initial=[1.0, 2.0]), 'u_initial must'),
+    (lambda: tv_ratio([1.0, -1.0, 1.0], 1.0), 'tv must be >= 0'),
+    (lambda: tv_ratio([1.0, 1.0, 1.0], [1.0, 0.0, 1.0]), 'tv_ref must be finite > 0'),
+    (lambda: chatter_penalty([np.nan, 1.0]), 'without NaN'),
+])
+def test_chatter_validation(call: object, match: str) -> None:
+    """Bad shapes, non-finite torques, negative TV and non-positive reference TV raise."""
+    with pytest.raises(ValueError, match=match):
+        call()  # type: ignore[operator]

@@ -244,6 +244,37 @@ def test_run_from_episode_like_object() -> None:
     assert run.arm == {'m3': 0.115} and run.controller == 'fofpid'
 
 
+def test_summary_rows_carry_the_chatter_figures() -> None:
+    """run_row has tv1..3 = sum |tau_k - tau_k-1| (loop), their ratio to tau_ref's, chatter."""
+    from types import SimpleNamespace
+
+    from arm_sim.signals import Reference
+    from fost_controller.core.arm_model import ArmModel
+
+    n, h = 1000, 1e-3
+    t = np.arange(n) * h
+    ref = Reference()
+    r = ref.value(t)
+    tau = np.random.default_rng(4).normal(size=(n, 3))
+    res = SimpleNamespace(t=t, r=r, theta=r, y=r, u=tau, tau=tau, e=None, de=None, E=None,
+                          DE=None, U=None, alpha=None, integral=None)
+    case = SimpleNamespace(study='tracking', magnitude=0.0, seed=0, case_id='tracking', h=h)
+    row = run_row(run_from_episode(res, controller='fostfpid', case=case))
+    c = ref.config
+    arg = c.omega * t[:, None] + np.asarray(c.phases)
+    tau_ref = ArmModel.from_lengths().inverse_dynamics(
+        r, c.amplitude * c.omega * np.cos(arg), -c.amplitude * c.omega**2 * np.sin(arg))
+    for i in range(3):
+        tv = abs(tau[0, i]) + sum(abs(tau[k, i] - tau[k - 1, i]) for k in range(1, n))
+        tv_ref = abs(tau_ref[0, i]) + sum(abs(tau_ref[k, i] - tau_ref[k - 1, i])
+                                          for k in range(1, n))
+        assert row[f'tv{i + 1}'] == pytest.approx(tv, rel=1e-12)
+        assert row[f'tv{i + 1}'] == pytest.approx(row[f'iacco_link{i + 1}'] / h, rel=1e-12)
+        assert row[f'tv_ratio{i + 1}'] == pytest.approx(tv / tv_ref, rel=1e-6)
+    ratios = np.array([row[f'tv_ratio{i}'] for i in (1, 2, 3)])
+    assert row['chatter'] == pytest.approx(np.mean(np.maximum(ratios - 1.0, 0.0)), rel=1e-12)
+
+
 def _run_study_module():
     from fost_study import run_study
 
@@ -307,8 +338,8 @@ def _graph_ready() -> str | None:
 @pytest.mark.skipif(_graph_ready() is not None, reason=str(_graph_ready()))
 def test_graph_and_offline_agree_on_one_case(tmp_path: Path) -> None:
     """A 0.5 s tracking run recorded from the lockstep graph equals simulate(engine='kernel')."""
-    from fost_study.run_study import write_params
     from fost_study import simulator
+    from fost_study.run_study import write_params
 
     case = simulator.StudyCase('tracking', 0.0, 0, 0.5, 1e-3)
     params = write_params(simulator.DEFAULT_GAINS, 'fostfpid', tmp_path / 'fostfpid.yaml')
@@ -337,8 +368,8 @@ def test_graph_and_offline_agree_on_one_case(tmp_path: Path) -> None:
 
 @pytest.mark.skipif(_graph_ready() is not None, reason=str(_graph_ready()))
 def test_recording_the_full_graph_is_lossless(tmp_path: Path) -> None:
-    """All five nodes in one process at full speed, recorded: every data topic has every step
-    (the plant waits for the recorder's progress instead of outrunning it)."""
+    """Five composed nodes at full speed, recorded: every data topic has every step."""
+    # (the plant waits for the recorder's progress instead of outrunning it)
     from rosbags.rosbag2 import Reader
 
     bag = tmp_path / 'bag'

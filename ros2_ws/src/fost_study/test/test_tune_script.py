@@ -7,7 +7,9 @@ independent :func:`simulate` call (the step-by-step ``'classes'`` engine) reprod
 checkpointed run stopped and resumed must equal an uninterrupted one, and bad bounds must be
 refused with a message on stderr and a non-zero exit status. The shipped
 ``config/{fostfpid,fofpid,iostfpid}.yaml`` must load into the node, name all 18 gains and
-reproduce the OBF of their tuning record. ``--apply`` is checked against a running node.
+reproduce the OBF of their tuning record. ``--apply`` is checked against a running node. The
+record's chatter figures are checked against the torque log of an independent episode, and
+``--objective deployable`` against its definition ``OBF + W * penalty``.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ TINY = ['--iterations', '2', '--nests', '4', '--duration', '0.2', '--quiet']
 RECORD_KEYS = {
     'controller', 'case', 'seed', 'settings', 'gain_scale', 'bounds', 'search_space', 'history',
     'best_f', 'best_gains', 'best', 'iterations', 'evaluations', 'wall_time_s', 'machine',
-    'revision', 'workers', 'executor', 'command',
+    'revision', 'workers', 'executor', 'command', 'objective_kind', 'chatter', 'sensitivity',
 }
 ROS_SUFFIX = {'kp': 'kp', 'kd': 'kd', 'kupd': 'kupd', 'kupi': 'kupi', 'mu': 'mu', 'lam': 'lambda'}
 
@@ -132,6 +134,31 @@ def test_tiny_run_json_record(tiny_run: Path, tune: ModuleType) -> None:
                                atol=1e-12)
     assert math.isclose(best['obf'], float(ep.metrics.obf), rel_tol=1e-9)
     assert math.isclose(rec['best_f'], best['obf'], rel_tol=1e-12)
+    # chatter figures from the same episode's torque log; the sensitivity is a small number
+    from fost_study.chatter import chatter_figures
+
+    ch = chatter_figures(ep.tau, ep.r, ep.case.h)
+    assert rec['objective_kind'] == 'paper' and rec['chatter']['paper_obf'] == best['obf']
+    np.testing.assert_allclose(rec['chatter']['tv'], ch['tv'], rtol=1e-9)
+    np.testing.assert_allclose(rec['chatter']['tv_ratio'], ch['tv_ratio'], rtol=1e-9)
+    assert rec['sensitivity'] == max(rec['sensitivity_detail']['changes'])
+    assert rec['sensitivity_detail']['rel'] == 1e-12
+
+
+def test_deployable_objective_record(tmp_path: Path, tune: ModuleType) -> None:
+    """--objective deployable minimises OBF + w * penalty; the record keeps the paper OBF."""
+    out = tmp_path / 'dep.yaml'
+    assert tune.main(['--controller', 'fofpid', '--out', str(out), *TINY, '--objective',
+                      'deployable', '--chatter-weight', '0.01']) == 0
+    rec = json.loads(out.with_suffix('.json').read_text())
+    ch = rec['chatter']
+    assert rec['objective_kind'] == 'deployable' and ch['weight'] == 0.01
+    assert ch['paper_obf'] == rec['best']['obf']
+    assert math.isclose(ch['deployable_obf'], ch['paper_obf'] + 0.01 * ch['penalty'],
+                        rel_tol=1e-15)
+    assert math.isclose(rec['best_f'], ch['deployable_obf'], rel_tol=1e-12)
+    assert ch['penalty'] == pytest.approx(np.mean(np.maximum(np.asarray(ch['tv_ratio']) - 1, 0)))
+    assert 'deployable objective' in out.read_text().splitlines()[1]
 
 
 def test_iostfpid_searches_12_gains_with_orders_fixed(tmp_path: Path, tune: ModuleType) -> None:
@@ -210,6 +237,8 @@ def test_bad_bound_exits_nonzero_with_message(tmp_path: Path) -> None:
     (['--bounds', 'broken.yaml'], 'not valid YAML'),
     (['--resume'], '--resume needs --checkpoint'),
     (['--nests', '1'], '--nests must be an integer >= 2'),
+    (['--chatter-weight', '-1'], 'must be finite >= 0'),
+    (['--sensitivity-patterns', '-1'], 'must be >= 0'),
 ])
 def test_bad_arguments_rejected(tmp_path: Path, tune: ModuleType,
                                 capsys: pytest.CaptureFixture[str], args: list[str],

@@ -9,6 +9,12 @@ Per link ``i`` over samples ``k = 0..n-1`` with sample time ``h`` (s):
   jump counts);
 * ``OBF_i = w1 IAE_i + w2 IACCO_i`` with ``w1 = 0.999``, ``w2 = 0.001`` (eq. 47);
 * ``IAE = sum_i IAE_i``, ``IACCO = sum_i IACCO_i``, ``OBF = w1 IAE + w2 IACCO``.
+
+Chatter figures (not in the paper): the torque's total variation
+``TV_i = sum_k |u_ik - u_i(k-1)|`` (N·m, same ``u_{-1}`` convention, so ``IACCO_i = h TV_i``),
+its ratio ``TV_i / TV_ref,i`` to the total variation of a smooth reference torque (e.g. the
+inverse dynamics of the reference trajectory, which a perfect tracker would apply) and the
+chatter penalty ``mean_i max(0, ratio_i - 1)``.
 """
 
 from __future__ import annotations
@@ -21,7 +27,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ['W1', 'W2', 'Metrics', 'compute_metrics']
+__all__ = ['W1', 'W2', 'Metrics', 'chatter_penalty', 'compute_metrics', 'total_variation',
+           'tv_ratio']
 
 #: Default weight of IAE in the OBF (paper).
 W1 = 0.999
@@ -152,3 +159,80 @@ def compute_metrics(
         iacco_total=np.asarray(iacco_total),
         obf=np.asarray(obf),
     )
+
+
+def total_variation(u: ArrayLike, *, u_initial: ArrayLike = 0.0) -> NDArray[np.float64]:
+    """Total variation of a torque per link, ``TV_i = sum_k |u_ik - u_i(k-1)|`` (N·m).
+
+    Parameters
+    ----------
+    u : array_like, shape (..., n, n_links)
+        Torque samples (N·m), finite, ``n >= 1``.
+    u_initial : float or array_like broadcastable to (..., n_links)
+        ``u_{-1}`` (N·m); default 0, as for IACCO, so that ``IACCO_i = h TV_i``.
+
+    Returns
+    -------
+    ndarray, shape (..., n_links)
+
+    Raises
+    ------
+    ValueError
+        Too few dimensions or samples, non-finite values or an ``u_initial`` that does not
+        broadcast.
+
+    """
+    a = np.asarray(u, dtype=np.float64)
+    if a.ndim < 2 or a.shape[-2] < 1 or a.shape[-1] < 1:
+        raise ValueError(f'u must have shape (..., n, n_links) with n >= 1, got {a.shape}')
+    if not np.all(np.isfinite(a)):
+        raise ValueError('u must be finite')
+    u0 = np.asarray(u_initial, dtype=np.float64)
+    if not np.all(np.isfinite(u0)):
+        raise ValueError(f'u_initial must be finite, got {u_initial!r}')
+    try:
+        u0 = np.broadcast_to(u0, a.shape[:-2] + a.shape[-1:])
+    except ValueError:
+        raise ValueError(
+            f'u_initial must broadcast to {a.shape[:-2] + a.shape[-1:]}, got shape {u0.shape}'
+        ) from None
+    return np.sum(np.abs(np.diff(a, axis=-2, prepend=u0[..., None, :])), axis=-2)
+
+
+def tv_ratio(tv: ArrayLike, tv_ref: ArrayLike) -> NDArray[np.float64]:
+    """Chatter ratio ``TV_i / TV_ref,i`` (dimensionless; 1 = as smooth as the reference).
+
+    Parameters
+    ----------
+    tv : array_like, shape (..., n_links)
+        Total variation of the applied torque (N·m), >= 0 (``inf`` allowed: diverged).
+    tv_ref : array_like, broadcastable to ``tv``
+        Total variation of the reference torque (N·m), finite > 0.
+
+    Raises
+    ------
+    ValueError
+        Negative or NaN ``tv``, ``tv_ref`` not finite > 0, or shapes that do not broadcast.
+
+    """
+    a = np.asarray(tv, dtype=np.float64)
+    b = np.asarray(tv_ref, dtype=np.float64)
+    if np.any(np.isnan(a)) or np.any(a < 0.0):
+        raise ValueError('tv must be >= 0 (N*m)')
+    if not (np.all(np.isfinite(b)) and np.all(b > 0.0)):
+        raise ValueError(f'tv_ref must be finite > 0 (N*m), got {b.tolist()}')
+    try:
+        return a / b
+    except ValueError:
+        raise ValueError(f'tv_ref of shape {b.shape} does not broadcast to {a.shape}') from None
+
+
+def chatter_penalty(ratio: ArrayLike) -> NDArray[np.float64]:
+    """Chatter penalty ``mean_i max(0, ratio_i - 1)`` over the last axis (the links).
+
+    Zero for a torque no rougher than the reference; ``inf`` if any ratio is ``inf``.
+    """
+    r = np.asarray(ratio, dtype=np.float64)
+    if r.ndim < 1 or r.shape[-1] < 1 or np.any(np.isnan(r)):
+        raise ValueError(f'ratio must have shape (..., n_links) without NaN, got {r.shape}')
+    return np.mean(np.maximum(r - 1.0, 0.0), axis=-1)

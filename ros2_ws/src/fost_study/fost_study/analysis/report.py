@@ -2,7 +2,10 @@
 
 One row per run: per-link IAE (rad·s) and IACCO (N·m·s), their sums, OBF = 0.999 IAE +
 0.001 IACCO, and the paper's per-link IAE and OBF for the same study/case/controller where the
-paper has them (blank otherwise; see :mod:`.paper`).
+paper has them (blank otherwise; see :mod:`.paper`), and the chatter figures
+(:mod:`fost_study.chatter`): per-link torque total variation ``tv1..3`` (N·m, ``IACCO_i / h``),
+its ratio ``tv_ratio1..3`` to the total variation of the reference's inverse-dynamics torque on
+the nominal arm, and ``chatter = mean_i max(0, tv_ratio_i - 1)``.
 """
 
 from __future__ import annotations
@@ -14,6 +17,8 @@ from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
+
+from fost_study.chatter import chatter_figures
 
 from .paper import PAPER_IMPROVEMENTS, PaperRow, load_paper_tables, paper_row
 from .run import RunData
@@ -40,6 +45,7 @@ COLUMNS = (
     'study', 'case_id', 'magnitude', 'controller',
     'iae_link1', 'iae_link2', 'iae_link3', 'iacco_link1', 'iacco_link2', 'iacco_link3',
     'iae', 'iacco', 'obf',
+    'tv1', 'tv2', 'tv3', 'tv_ratio1', 'tv_ratio2', 'tv_ratio3', 'chatter',
     'paper_iae_link1', 'paper_iae_link2', 'paper_iae_link3', 'paper_iae', 'paper_obf',
     'paper_source', 'n_steps', 'duration_s', 'h_s', 'status', 'source', 'notes',
 )
@@ -63,6 +69,15 @@ def run_row(run: RunData, paper: Sequence[PaperRow] | None = None) -> dict[str, 
     for i in range(3):
         row[f'iacco_link{i + 1}'] = float(m.iacco[i])
     row.update(iae=float(m.iae_total), iacco=float(m.iacco_total), obf=float(m.obf))
+    try:
+        ch: dict[str, Any] = chatter_figures(run.tau, run.r, run.h)
+    except ValueError:  # too short or non-finite signals: no chatter figures
+        ch = {'tv': [None] * 3, 'tv_ratio': [None] * 3, 'penalty': None}
+    for i in range(3):
+        row[f'tv{i + 1}'] = ch['tv'][i]
+    for i in range(3):
+        row[f'tv_ratio{i + 1}'] = ch['tv_ratio'][i]
+    row['chatter'] = ch['penalty']
     for i in range(3):
         row[f'paper_iae_link{i + 1}'] = _f(pr.iae[i]) if pr else None
     row['paper_iae'] = _f(pr.iae_total) if pr else None
@@ -108,15 +123,17 @@ def _g(x: Any, digits: int = 4) -> str:
 
 
 def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
-    """Return a Markdown table: ours (per-link IAE, IACCO, OBF) and the paper's beside."""
+    """Return a Markdown table: ours (per-link IAE, IACCO, OBF, TV ratio), the paper's beside."""
     head = ('| study | case | controller | IAE1 | IAE2 | IAE3 | IACCO | OBF '
+            '| TV ratio 1 | TV ratio 2 | TV ratio 3 '
             '| paper IAE1 | paper IAE2 | paper IAE3 | paper OBF |')
-    lines = [head, '|' + '---|' * 12]
+    lines = [head, '|' + '---|' * 15]
     for r in rows:
         case = r['case_id'] if r['case_id'] is not None else _g(r['magnitude'])
         lines.append('| ' + ' | '.join([
             str(r['study'] or ''), str(case or ''), r['controller'],
             *(_g(r[f'iae_link{i}']) for i in (1, 2, 3)), _g(r['iacco']), _g(r['obf']),
+            *(_g(r.get(f'tv_ratio{i}')) for i in (1, 2, 3)),
             *(_g(r[f'paper_iae_link{i}']) for i in (1, 2, 3)), _g(r['paper_obf']),
         ]) + ' |')
     return '\n'.join(lines)
@@ -156,7 +173,10 @@ def write_markdown(rows: Sequence[dict[str, Any]], path: Path, *, title: str = '
     if preamble:
         parts += [preamble, '']
     parts += ['IAE in rad·s on the true joint positions, IACCO in N·m·s on the applied torque, '
-              'OBF = 0.999 IAE + 0.001 IACCO. Paper columns are blank where the paper gives '
+              'OBF = 0.999 IAE + 0.001 IACCO. TV ratio: total variation of the applied torque '
+              '(IACCO / h, N·m) over that of the reference\'s inverse-dynamics torque on the '
+              'nominal arm (1 = as smooth as the task needs; summary.csv has tv1..3 and '
+              'chatter = mean max(0, ratio - 1)). Paper columns are blank where the paper gives '
               'no number (its OBF tables 6, 8, 10, 12, 14 are lost).', '',
               markdown_table(rows), '']
     imp = improvements(rows)
@@ -186,9 +206,9 @@ def write_json(rows: Sequence[dict[str, Any]], path: Path, **extra: Any) -> None
 
 
 def print_table(rows: Sequence[dict[str, Any]]) -> str:
-    """Return a fixed-width text table for the terminal: per-link IAE, IACCO, OBF, paper OBF."""
+    """Return a fixed-width text table: per-link IAE, IACCO, OBF, TV ratios, paper OBF."""
     hdr = (f'{"study":<19}{"case":<26}{"controller":<10}{"IAE1":>11}{"IAE2":>11}{"IAE3":>11}'
-           f'{"IACCO":>11}{"OBF":>11}{"paper OBF":>11}')
+           f'{"IACCO":>11}{"OBF":>11}{"TVr1":>9}{"TVr2":>9}{"TVr3":>9}{"paper OBF":>11}')
     lines = [hdr, '-' * len(hdr)]
     for r in rows:
         case = r['case_id'] if r['case_id'] is not None else _g(r['magnitude'])
@@ -196,5 +216,6 @@ def print_table(rows: Sequence[dict[str, Any]]) -> str:
             f'{str(r["study"] or ""):<19}{str(case or ""):<26}{r["controller"]:<10}'
             + ''.join(f'{r[f"iae_link{i}"]:>11.4g}' for i in (1, 2, 3))
             + f'{r["iacco"]:>11.4g}{r["obf"]:>11.4g}'
+            + ''.join(f'{_g(r.get(f"tv_ratio{i}")):>9}' for i in (1, 2, 3))
             + (f'{r["paper_obf"]:>11.4g}' if r['paper_obf'] is not None else f'{"-":>11}'))
     return '\n'.join(lines)

@@ -50,6 +50,15 @@ kupi tenfold for FOSTFPID was tried and did worse at the paper's budget (``docs/
 key) and repeated ``--bound name=lo:hi`` override them, the file first. A name is a field for
 all joints (``kp``, ``lam`` or ``lambda``) or one joint's parameter (``kp1``, ``lambda3``).
 
+Objective
+---------
+``--objective paper`` (default) is the paper's OBF above, unchanged. ``--objective
+deployable`` minimises ``OBF + W * mean_i max(0, tv_ratio_i - 1)``
+(:class:`~.objective.ChatterObjective`, ``W = --chatter-weight``, default 1e-3: the shipped
+paper-tuned gains have penalties of 6 (FOFPID) to 210 (FOSTFPID) at OBF ~0.02, so a mean
+excess ratio of 10 costs half the tracking OBF); the record always carries the paper OBF of
+the tuned gains beside it (``chatter.paper_obf``, ``chatter.deployable_obf``).
+
 Outputs
 -------
 * ``--out FILE.yaml``: a ``controller_node`` parameters file
@@ -59,7 +68,15 @@ Outputs
   scale), search space, seed, settings, case, convergence history (best OBF after each
   iteration), the best gains with their per-link IAE / IACCO / OBF re-simulated with
   ``simulate(engine='kernel')``, wall time, evaluations, evaluations/s, executor and workers,
-  machine (cpu count, load), project revision (``git describe``) and the command line.
+  machine (cpu count, load), project revision (``git describe``) and the command line; and
+  two figures of the best gains: ``chatter`` (per-link torque total variation
+  ``tv_i = IACCO_i / h`` in N·m, its ratio ``tv_ratio_i`` to the total variation of the
+  reference's inverse-dynamics torque on the nominal arm, ``penalty = mean_i max(0,
+  tv_ratio_i - 1)``, the paper OBF and the deployable objective of the same gains) and
+  ``sensitivity`` (max relative OBF change when every gain is perturbed by a relative 1e-12,
+  over ``--sensitivity-patterns`` seeded sign patterns, default 4; ~1e-12..1e-10 for a loop
+  that depends smoothly on its gains, ~1e-3 for a chaotic one, whose OBF is then not a
+  reproducible property of the gains; details in ``sensitivity_detail``).
 * ``--checkpoint FILE.npz`` is rewritten after every iteration (``FILE.npz.tune.json`` beside it
   records the controller and case); ``--resume`` continues it bit-identically.
   ``--stop-after K`` stops after iteration K, leaving the checkpoint (exit status 3).
@@ -73,7 +90,8 @@ Exit status: 0 done, 1 ``--apply`` failed, 2 bad arguments or input files, 3 sto
 Modules
 -------
 * :mod:`.space`: default bounds, ``--bound``/``--bounds`` overrides, the CSA box;
-* :mod:`.objective`: the batched objectives on the CSA box;
+* :mod:`.objective`: the batched objectives on the CSA box (paper, deployable);
+* :mod:`.sensitivity`: the 1e-12 gain-perturbation figure;
 * :mod:`.progress`: the progress bar (the search's callback);
 * :mod:`.records`: the params YAML (through :mod:`fost_controller.params_file`), the JSON
   record, the re-simulation of the best gains;

@@ -31,9 +31,21 @@ from fost_study.tuning.errors import (
     StopRequestedError,
     TuneError,
 )
-from fost_study.tuning.objective import make_space_objective
+from fost_study.tuning.objective import (
+    CHATTER_WEIGHT,
+    OBJECTIVES,
+    make_chatter_objective,
+    make_space_objective,
+)
 from fost_study.tuning.progress import Progress
-from fost_study.tuning.records import json_dump, resimulate, vector_gains, write_params_yaml
+from fost_study.tuning.records import (
+    chatter_record,
+    json_dump,
+    resimulate,
+    vector_gains,
+    write_params_yaml,
+)
+from fost_study.tuning.sensitivity import SENSITIVITY_PATTERNS, obf_sensitivity
 from fost_study.tuning.space import (
     BOUND_UNITS,
     BOUNDS_RATIONALE,
@@ -115,6 +127,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help='push the result to this running controller node (set atomically)')
     p.add_argument('--apply-timeout', type=float, default=10.0, metavar='S',
                    help='timeout of each --apply service call (default 10 s)')
+    p.add_argument('--objective', choices=OBJECTIVES, default='paper',
+                   help="paper (default): the paper's OBF; deployable: OBF + W * mean over "
+                        'links of max(0, TV ratio - 1), the torque total variation over that '
+                        "of the reference's inverse dynamics (the record has both)")
+    p.add_argument('--chatter-weight', type=float, default=CHATTER_WEIGHT, metavar='W',
+                   help=f'weight W of the chatter penalty (default {CHATTER_WEIGHT:g})')
+    p.add_argument('--sensitivity-patterns', type=int, default=SENSITIVITY_PATTERNS,
+                   metavar='K', help='random sign patterns of the 1e-12 gain perturbation '
+                   f'of the sensitivity figure (default {SENSITIVITY_PATTERNS}; 0: skip)')
     p.add_argument('--quiet', action='store_true', help='no progress bar')
     return p
 
@@ -182,17 +203,25 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     workers = (os.cpu_count() or 1) if args.workers is None else args.workers
     if workers < 1:
         raise TuneError(f'--workers {workers}: must be >= 1')
+    if not (math.isfinite(args.chatter_weight) and args.chatter_weight >= 0.0):
+        raise TuneError(f'--chatter-weight {args.chatter_weight!r}: must be finite >= 0')
+    if args.sensitivity_patterns < 0:
+        raise TuneError(f'--sensitivity-patterns {args.sensitivity_patterns}: must be >= 0')
     overrides = load_bounds_file(args.bounds) if args.bounds is not None else []
     overrides += [parse_bound(s) for s in args.bound]
     space = build_space(args.controller, overrides, args.gain_scale)
     settings = _settings(args)
     case = _case(args)
     config = SimulationConfig()
-    inner = make_objective(args.controller, case, config)
+    chatter = make_chatter_objective(args.controller, case, config, args.chatter_weight)
+    inner = (make_objective(args.controller, case, config) if args.objective == 'paper'
+             else chatter)
     objective = make_space_objective(space, inner)
     bounds = space.csa_bounds()
-    meta = {'controller': args.controller, 'case': case.case_id,
-            'gain_scale': args.gain_scale}
+    meta: dict[str, Any] = {'controller': args.controller, 'case': case.case_id,
+                            'gain_scale': args.gain_scale}
+    if args.objective != 'paper':  # paper-objective sidecars stay as they were
+        meta.update(objective=args.objective, chatter_weight=args.chatter_weight)
     if args.checkpoint is not None:
         _check_meta(args.checkpoint, meta, args.resume)
 
@@ -228,6 +257,13 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     x18 = natural_vector(space, result.best_x)
     metrics = resimulate(args.controller, x18, case, config)
+    chatter_fig = chatter_record(metrics, case.h, chatter.tv_ref, args.chatter_weight)
+    sensitivity = (obf_sensitivity(args.controller, x18, case, config,
+                                   patterns=args.sensitivity_patterns)
+                   if args.sensitivity_patterns > 0 else None)
+    objective_value = (None if chatter_fig is None else
+                       chatter_fig['paper_obf' if args.objective == 'paper'
+                                   else 'deployable_obf'])
     mach = machine()
     mach['load_average_start'] = load_start
     mach['load_average_end'] = mach.pop('load_average')
@@ -239,7 +275,11 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         'case': {'study': case.study, 'magnitude': case.magnitude, 'seed': case.seed,
                  'duration': case.duration, 'h': case.h, 'case_id': case.case_id},
         'objective': 'OBF = 0.999 IAE + 0.001 IACCO (eqs. 46-47), IAE on the true position, '
-                     'IACCO on the applied torque; diverged candidates cost inf',
+                     'IACCO on the applied torque; diverged candidates cost inf'
+                     + ('' if args.objective == 'paper' else
+                        f'; deployable: OBF + {args.chatter_weight:g} * mean_i max(0, '
+                        'TV_i / TV_ref,i - 1)'),
+        'objective_kind': args.objective,
         'seed': settings.seed,
         'settings': csa['settings'],
         'gain_scale': args.gain_scale,
@@ -252,6 +292,9 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         'best_vector': {n: float(v) for n, v in zip(param_names(), x18, strict=True)},
         'best_gains': gains_block(args.controller, vector_gains(x18)),
         'best': metrics,
+        'chatter': chatter_fig,
+        'sensitivity': None if sensitivity is None else sensitivity['sensitivity'],
+        'sensitivity_detail': sensitivity,
         'iterations': result.iterations,
         'stopped_by': result.stopped_by,
         'evaluations': result.n_evaluations,
@@ -270,8 +313,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         'params_file': str(args.out),
         'created': time.strftime('%Y-%m-%dT%H:%M:%S%z'),
     }
-    if not metrics['diverged'] and math.isfinite(result.best_f):
-        data['best_f_minus_resimulated'] = result.best_f - metrics['obf']
+    if objective_value is not None and math.isfinite(result.best_f):
+        data['best_f_minus_resimulated'] = result.best_f - objective_value
     try:
         rec_rel = os.path.relpath(record, args.out.parent)
     except ValueError:
@@ -279,6 +322,9 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     obf_text = ('diverged' if metrics['diverged'] else
                 f'OBF {metrics["obf"]:.6g} (IAE {metrics["iae"]:.6g} rad*s, '
                 f'IACCO {metrics["iacco"]:.6g} N*m*s)')
+    if chatter_fig is not None and args.objective != 'paper':
+        obf_text += (f'; deployable objective {chatter_fig["deployable_obf"]:.6g} (chatter '
+                     f'penalty {chatter_fig["penalty"]:.4g}, weight {args.chatter_weight:g})')
     header = [
         f'Tuned gains of the {args.controller} controller (scripts/tune, cuckoo search), '
         f'case {case.case_id} ({case.duration:g} s):',

@@ -2,20 +2,42 @@
 
 :class:`SpaceObjective` maps a CSA population (log10 gains) to the simulator's natural-unit
 18-vectors and returns the objective of :func:`fost_study.simulator.make_objective` (the
-paper's OBF, eqs. 46-47).
+paper's OBF, eqs. 46-47) or, for ``--objective deployable``, of :class:`ChatterObjective`:
+
+    J = OBF + w * mean_i max(0, TV_i / TV_ref,i - 1)
+
+with ``TV_i = IACCO_i / h`` the total variation of link ``i``'s applied torque (N·m) and
+``TV_ref,i`` that of the reference's inverse-dynamics torque on the nominal arm
+(:mod:`fost_study.chatter`); ``w`` is ``--chatter-weight`` (default :data:`CHATTER_WEIGHT`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from fost_controller.core.metrics import chatter_penalty, tv_ratio
 
 from fost_study.tuning.space import SearchSpace, expand_population
 
-__all__ = ['SpaceObjective', 'make_space_objective']
+__all__ = [
+    'CHATTER_WEIGHT',
+    'OBJECTIVES',
+    'ChatterObjective',
+    'SpaceObjective',
+    'make_chatter_objective',
+    'make_space_objective',
+]
+
+#: ``--objective`` choices: the paper's OBF, or OBF plus the chatter penalty.
+OBJECTIVES = ('paper', 'deployable')
+#: Default weight ``w`` of the chatter penalty. The shipped paper-tuned gains have penalties of
+#: 6 (FOFPID) to 210 (FOSTFPID) on the tracking case, OBF ~0.02: with w = 1e-3 a mean excess
+#: TV ratio of 10 costs 0.01, half the tracking OBF, so the search trades IAE for smoothness.
+CHATTER_WEIGHT = 1e-3
 
 
 @dataclass(frozen=True)
@@ -54,3 +76,61 @@ def make_space_objective(space: SearchSpace, inner: Any) -> SpaceObjective:
     lo = tuple(space.bounds[n][0] for n in space.searched)
     hi = tuple(space.bounds[n][1] for n in space.searched)
     return SpaceObjective(inner, cols, logs, base, lo, hi)
+
+
+@dataclass(frozen=True)
+class ChatterObjective:
+    """Picklable batched objective ``X (P, 18) -> OBF + weight * chatter penalty (P,)``.
+
+    ``base`` is :func:`fost_study.simulator.make_objective`'s ``BatchObjective`` (controller,
+    case, config, threads; its row layout and IOSTFPID's forced orders are kept); the per-link
+    total variations come from ``simulate_batch``'s IACCO (``TV_i = IACCO_i / h``). Diverged
+    candidates cost ``inf``.
+    """
+
+    base: Any
+    tv_ref: tuple[float, ...]
+    weight: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.weight) and self.weight >= 0.0):
+            raise ValueError(f'weight = {self.weight!r} must be finite >= 0')
+        if len(self.tv_ref) != 3 or not all(math.isfinite(v) and v > 0 for v in self.tv_ref):
+            raise ValueError(f'tv_ref = {self.tv_ref!r} must be 3 finite values > 0 (N*m)')
+
+    def terms(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(obf, penalty)`` of every row of ``X`` (each ``(P,)``; ``inf`` if diverged)."""
+        from fost_controller.core.controllers import ControllerType
+
+        from fost_study.simulator import simulate_batch
+
+        a = np.array(X, dtype=np.float64)
+        if a.ndim == 1:
+            a = a[None, :]
+        if a.ndim != 2 or a.shape[1] != 18:
+            raise ValueError(f'X must have shape (P, 18), got {np.shape(X)}')
+        G = a.reshape(a.shape[0], 3, 6)
+        b = self.base
+        if b.controller_type is ControllerType.IOSTFPID:
+            G[:, :, 4:6] = 1.0
+        res = simulate_batch(b.controller_type, G, b.case, b.config, n_threads=b.n_threads)
+        pen = np.where(res.diverged, np.inf,
+                       chatter_penalty(tv_ratio(np.where(res.diverged[:, None], 0.0, res.iacco)
+                                                / b.case.h, self.tv_ref)))
+        return res.obf, pen
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        """``OBF + weight * penalty`` of every row of ``X``."""
+        obf, pen = self.terms(X)
+        return np.where(np.isfinite(obf) & np.isfinite(pen), obf + self.weight * pen, np.inf)
+
+
+def make_chatter_objective(controller: str, case: Any, config: Any,
+                           weight: float = CHATTER_WEIGHT) -> ChatterObjective:
+    """Return the deployable objective of ``controller`` on ``case`` (its reference TV)."""
+    from fost_study.chatter import reference_tv
+    from fost_study.simulator import make_objective, precompute_signals
+
+    base = make_objective(controller, case, config)
+    ref = reference_tv(precompute_signals(case, base.config.reference)['r'], case.h)
+    return ChatterObjective(base, tuple(float(v) for v in ref), float(weight))

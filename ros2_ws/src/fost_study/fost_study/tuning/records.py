@@ -13,11 +13,13 @@ from pathlib import Path
 from typing import Any
 
 from fost_controller.core.gains import JOINTS
+from fost_controller.core.metrics import chatter_penalty, tv_ratio
 from fost_controller.params_file import ControllerParams, write_params_file
 
 from fost_study.tuning.space import FIELDS
 
 __all__ = [
+    'chatter_record',
     'json_dump',
     'resimulate',
     'vector_gains',
@@ -78,4 +80,30 @@ def resimulate(controller: str, x18: Sequence[float], case: Any, config: Any) ->
             'obf': [float(v) for v in m.obf_per_link],
         },
         'units': {'iae': 'rad*s', 'iacco': 'N*m*s', 'obf': '0.999 IAE + 0.001 IACCO'},
+    }
+
+
+def chatter_record(metrics: Mapping[str, Any], h: float, tv_ref: Sequence[float],
+                   weight: float) -> dict[str, Any] | None:
+    """Chatter figures of re-simulated gains (:func:`resimulate`'s ``metrics``).
+
+    ``tv_i = IACCO_i / h`` (N·m), ``tv_ratio_i = tv_i / tv_ref_i``, ``penalty = mean_i max(0,
+    tv_ratio_i - 1)`` and the deployable objective ``obf + weight * penalty`` beside the paper
+    OBF. ``None`` for diverged gains.
+    """
+    if metrics.get('diverged', True):
+        return None
+    tv = [float(v) / h for v in metrics['per_link']['iacco']]
+    ratio = tv_ratio(tv, tv_ref)
+    penalty = float(chatter_penalty(ratio))
+    return {
+        'tv': tv,
+        'tv_ref': [float(v) for v in tv_ref],
+        'tv_ratio': [float(v) for v in ratio],
+        'penalty': penalty,
+        'weight': float(weight),
+        'paper_obf': float(metrics['obf']),
+        'deployable_obf': float(metrics['obf']) + float(weight) * penalty,
+        'units': {'tv': 'N*m (IACCO / h)', 'tv_ref': 'N*m, inverse dynamics of the reference '
+                  'on the nominal arm', 'penalty': 'mean_i max(0, tv_ratio_i - 1)'},
     }
