@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from fost_controller.core.exact import pow_exact
 from fost_study.cuckoo_search import (
     Bounds,
     CheckpointMismatchError,
@@ -141,7 +142,7 @@ def test_first_iteration_follows_the_equations(tmp_path: Path) -> None:
     u = rng.standard_normal((7, 3)) * sigma
     v = rng.standard_normal((7, 3))
     r = rng.standard_normal((7, 3))
-    x1 = np.clip(x + 0.01 * (u / np.abs(v) ** (1 / 1.5)) * (x - best) * r, lb, ub)
+    x1 = np.clip(x + 0.01 * (u / pow_exact(np.abs(v), 1 / 1.5)) * (x - best) * r, lb, ub)
     f1 = sphere(x1)
     for i in range(7):
         if f1[i] <= f[i]:
@@ -436,3 +437,18 @@ def test_bounds_and_result_serialisation() -> None:
     assert out['best_params'] == dict(zip(b.names, res.best_x, strict=True))
     assert out['bounds'] == b.to_dict() and out['settings']['n_nests'] == 25
     assert CuckooSettings.from_dict(out['settings']) == res.settings
+
+
+def test_levy_steps_do_not_depend_on_numpy_simd() -> None:
+    """The same seed gives the same Lévy steps with numpy's AVX2/AVX-512 loops masked."""
+    import os
+    import subprocess
+    import sys
+
+    code = ('import numpy as np; from fost_study.cuckoo.levy import levy_steps; '
+            'print(levy_steps(np.random.default_rng(3), (25, 18), 1.5).tobytes().hex())')
+    here = levy_steps(np.random.default_rng(3), (25, 18), 1.5).tobytes().hex()
+    env = dict(os.environ, NPY_DISABLE_CPU_FEATURES='X86_V3 X86_V4')
+    out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
+                         check=True, timeout=120).stdout.strip()
+    assert out == here

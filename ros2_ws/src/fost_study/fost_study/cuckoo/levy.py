@@ -1,10 +1,18 @@
-"""Lévy-flight steps of the cuckoo search (Mantegna 1994)."""
+"""Lévy-flight steps of the cuckoo search (Mantegna 1994).
+
+Computed so that a seed gives the same steps on every x86-64 CPU: numpy's SIMD ``power``
+rounds differently with and without AVX-512, so ``|v|^(1/beta)`` goes through the core's
+libm-free :func:`~fost_controller.core._jit.pow_pos` (same bits as the correctly rounded
+``pow_exact``). ``sigma_u`` is one scalar from glibc's ``gamma``/``sin`` (the FMA build on
+every CPU with FMA).
+"""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+from fost_controller.core._jit import pow_pos
 
 from fost_study.cuckoo.config import FloatArray, _check_real
 
@@ -60,4 +68,6 @@ def levy_steps(rng: np.random.Generator, shape: tuple[int, ...], beta: float) ->
     sigma = mantegna_sigma(beta)
     u = rng.standard_normal(shape) * sigma
     v = rng.standard_normal(shape)
-    return u / np.abs(v) ** (1.0 / beta)
+    inv = 1.0 / beta
+    scale = np.array([pow_pos(x, inv) for x in np.abs(v).ravel().tolist()], dtype=np.float64)
+    return u / scale.reshape(v.shape)
