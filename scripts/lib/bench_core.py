@@ -239,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     walls: list[float] = []
     cpu: list[float] = []
     for _ in range(3 if quick else 7):
-        sim._signals_cached.cache_clear()
+        sim.clear_signal_cache()
         c0 = time.process_time()
         t0 = time.perf_counter()
         ep = sim.simulate(sim.DEFAULT_GAINS, tracking, engine='kernel', record=True)

@@ -9,7 +9,7 @@ package_name = 'fost_study'
 setup(
     name=package_name,
     version='0.1.0',
-    packages=['fost_study', 'fost_study.analysis'],
+    packages=['fost_study', 'fost_study.analysis', 'fost_study.simulation'],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

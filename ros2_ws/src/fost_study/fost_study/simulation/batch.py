@@ -1,0 +1,143 @@
+"""A population of episodes of one case, metrics only: :func:`simulate_batch`.
+
+The fused kernel of :mod:`.kernels` runs every candidate's episode on one shared packed
+controller state (one row per loop, ``3 P`` loops) without logging. The kernel releases the
+GIL, so ``n_threads > 1`` splits the population over threads; the results do not depend on it.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from functools import lru_cache
+from numbers import Integral
+from typing import Any
+
+import numpy as np
+from fost_controller.core._jit import N_OUT
+from fost_controller.core.controllers import (
+    ControllerConfig,
+    ControllerType,
+    FostController,
+    JointGains,
+    Packed,
+    pack,
+)
+from numpy.typing import ArrayLike
+
+from .cases import StudyCase
+from .config import SimulationConfig, initial_state, resolve_config
+from .gains import check_gain_array
+from .kernels import N_LOG, BatchState, PlantArgs, fuzzy_batch
+from .results import BatchResult, metrics_from_sums
+from .signals import signals_of
+
+__all__ = ['check_n_threads', 'simulate_batch']
+
+
+def check_n_threads(n_threads: object) -> int:
+    """``n_threads`` as an int >= 1, else ValueError naming it."""
+    if isinstance(n_threads, bool) or not isinstance(n_threads, Integral) or n_threads < 1:
+        raise ValueError(f'n_threads = {n_threads!r} is out of range; valid range: integer >= 1')
+    return int(n_threads)
+
+
+@lru_cache(maxsize=16)
+def _fuzzy_template(controller: ControllerConfig) -> tuple[Any, ...]:
+    """Return the fuzzy tables ``fz_*`` of ``controller`` (from a packed 1-loop controller)."""
+    pk = pack(FostController(controller, [JointGains(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)]))
+    return tuple(pk[10:])
+
+
+def simulate_batch(
+    controller_type: ControllerType | str,
+    gains: ArrayLike,
+    case: StudyCase,
+    config: SimulationConfig | None = None,
+    *,
+    n_threads: int = 1,
+) -> BatchResult:
+    """Episodes of ``case`` for a population of gain sets, metrics only (fused kernel).
+
+    Parameters
+    ----------
+    controller_type : ControllerType or str
+        Overrides the type in ``config``.
+    gains : array_like (P, 3, 6)
+        ``[kp, kd, kupd, kupi, mu, lam]`` per candidate and joint (IOSTFPID ignores mu, lam).
+    case : StudyCase
+        Study case (signals, plant, duration).
+    config : SimulationConfig, optional
+        Default ``SimulationConfig()``; its controller type is replaced by ``controller_type``.
+    n_threads : int
+        Threads (>= 1) the population is split over (contiguous blocks); the kernel releases
+        the GIL, so threads run in parallel. Results do not depend on ``n_threads``.
+
+    Returns
+    -------
+    BatchResult
+        Per candidate equal to ``simulate(..., engine='kernel').metrics``; diverged candidates
+        get ``diverged = True`` and ``inf`` IAE, IACCO and OBF.
+
+    Raises
+    ------
+    ValueError
+        Gains of the wrong shape, or a gain out of range (naming candidate, joint and field).
+
+    """
+    cfg = resolve_config(case, config, controller_type)
+    check_n_threads(n_threads)
+    G = check_gain_array(gains)
+    P = G.shape[0]
+    n_loops = 3 * P
+    ctrl = cfg.controller
+    mem = ctrl.memory
+    kind = ctrl.controller_type.kind
+    fz = _fuzzy_template(ctrl)
+    pk = Packed(
+        kind,
+        np.zeros((n_loops, 6)),  # gains
+        np.zeros((n_loops, mem)),  # wd
+        np.zeros((n_loops, mem)),  # wi
+        np.zeros(n_loops),  # hd
+        np.zeros(n_loops),  # hi
+        np.zeros((n_loops, mem)),  # ebuf
+        np.zeros((n_loops, mem)),  # ubuf
+        np.zeros(n_loops, dtype=np.int64),  # pos
+        np.zeros((n_loops, 3 * ctrl.layer1.n_terms)),  # work
+        *fz,
+    )
+    out = np.zeros((N_OUT, n_loops))
+    sig = signals_of(case, cfg.reference)
+    x0 = initial_state(cfg, case)
+    bst = BatchState(
+        np.zeros((P, 6)),
+        np.zeros((P, 6)),
+        np.zeros((P, 3)),
+        np.zeros((P, 9)),
+        np.empty((N_LOG, 1, 3)),
+        np.zeros(P, dtype=np.int64),
+    )
+    plant = PlantArgs(
+        case.h, cfg.effort_limit, cfg.max_velocity, case.arm_params(cfg.arm).as_array()
+    )
+    args = (G, x0, ctrl.h, sig, plant, pk, out, bst)
+    n_thr = min(int(n_threads), P)
+    if n_thr == 1:
+        fuzzy_batch(0, P, *args)
+    else:
+        edges = np.linspace(0, P, n_thr + 1).round().astype(int)
+        with ThreadPoolExecutor(max_workers=n_thr) as pool:
+            futures = [
+                pool.submit(fuzzy_batch, int(a), int(b), *args)
+                for a, b in zip(edges[:-1], edges[1:], strict=True)
+                if b > a
+            ]
+            for f in futures:
+                f.result()
+    steps, ACC = bst.steps, bst.ACC
+    diverged = steps < case.n_steps
+    m = metrics_from_sums(ACC[:, 0:3], ACC[:, 3:6], case.h)
+    iae = np.where(diverged[:, None], np.inf, m.iae)
+    iacco = np.where(diverged[:, None], np.inf, m.iacco)
+    obf = np.where(diverged, np.inf, m.obf)
+    return BatchResult(cfg.controller.controller_type, case, iae, iacco, obf, diverged, steps)

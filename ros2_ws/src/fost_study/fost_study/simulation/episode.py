@@ -1,0 +1,174 @@
+"""One closed-loop episode: :func:`simulate` with the fused kernel or the node classes.
+
+* ``'classes'``: the step-by-step loop over exactly the objects the ROS nodes use
+  (:class:`~arm_sim.dynamics.Plant`, the controller classes, the :mod:`arm_sim.signals`
+  classes). It is the reference the node graph must equal.
+* ``'kernel'``: the fused numba loop of :mod:`.kernels` on the precomputed signals of
+  :mod:`.signals`. Kernel and classes agree to rounding (the tests hold them to 1e-12 rad).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from arm_sim.dynamics import Plant, PlantConfig, PlantDivergedError
+from arm_sim.signals import Reference
+from fost_controller.core._jit import N_OUT
+from fost_controller.core.controllers import ControllerType, FostController, JointGains, pack
+from fost_controller.core.metrics import compute_metrics
+from numpy.typing import NDArray
+
+from .cases import StudyCase
+from .config import ENGINES, SimulationConfig, initial_state, resolve_config
+from .gains import check_gains3
+from .kernels import (
+    LOG_CTRL0,
+    LOG_TAU,
+    LOG_THETA,
+    LOG_THETADOT,
+    LOG_U,
+    LOG_Y,
+    N_LOG,
+    EpisodeState,
+    PlantArgs,
+    fuzzy_episode,
+)
+from .results import EpisodeResult, metrics_from_sums
+from .signals import signals_of
+
+__all__ = ['divergence_message', 'simulate']
+
+
+def divergence_message(
+    case: StudyCase, k: int, xn: NDArray, x: NDArray, tau: NDArray, vmax: float
+) -> str:
+    """Text of the :class:`PlantDivergedError` of ``case`` after step ``k``'s RK4."""
+    t_new = (k + 1) * case.h
+    return (
+        f'plant diverged at t = {t_new:.6g} s (step {k + 1}) in case {case.case_id}: '
+        f'q = {xn[:3].tolist()} rad, qd = {xn[3:].tolist()} rad/s (limit |qd| <= {vmax:g} '
+        f'rad/s); previous state {x.tolist()} at t = {k * case.h:.6g} s, applied torque '
+        f'{tau.tolist()} N·m'
+    )
+
+
+def simulate(
+    gains: Sequence[JointGains],
+    case: StudyCase,
+    config: SimulationConfig | None = None,
+    *,
+    engine: str = 'kernel',
+    record: bool = True,
+    controller_type: ControllerType | str | None = None,
+) -> EpisodeResult:
+    """Run one closed-loop episode of ``case`` with one gain set per joint.
+
+    Parameters
+    ----------
+    gains : sequence of 3 JointGains
+        Joint 1, 2, 3 gains.
+    case : StudyCase
+        Study, magnitude, seed, duration and step.
+    config : SimulationConfig, optional
+        Default ``SimulationConfig()`` (FOSTFPID, paper plant, start on the reference).
+    engine : {'kernel', 'classes'}
+        Fused numba loop, or the step-by-step loop over the node classes (reference).
+    record : bool
+        Keep the logs (always on for ``'classes'``, which computes its metrics from them).
+        Without recording the kernel's metrics come from its in-loop sums.
+    controller_type : ControllerType or str, optional
+        Overrides ``config.controller.controller_type``.
+
+    Returns
+    -------
+    EpisodeResult
+
+    Raises
+    ------
+    PlantDivergedError
+        The state became non-finite or some ``|thetadot_i| > config.max_velocity``.
+    ValueError
+        Bad arguments (named), or a controller sample time different from ``case.h``.
+
+    """
+    if engine not in ENGINES:
+        raise ValueError(f'engine = {engine!r} is not one of {ENGINES}')
+    g = check_gains3(gains)
+    cfg = resolve_config(case, config, controller_type)
+    if engine == 'classes':
+        return _simulate_classes(g, case, cfg)
+    return _simulate_kernel(g, case, cfg, bool(record))
+
+
+def _simulate_classes(
+    g: tuple[JointGains, ...], case: StudyCase, cfg: SimulationConfig
+) -> EpisodeResult:
+    n, h, lim = case.n_steps, case.h, cfg.effort_limit
+    x0 = initial_state(cfg, case)
+    plant = Plant(PlantConfig(case.arm_params(cfg.arm), h, lim, cfg.max_velocity), x0[:3], x0[3:])
+    ctrl = FostController(cfg.controller, g)
+    ref = Reference(cfg.reference)
+    od = case.output_disturbance()
+    noise = case.sensor_noise()
+    ind = case.input_disturbance()
+    logs = {name: np.empty((n, 3)) for name in EpisodeResult.SIGNALS}
+    ctrl_rows = ('e', 'de', 'E', 'DE', 'U', 'alpha', 'integral')
+    for k in range(n):
+        theta = plant.q  # 1
+        thetadot = plant.qd
+        r = ref.at_step(k, h)  # 2
+        yp = theta + od.sample(k)  # 3
+        y = yp + noise.sample(r)  # 4
+        res = ctrl.step(r, y)  # 5
+        u = np.clip(res.u, -lim, lim)
+        c = u + ind.at_step(k, h)  # 6
+        tau = plant.step(c)  # 7 (saturates, integrates; raises PlantDivergedError)
+        logs['r'][k] = r
+        logs['theta'][k] = theta
+        logs['thetadot'][k] = thetadot
+        logs['y'][k] = y
+        logs['u'][k] = u
+        logs['tau'][k] = tau
+        for m, name in enumerate(ctrl_rows):
+            logs[name][k] = res.array[m]
+    metrics = compute_metrics(logs['r'], logs['theta'], logs['tau'], h)
+    return EpisodeResult(case, cfg, g, 'classes', metrics, t=np.arange(n) * h, **logs)
+
+
+def _simulate_kernel(
+    g: tuple[JointGains, ...], case: StudyCase, cfg: SimulationConfig, record: bool
+) -> EpisodeResult:
+    n, h = case.n_steps, case.h
+    sig = signals_of(case, cfg.reference)
+    ctrl = FostController(cfg.controller, g)
+    pk = pack(ctrl)
+    out = np.zeros((N_OUT, 3))
+    x = initial_state(cfg, case)
+    st = EpisodeState(
+        x,
+        np.zeros(6),
+        np.zeros(3),
+        np.zeros(9),
+        np.empty((N_LOG, n, 3)) if record else np.empty((N_LOG, 1, 3)),
+    )
+    plant = PlantArgs(h, cfg.effort_limit, cfg.max_velocity, case.arm_params(cfg.arm).as_array())
+    done = fuzzy_episode(0, sig, plant, pk, out, st, record)
+    xn, tau, acc, log = st.xn, st.tau, st.acc, st.log
+    if done < n:
+        raise PlantDivergedError(divergence_message(case, done, xn, x, tau, cfg.max_velocity))
+    if not record:
+        metrics = metrics_from_sums(acc[0:3].copy(), acc[3:6].copy(), h)
+        return EpisodeResult(case, cfg, g, 'kernel', metrics)
+    logs = {
+        'r': np.array(sig.r),
+        'theta': log[LOG_THETA],
+        'thetadot': log[LOG_THETADOT],
+        'y': log[LOG_Y],
+        'u': log[LOG_U],
+        'tau': log[LOG_TAU],
+    }
+    for m, name in enumerate(('e', 'de', 'E', 'DE', 'U', 'alpha', 'integral')):
+        logs[name] = log[LOG_CTRL0 + m]
+    metrics = compute_metrics(logs['r'], logs['theta'], logs['tau'], h)
+    return EpisodeResult(case, cfg, g, 'kernel', metrics, t=np.arange(n) * h, **logs)

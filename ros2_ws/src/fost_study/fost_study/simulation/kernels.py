@@ -1,0 +1,234 @@
+"""Fused numba episode loops of the offline simulator (fuzzy controllers).
+
+One closed-loop step ``k`` per ``docs/design.md`` (see :mod:`fost_study.simulator`), fused into
+one ``@njit(cache=True, nogil=True)`` loop over ``k`` that calls
+:func:`arm_sim._jit.rk4_step` and :func:`fost_controller.core._jit.controller_step` on
+preallocated arrays (nothing is allocated per step). Arguments are grouped in NamedTuples of
+arrays (numba passes them as structs): :class:`~.signals.Signals` (the exogenous signals),
+:class:`PlantArgs` (step, limits, plant parameters), the controller's
+:class:`~fost_controller.core.controllers.Packed` state, :class:`EpisodeState` (plant state,
+sums and log of one episode) and :class:`BatchState` (the same per candidate of a population).
+
+Divergence (a non-finite state or some ``|thetadot_i| > vmax`` after a step) ends an episode;
+the kernels return the number of completed steps.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from arm_sim._jit import rk4_step
+from fost_controller.core._jit import controller_step, njit, set_loop_gains
+from fost_controller.core.controllers import Packed
+from numpy.typing import NDArray
+
+from .signals import Signals
+
+__all__ = [
+    'LOG_CTRL0',
+    'LOG_TAU',
+    'LOG_THETA',
+    'LOG_THETADOT',
+    'LOG_U',
+    'LOG_Y',
+    'N_LOG',
+    'BatchState',
+    'EpisodeState',
+    'PlantArgs',
+    'advance_plant',
+    'fuzzy_batch',
+    'fuzzy_episode',
+]
+
+# Rows of the (12, N, 3) log array of the kernels.
+LOG_THETA, LOG_THETADOT, LOG_Y, LOG_U, LOG_TAU = 0, 1, 2, 3, 4
+#: Rows 5..11: e, de, E, DE, U, alpha, integral (= controller ``out`` rows 0..6).
+LOG_CTRL0 = 5
+N_LOG = 12
+
+
+class PlantArgs(NamedTuple):
+    """Plant side of an episode: step, saturation, divergence threshold, parameters."""
+
+    #: Step (s) of the plant, the controller and the signals.
+    h: float
+    #: Torque saturation (N·m) of the controller output and the plant input.
+    limit: float
+    #: Divergence threshold on ``|thetadot_i|`` (rad/s).
+    vmax: float
+    #: ``[m1, m2, m3, l1, l2, l3, g]`` of the true plant (``ArmParams.as_array``).
+    prm: NDArray[np.float64]
+
+
+class EpisodeState(NamedTuple):
+    """Mutable arrays of one episode.
+
+    ``x`` (6,) holds the initial state on entry and the last valid state on exit; ``xn`` (6,)
+    (the diverged state after a divergence) and ``tau`` (3,) are scratch. ``acc`` (9,) receives
+    the raw sums ``sum |r - theta|`` [0:3], ``sum |tau_k - tau_k-1|`` [3:6] and the last applied
+    torque [6:9] (zero on entry: ``tau_-1 = 0``). ``log`` (:data:`N_LOG`, N, 3) receives the
+    signals of step ``k`` at ``log[:, k, :]`` when recording (else any shape).
+    """
+
+    x: NDArray[np.float64]
+    xn: NDArray[np.float64]
+    tau: NDArray[np.float64]
+    acc: NDArray[np.float64]
+    log: NDArray[np.float64]
+
+
+class BatchState(NamedTuple):
+    """Per-candidate rows of a population (candidate ``p`` at row ``p``).
+
+    ``XS``, ``XN`` (P, 6), ``TAU`` (P, 3), ``ACC`` (P, 9) as in :class:`EpisodeState`, ``log``
+    (unused by the batch), ``steps`` (P,) int64: completed steps (output).
+    """
+
+    XS: NDArray[np.float64]
+    XN: NDArray[np.float64]
+    TAU: NDArray[np.float64]
+    ACC: NDArray[np.float64]
+    log: NDArray[np.float64]
+    steps: NDArray[np.int64]
+
+
+@njit(cache=True, nogil=True, inline='always')
+def apply_torque(k: int, j: int, u: float, sig: Signals, limit: float, th: float,
+                 tau: np.ndarray, acc: np.ndarray) -> float:
+    """Apply steps 5-7 to joint ``j``'s command: clip ``u``, add ``d``, clip; add the metrics.
+
+    Returns the clipped command ``u``; writes the applied torque to ``tau[j]`` and adds
+    ``|r - theta|`` and ``|tau_k - tau_k-1|`` to ``acc``.
+    """
+    if u < -limit:
+        u = -limit
+    elif u > limit:
+        u = limit
+    c = u + sig.d[k, j]  # step 6
+    ta = c
+    if ta < -limit:
+        ta = -limit
+    elif ta > limit:
+        ta = limit
+    tau[j] = ta
+    acc[j] += abs(sig.r[k, j] - th)
+    acc[3 + j] += abs(ta - acc[6 + j])
+    acc[6 + j] = ta
+    return u
+
+
+@njit(cache=True, nogil=True, inline='always')
+def advance_plant(plant: PlantArgs, st: EpisodeState) -> bool:
+    """Step 7: RK4 from ``st.x`` with ``st.tau`` into ``st.xn``; on success copy it to ``x``.
+
+    Returns False (``x`` unchanged, ``xn`` the diverged state) if the new state is not finite
+    or some ``|thetadot_i| > vmax``.
+    """
+    x = st.x
+    xn = st.xn
+    rk4_step(x, st.tau, plant.h, plant.prm, xn)
+    ok = True
+    for m in range(6):
+        if not math.isfinite(xn[m]):
+            ok = False
+    for m in range(3, 6):
+        if not abs(xn[m]) <= plant.vmax:
+            ok = False
+    if ok:
+        for m in range(6):
+            x[m] = xn[m]
+    return ok
+
+
+@njit(cache=True, nogil=True)
+def fuzzy_episode(
+    i0: int,
+    sig: Signals,
+    plant: PlantArgs,
+    ctrl: Packed,
+    out: np.ndarray,
+    st: EpisodeState,
+    record: bool,
+) -> int:
+    """Run one episode of the arm driven by fuzzy loops ``i0 .. i0+2``; return steps done.
+
+    ``ctrl`` holds (at least) loops ``i0 .. i0+2``; ``out`` is its (8, N) output buffer. With
+    ``record`` the signals of step ``k`` go to ``st.log[:, k, :]`` (rows theta, thetadot, y, u,
+    tau, e, de, E, DE, U, alpha, integral). Returns ``N`` or, on divergence after step ``k``'s
+    RK4, ``k``. Allocates nothing.
+    """
+    # Unpacked once: reading NamedTuple fields at every call is measurably slower.
+    (kind, gains, wd, wi, hd, hi, ebuf, ubuf, pos, work,
+     fz_uin, fz_cin, fz_kin, fz_grd, fz_mf, fz_rul, fz_mid) = ctrl
+    R = sig.r
+    OD = sig.od
+    NZ = sig.noise
+    x = st.x
+    tau = st.tau
+    acc = st.acc
+    log = st.log
+    limit = plant.limit
+    n = R.shape[0]
+    for k in range(n):
+        for j in range(3):
+            th = x[j]
+            yp = th + OD[k, j]  # step 3
+            y = yp + NZ[k, j]  # step 4
+            u = controller_step(  # step 5
+                i0 + j, R[k, j], y, kind, gains, wd, wi, hd, hi, ebuf, ubuf, pos, work,
+                fz_uin, fz_cin, fz_kin, fz_grd, fz_mf, fz_rul, fz_mid, out,
+            )
+            u = apply_torque(k, j, u, sig, limit, th, tau, acc)
+            if record:
+                log[0, k, j] = th
+                log[1, k, j] = x[3 + j]
+                log[2, k, j] = y
+                log[3, k, j] = u
+                log[4, k, j] = tau[j]
+                for m in range(7):
+                    log[5 + m, k, j] = out[m, i0 + j]
+        if not advance_plant(plant, st):  # step 7
+            return k
+    return n
+
+
+@njit(cache=True, nogil=True)
+def fuzzy_batch(
+    p0: int,
+    p1: int,
+    G: np.ndarray,
+    X0: np.ndarray,
+    ctrl_h: float,
+    sig: Signals,
+    plant: PlantArgs,
+    ctrl: Packed,
+    out: np.ndarray,
+    bst: BatchState,
+) -> None:
+    """Episodes of candidates ``p0 .. p1-1`` (loops ``3p .. 3p+2`` of ``ctrl``), no logging.
+
+    ``G`` (P, 3, 6) gains; their loops are (re)initialised with :func:`set_loop_gains` (the
+    same call :class:`~fost_controller.core.controllers.FostController` makes) on zero
+    history; ``X0`` (6,) is the initial state. ``bst.steps[p]`` receives the completed step
+    count. Candidates touch disjoint rows, so threads may split ``p``.
+    """
+    kind = ctrl.kind
+    for p in range(p0, p1):
+        for j in range(3):
+            i = 3 * p + j
+            set_loop_gains(
+                i, kind, ctrl_h, G[p, j, 0], G[p, j, 1], G[p, j, 2], G[p, j, 3], G[p, j, 4],
+                G[p, j, 5], ctrl.gains, ctrl.wd, ctrl.wi, ctrl.hd, ctrl.hi,
+            )
+            for m in range(ctrl.ebuf.shape[1]):
+                ctrl.ebuf[i, m] = 0.0
+                ctrl.ubuf[i, m] = 0.0
+            ctrl.pos[i] = 0
+        for m in range(6):
+            bst.XS[p, m] = X0[m]
+        for m in range(9):
+            bst.ACC[p, m] = 0.0
+        st = EpisodeState(bst.XS[p], bst.XN[p], bst.TAU[p], bst.ACC[p], bst.log)
+        bst.steps[p] = fuzzy_episode(3 * p, sig, plant, ctrl, out, st, False)

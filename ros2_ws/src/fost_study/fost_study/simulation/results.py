@@ -1,0 +1,137 @@
+"""Results of the simulator: one episode's logs and metrics, a population's metrics.
+
+:func:`metrics_from_sums` turns the raw in-loop sums of the kernels into
+:class:`~fost_controller.core.metrics.Metrics` with the operations of ``compute_metrics``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from fost_controller.core.controllers import ControllerType, JointGains
+from fost_controller.core.metrics import W1, W2, Metrics
+from numpy.typing import NDArray
+
+from .cases import StudyCase
+from .config import SimulationConfig
+
+__all__ = ['BatchResult', 'EpisodeResult', 'metrics_from_sums']
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """Logs and metrics of one episode (:func:`simulate`).
+
+    Every log has shape (N, 3) (``t``: (N,)), sample ``k`` at row ``k``; ``None`` when the
+    episode ran with ``record=False``.
+
+    Attributes
+    ----------
+    case : StudyCase
+    config : SimulationConfig
+        With the effective controller type.
+    gains : tuple of 3 JointGains
+    engine : str
+    metrics : Metrics
+        ``compute_metrics(r, theta, tau, h)`` (IAE on the true position, IACCO on the applied
+        torque).
+    t : (N,) time ``k h`` (s).
+    r, theta, thetadot, y : reference, true position, true velocity, measured position
+        (rad, rad/s) at step ``k`` (before the step's RK4).
+    u : controller command after its clip (N·m, step 5).
+    tau : applied torque (N·m, step 7).
+    e, de, E, DE, U, alpha, integral : controller internals (see ``controllers.STEP_FIELDS``).
+
+    """
+
+    case: StudyCase
+    config: SimulationConfig
+    gains: tuple[JointGains, ...]
+    engine: str
+    metrics: Metrics
+    t: NDArray[np.float64] | None = None
+    r: NDArray[np.float64] | None = None
+    theta: NDArray[np.float64] | None = None
+    thetadot: NDArray[np.float64] | None = None
+    y: NDArray[np.float64] | None = None
+    u: NDArray[np.float64] | None = None
+    tau: NDArray[np.float64] | None = None
+    e: NDArray[np.float64] | None = None
+    de: NDArray[np.float64] | None = None
+    E: NDArray[np.float64] | None = None
+    DE: NDArray[np.float64] | None = None
+    U: NDArray[np.float64] | None = None
+    alpha: NDArray[np.float64] | None = None
+    integral: NDArray[np.float64] | None = None
+
+    #: Names of the logged (N, 3) signals.
+    SIGNALS = (
+        'r',
+        'theta',
+        'thetadot',
+        'y',
+        'u',
+        'tau',
+        'e',
+        'de',
+        'E',
+        'DE',
+        'U',
+        'alpha',
+        'integral',
+    )
+
+    @property
+    def obf(self) -> float:
+        """``metrics.obf`` as a float."""
+        return float(self.metrics.obf)
+
+    def logs(self) -> dict[str, NDArray[np.float64]]:
+        """``{'t': ..., name: array}`` of every recorded signal (empty without recording)."""
+        if self.t is None:
+            return {}
+        out = {'t': self.t}
+        out.update({name: getattr(self, name) for name in self.SIGNALS})
+        return out
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Metrics of a population of episodes (:func:`simulate_batch`).
+
+    Attributes
+    ----------
+    iae, iacco : ndarray (P, 3)
+        Per-link IAE (rad·s) and IACCO (N·m·s); ``inf`` for diverged candidates.
+    obf : ndarray (P,)
+        ``0.999 IAE + 0.001 IACCO`` (totals over the links); ``inf`` if diverged.
+    diverged : ndarray (P,) bool
+    steps : ndarray (P,) int64
+        Completed steps (``N`` unless diverged; then the step whose RK4 diverged).
+
+    """
+
+    controller_type: ControllerType
+    case: StudyCase
+    iae: NDArray[np.float64]
+    iacco: NDArray[np.float64]
+    obf: NDArray[np.float64]
+    diverged: NDArray[np.bool_]
+    steps: NDArray[np.int64]
+
+
+def metrics_from_sums(iae_sum: NDArray, iacco_sum: NDArray, h: float) -> Metrics:
+    """Metrics from raw sums (same operations and order as :func:`compute_metrics`)."""
+    iae = h * iae_sum
+    iacco = h * iacco_sum
+    iae_total = iae.sum(axis=-1)
+    iacco_total = iacco.sum(axis=-1)
+    return Metrics(
+        iae=iae,
+        iacco=iacco,
+        obf_per_link=W1 * iae + W2 * iacco,
+        iae_total=np.asarray(iae_total),
+        iacco_total=np.asarray(iacco_total),
+        obf=np.asarray(W1 * iae_total + W2 * iacco_total),
+    )
