@@ -168,8 +168,8 @@ def main(argv: list[str] | None = None) -> int:
 
     t_imp = time.perf_counter()
     import numba
-    from fost_study import simulator as sim
     from fost_controller.core.controllers import ControllerConfig, ControllerType, FostController
+    from fost_study import simulator as sim
 
     import_s = time.perf_counter() - t_imp
     cpus = os.cpu_count() or 1

@@ -28,12 +28,17 @@ Divergence (a non-finite state or some ``|thetadot_i| > max_velocity`` after a s
 episode: :func:`simulate` raises :class:`~arm_sim.dynamics.PlantDivergedError`, the batch
 marks the candidate ``diverged`` with infinite IAE, IACCO and OBF.
 
+Controllers: the paper's fuzzy controllers (``fostfpid``, ``fofpid``, ``iostfpid``, gains
+3 :class:`JointGains`) and the baselines ``pid`` and ``computed_torque`` (gains a (3, F) array
+of their ``GAIN_FIELDS_OF`` fields; :mod:`.simulation.baselines`), selected by
+``controller_type`` or :class:`SimulationConfig`.
+
 Units: s, rad, rad/s, N·m, kg.
 """
 
 from __future__ import annotations
 
-from fost_controller.core.gains import DEFAULT_GAINS, GAIN_FIELDS
+from fost_controller.core.gains import BASELINES, CONTROLLERS, DEFAULT_GAINS, GAIN_FIELDS
 
 from .simulation.batch import simulate_batch
 from .simulation.cases import (
@@ -49,12 +54,20 @@ from .simulation.cases import (
 )
 from .simulation.config import ENGINES, INITIAL_STATES, SimulationConfig
 from .simulation.episode import simulate
-from .simulation.gains import gains_from_vector, gains_to_vector, parameter_names
+from .simulation.gains import (
+    gain_bounds,
+    gain_fields,
+    gains_from_vector,
+    gains_to_vector,
+    parameter_names,
+)
 from .simulation.objective import BatchObjective, make_objective
 from .simulation.results import BatchResult, EpisodeResult
 from .simulation.signals import clear_signal_cache, precompute_signals
 
 __all__ = [
+    'BASELINES',
+    'CONTROLLERS',
     'DEFAULT_GAINS',
     'ENGINES',
     'GAIN_FIELDS',
@@ -72,6 +85,8 @@ __all__ = [
     'SimulationConfig',
     'StudyCase',
     'clear_signal_cache',
+    'gain_bounds',
+    'gain_fields',
     'gains_from_vector',
     'gains_to_vector',
     'make_objective',

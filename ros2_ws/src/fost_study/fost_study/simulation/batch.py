@@ -1,13 +1,13 @@
 """A population of episodes of one case, metrics only: :func:`simulate_batch`.
 
-The fused kernel of :mod:`.kernels` runs every candidate's episode on one shared packed
-controller state (one row per loop, ``3 P`` loops) without logging. The kernel releases the
-GIL, so ``n_threads > 1`` splits the population over threads; the results do not depend on it.
+The fused kernel of :mod:`.kernels` (baselines: :mod:`.baselines`) runs every candidate's
+episode on one shared packed controller state (one row per loop or arm) without logging. The
+kernels release the GIL, so ``n_threads > 1`` splits the population over threads; the results
+do not depend on it.
 """
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 from numbers import Integral
 from typing import Any
@@ -24,10 +24,11 @@ from fost_controller.core.controllers import (
 )
 from numpy.typing import ArrayLike
 
+from .baselines import baseline_batch
 from .cases import StudyCase
 from .config import SimulationConfig, initial_state, resolve_config
 from .gains import check_gain_array
-from .kernels import N_LOG, BatchState, PlantArgs, fuzzy_batch
+from .kernels import N_LOG, BatchState, PlantArgs, fuzzy_batch, run_split
 from .results import BatchResult, metrics_from_sums
 from .signals import signals_of
 
@@ -61,9 +62,12 @@ def simulate_batch(
     Parameters
     ----------
     controller_type : ControllerType or str
-        Overrides the type in ``config``.
-    gains : array_like (P, 3, 6)
-        ``[kp, kd, kupd, kupi, mu, lam]`` per candidate and joint (IOSTFPID ignores mu, lam).
+        Overrides the controller in ``config``: a fuzzy type or a baseline name (``'pid'``,
+        ``'computed_torque'``).
+    gains : array_like (P, 3, F)
+        Per candidate and joint the controller's fields (``GAIN_FIELDS_OF``): fuzzy
+        ``[kp, kd, kupd, kupi, mu, lam]`` (IOSTFPID ignores mu, lam), pid
+        ``[kp, ki, kd, tf]``, computed_torque ``[kp, ki, kd]``.
     case : StudyCase
         Study case (signals, plant, duration).
     config : SimulationConfig, optional
@@ -85,8 +89,10 @@ def simulate_batch(
 
     """
     cfg = resolve_config(case, config, controller_type)
-    check_n_threads(n_threads)
-    G = check_gain_array(gains)
+    n_threads = check_n_threads(n_threads)
+    G = check_gain_array(gains, cfg.controller_type)
+    if cfg.baseline is not None:
+        return baseline_batch(G, case, cfg, n_threads)
     P = G.shape[0]
     n_loops = 3 * P
     ctrl = cfg.controller
@@ -121,19 +127,7 @@ def simulate_batch(
         case.h, cfg.effort_limit, cfg.max_velocity, case.arm_params(cfg.arm).as_array()
     )
     args = (G, x0, ctrl.h, sig, plant, pk, out, bst)
-    n_thr = min(int(n_threads), P)
-    if n_thr == 1:
-        fuzzy_batch(0, P, *args)
-    else:
-        edges = np.linspace(0, P, n_thr + 1).round().astype(int)
-        with ThreadPoolExecutor(max_workers=n_thr) as pool:
-            futures = [
-                pool.submit(fuzzy_batch, int(a), int(b), *args)
-                for a, b in zip(edges[:-1], edges[1:], strict=True)
-                if b > a
-            ]
-            for f in futures:
-                f.result()
+    run_split(fuzzy_batch, P, n_threads, args)
     steps, ACC = bst.steps, bst.ACC
     diverged = steps < case.n_steps
     m = metrics_from_sums(ACC[:, 0:3], ACC[:, 3:6], case.h)

@@ -12,12 +12,23 @@ from dataclasses import dataclass, field
 import numpy as np
 from arm_sim.dynamics import ArmParams
 from arm_sim.signals import Reference, ReferenceConfig
+from fost_controller.core.arm_model import ArmModel
+from fost_controller.core.computed_torque import RDD_SOURCES
 from fost_controller.core.controllers import ControllerConfig, ControllerType
+from fost_controller.core.gains import BASELINES, CONTROLLERS
+from fost_controller.core.pid import ANTIWINDUP
 from numpy.typing import NDArray
 
 from .cases import StudyCase, check_real
 
-__all__ = ['ENGINES', 'INITIAL_STATES', 'SimulationConfig', 'initial_state', 'resolve_config']
+__all__ = [
+    'ENGINES',
+    'INITIAL_STATES',
+    'SimulationConfig',
+    'controller_name',
+    'initial_state',
+    'resolve_config',
+]
 
 #: Initial-state options of :class:`SimulationConfig`.
 INITIAL_STATES = ('reference', 'zero')
@@ -46,6 +57,22 @@ class SimulationConfig:
     initial_state : {'reference', 'zero'}
         ``'reference'`` (project default, the paper is silent): start on the reference at rest,
         ``theta(0) = r(0)``, ``thetadot(0) = 0``. ``'zero'``: ``theta(0) = thetadot(0) = 0``.
+    baseline : {None, 'pid', 'computed_torque'}
+        None: the fuzzy controller of ``controller``. A baseline name: that controller
+        (:mod:`fost_controller.core.pid`, :mod:`fost_controller.core.computed_torque`), with
+        sample time ``controller.h`` and output bounds ``+-effort_limit``; the rest of
+        ``controller`` is then unused. Computed torque uses the *nominal* model of ``arm``
+        (:meth:`nominal_model`, never the mass study's true ``m3``).
+    antiwindup : str
+        Anti-windup strategy of the baselines, one of
+        :data:`fost_controller.core.pid.ANTIWINDUP`; default ``'conditional'`` (the classes'
+        default).
+    tt : float or None
+        Back-calculation tracking time (s), finite ``>= h``; required for
+        ``antiwindup = 'back_calculation'``, else unused.
+    rdd_source : str
+        Computed torque's acceleration feedforward: ``'finite_difference'`` (default, the
+        backward difference of the reference velocity, 0 at step 0) or ``'zero'``.
 
     """
 
@@ -55,6 +82,10 @@ class SimulationConfig:
     max_velocity: float = 1e3
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     initial_state: str = 'reference'
+    baseline: str | None = None
+    antiwindup: str = 'conditional'
+    tt: float | None = None
+    rdd_source: str = 'finite_difference'
 
     def __post_init__(self) -> None:
         for name, cls in (
@@ -73,11 +104,59 @@ class SimulationConfig:
             raise ValueError(
                 f'initial_state = {self.initial_state!r} is not one of {INITIAL_STATES}'
             )
+        if self.baseline is not None and self.baseline not in BASELINES:
+            raise ValueError(f'baseline = {self.baseline!r} is not None or one of {BASELINES}')
+        if self.antiwindup not in ANTIWINDUP:
+            raise ValueError(f'antiwindup = {self.antiwindup!r} is not one of {ANTIWINDUP}')
+        if self.rdd_source not in RDD_SOURCES:
+            raise ValueError(f'rdd_source = {self.rdd_source!r} is not one of {RDD_SOURCES}')
+        h = self.controller.h
+        if self.tt is not None:
+            tt = check_real('tt', self.tt, f'finite >= h = {h:g} s', lambda x: x >= h)
+            object.__setattr__(self, 'tt', tt)
+        elif self.antiwindup == 'back_calculation':
+            raise ValueError(
+                f"tt = None: antiwindup = 'back_calculation' needs a tracking time; valid "
+                f'range: finite >= h = {h:g} s'
+            )
+
+    @property
+    def controller_type(self) -> str:
+        """Name of the controller that runs: the baseline, else the fuzzy type's value."""
+        if self.baseline is not None:
+            return self.baseline
+        return self.controller.controller_type.value
 
     def with_controller_type(self, controller_type: ControllerType | str) -> SimulationConfig:
-        """Copy with the controller type replaced (the rest of the controller config kept)."""
-        ctrl = dataclasses.replace(self.controller, controller_type=controller_type)
-        return dataclasses.replace(self, controller=ctrl)
+        """Copy with the controller replaced by ``controller_type``.
+
+        A fuzzy type replaces ``controller.controller_type`` (the rest of ``controller`` kept)
+        and clears ``baseline``; a baseline name of :data:`~fost_controller.core.gains.BASELINES`
+        sets ``baseline``.
+        """
+        name = controller_name(controller_type)
+        if name in BASELINES:
+            return dataclasses.replace(self, baseline=name)
+        ctrl = dataclasses.replace(self.controller, controller_type=ControllerType(name))
+        return dataclasses.replace(self, controller=ctrl, baseline=None)
+
+    def nominal_model(self) -> ArmModel:
+        """Return computed torque's model: the point-mass arm of ``arm`` (lengths, masses).
+
+        Built from the *nominal* ``arm``, never from the case's plant: the mass study changes
+        the plant's ``m3`` only (the controller keeps ``m3 = arm.m3``, 0.1 kg for the paper).
+        """
+        a = self.arm
+        return ArmModel.from_lengths((a.l1, a.l2, a.l3), (a.m1, a.m2, a.m3))
+
+
+def controller_name(controller_type: object) -> str:
+    """``controller_type`` (a :class:`ControllerType` or a name) as a name of ``CONTROLLERS``."""
+    if isinstance(controller_type, ControllerType):
+        return controller_type.value
+    if isinstance(controller_type, str) and controller_type in CONTROLLERS:
+        return controller_type
+    raise ValueError(f'controller_type = {controller_type!r} is not one of {CONTROLLERS}')
 
 
 def resolve_config(

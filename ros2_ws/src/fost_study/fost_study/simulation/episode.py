@@ -17,11 +17,12 @@ from arm_sim.signals import Reference
 from fost_controller.core._jit import N_OUT
 from fost_controller.core.controllers import ControllerType, FostController, JointGains, pack
 from fost_controller.core.metrics import compute_metrics
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike
 
+from .baselines import baseline_classes, baseline_kernel
 from .cases import StudyCase
 from .config import ENGINES, SimulationConfig, initial_state, resolve_config
-from .gains import check_gains3
+from .gains import check_baseline_gains, check_gains3
 from .kernels import (
     LOG_CTRL0,
     LOG_TAU,
@@ -34,27 +35,14 @@ from .kernels import (
     PlantArgs,
     fuzzy_episode,
 )
-from .results import EpisodeResult, metrics_from_sums
+from .results import EpisodeResult, divergence_message, metrics_from_sums
 from .signals import signals_of
 
-__all__ = ['divergence_message', 'simulate']
-
-
-def divergence_message(
-    case: StudyCase, k: int, xn: NDArray, x: NDArray, tau: NDArray, vmax: float
-) -> str:
-    """Text of the :class:`PlantDivergedError` of ``case`` after step ``k``'s RK4."""
-    t_new = (k + 1) * case.h
-    return (
-        f'plant diverged at t = {t_new:.6g} s (step {k + 1}) in case {case.case_id}: '
-        f'q = {xn[:3].tolist()} rad, qd = {xn[3:].tolist()} rad/s (limit |qd| <= {vmax:g} '
-        f'rad/s); previous state {x.tolist()} at t = {k * case.h:.6g} s, applied torque '
-        f'{tau.tolist()} N·m'
-    )
+__all__ = ['simulate']
 
 
 def simulate(
-    gains: Sequence[JointGains],
+    gains: Sequence[JointGains] | ArrayLike,
     case: StudyCase,
     config: SimulationConfig | None = None,
     *,
@@ -66,8 +54,10 @@ def simulate(
 
     Parameters
     ----------
-    gains : sequence of 3 JointGains
-        Joint 1, 2, 3 gains.
+    gains : sequence of 3 JointGains, or array_like (3, F)
+        Joint 1, 2, 3 gains: 3 JointGains for the fuzzy controllers; for a baseline one row per
+        joint of its :data:`~fost_controller.core.gains.GAIN_FIELDS_OF` fields (pid: kp, ki,
+        kd, tf; computed_torque: kp, ki, kd), or that array flattened.
     case : StudyCase
         Study, magnitude, seed, duration and step.
     config : SimulationConfig, optional
@@ -78,7 +68,8 @@ def simulate(
         Keep the logs (always on for ``'classes'``, which computes its metrics from them).
         Without recording the kernel's metrics come from its in-loop sums.
     controller_type : ControllerType or str, optional
-        Overrides ``config.controller.controller_type``.
+        Overrides the configured controller: a fuzzy type or a baseline name (``'pid'``,
+        ``'computed_torque'``, see :meth:`SimulationConfig.with_controller_type`).
 
     Returns
     -------
@@ -94,8 +85,13 @@ def simulate(
     """
     if engine not in ENGINES:
         raise ValueError(f'engine = {engine!r} is not one of {ENGINES}')
-    g = check_gains3(gains)
     cfg = resolve_config(case, config, controller_type)
+    if cfg.baseline is not None:
+        gb = check_baseline_gains(gains, cfg.baseline)
+        if engine == 'classes':
+            return baseline_classes(gb, case, cfg)
+        return baseline_kernel(gb, case, cfg, bool(record))
+    g = check_gains3(gains)  # type: ignore[arg-type]
     if engine == 'classes':
         return _simulate_classes(g, case, cfg)
     return _simulate_kernel(g, case, cfg, bool(record))

@@ -16,7 +16,9 @@ the kernels return the number of completed steps.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any, NamedTuple
 
 import numpy as np
 from arm_sim._jit import rk4_step
@@ -40,6 +42,7 @@ __all__ = [
     'advance_plant',
     'fuzzy_batch',
     'fuzzy_episode',
+    'run_split',
 ]
 
 # Rows of the (12, N, 3) log array of the kernels.
@@ -232,3 +235,24 @@ def fuzzy_batch(
             bst.ACC[p, m] = 0.0
         st = EpisodeState(bst.XS[p], bst.XN[p], bst.TAU[p], bst.ACC[p], bst.log)
         bst.steps[p] = fuzzy_episode(3 * p, sig, plant, ctrl, out, st, False)
+
+
+def run_split(kernel: Callable[..., Any], P: int, n_threads: int, args: tuple) -> None:
+    """Call ``kernel(p0, p1, *args)`` over ``0 .. P-1`` split into contiguous blocks.
+
+    ``min(n_threads, P)`` blocks, one thread each (the kernels release the GIL); one block is
+    run in the calling thread.
+    """
+    n_thr = min(int(n_threads), P)
+    if n_thr == 1:
+        kernel(0, P, *args)
+        return
+    edges = np.linspace(0, P, n_thr + 1).round().astype(int)
+    with ThreadPoolExecutor(max_workers=n_thr) as pool:
+        futures = [
+            pool.submit(kernel, int(a), int(b), *args)
+            for a, b in zip(edges[:-1], edges[1:], strict=True)
+            if b > a
+        ]
+        for f in futures:
+            f.result()

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from .cases import StudyCase
 from .config import SimulationConfig
 
-__all__ = ['BatchResult', 'EpisodeResult', 'metrics_from_sums']
+__all__ = ['BatchResult', 'EpisodeResult', 'divergence_message', 'metrics_from_sums']
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,8 @@ class EpisodeResult:
     case : StudyCase
     config : SimulationConfig
         With the effective controller type.
-    gains : tuple of 3 JointGains
+    gains : tuple of 3 JointGains, or ndarray (3, F)
+        The fuzzy gains, or a baseline's (read-only) per-joint gain rows.
     engine : str
     metrics : Metrics
         ``compute_metrics(r, theta, tau, h)`` (IAE on the true position, IACCO on the applied
@@ -42,12 +43,15 @@ class EpisodeResult:
     u : controller command after its clip (N·m, step 5).
     tau : applied torque (N·m, step 7).
     e, de, E, DE, U, alpha, integral : controller internals (see ``controllers.STEP_FIELDS``).
+        Baselines: ``e`` the error on the measured position, ``de`` the PID's filtered
+        derivative or computed torque's ``rd - thetadot`` (rad/s), ``integral`` the error
+        integral ``I`` (rad·s); ``E``, ``DE``, ``U``, ``alpha`` are NaN.
 
     """
 
     case: StudyCase
     config: SimulationConfig
-    gains: tuple[JointGains, ...]
+    gains: tuple[JointGains, ...] | NDArray[np.float64]
     engine: str
     metrics: Metrics
     t: NDArray[np.float64] | None = None
@@ -102,6 +106,9 @@ class BatchResult:
 
     Attributes
     ----------
+    controller_type : ControllerType or str
+        The fuzzy type, or the baseline's name.
+    case : StudyCase
     iae, iacco : ndarray (P, 3)
         Per-link IAE (rad·s) and IACCO (N·m·s); ``inf`` for diverged candidates.
     obf : ndarray (P,)
@@ -112,7 +119,7 @@ class BatchResult:
 
     """
 
-    controller_type: ControllerType
+    controller_type: ControllerType | str
     case: StudyCase
     iae: NDArray[np.float64]
     iacco: NDArray[np.float64]
@@ -134,4 +141,17 @@ def metrics_from_sums(iae_sum: NDArray, iacco_sum: NDArray, h: float) -> Metrics
         iae_total=np.asarray(iae_total),
         iacco_total=np.asarray(iacco_total),
         obf=np.asarray(W1 * iae_total + W2 * iacco_total),
+    )
+
+
+def divergence_message(
+    case: StudyCase, k: int, xn: NDArray, x: NDArray, tau: NDArray, vmax: float
+) -> str:
+    """Text of the :class:`PlantDivergedError` of ``case`` after step ``k``'s RK4."""
+    t_new = (k + 1) * case.h
+    return (
+        f'plant diverged at t = {t_new:.6g} s (step {k + 1}) in case {case.case_id}: '
+        f'q = {xn[:3].tolist()} rad, qd = {xn[3:].tolist()} rad/s (limit |qd| <= {vmax:g} '
+        f'rad/s); previous state {x.tolist()} at t = {k * case.h:.6g} s, applied torque '
+        f'{tau.tolist()} N·m'
     )

@@ -1,0 +1,213 @@
+"""Episodes and populations of the baselines (``pid``, ``computed_torque``) in the simulator.
+
+The closed-loop step of ``docs/design.md`` with the baseline in place of the fuzzy controller,
+as the node graph wires it: the controller receives the measured joint state (position ``y``
+after the output disturbance and the noise; velocity the plant's true ``thetadot``, which the
+disturbance and noise nodes pass on unchanged) and the reference message (``r`` and
+``rd = dr/dt``). Computed torque feeds forward ``rdd``, the backward difference of ``rd`` (0 at
+step 0), and uses the *nominal* arm model (:meth:`~.config.SimulationConfig.nominal_model`),
+never the plant's true ``m3`` of the mass study. Output bounds ``+-effort_limit`` and the
+anti-windup strategy of :class:`~.config.SimulationConfig`.
+
+Engines as for the fuzzy controllers: ``'classes'`` steps :class:`~fost_controller.core.pid.
+PidController` / :class:`~fost_controller.core.computed_torque.ComputedTorqueController`,
+``'kernel'`` runs :mod:`.kernels_baselines`. PID: bit-identical; computed torque: equal to
+rounding (the nominal model's matrix products, see :mod:`fost_controller.core._jit_baselines`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from arm_sim.dynamics import Plant, PlantConfig, PlantDivergedError
+from arm_sim.signals import Reference
+from fost_controller.core.arm_model import ArmModel
+from fost_controller.core.baselines_packed import pack_computed_torque, pack_pid
+from fost_controller.core.computed_torque import ComputedTorqueConfig, ComputedTorqueController
+from fost_controller.core.gains import GAIN_FIELDS_OF
+from fost_controller.core.metrics import compute_metrics
+from fost_controller.core.pid import PidConfig, PidController
+from numpy.typing import NDArray
+
+from .cases import StudyCase
+from .config import SimulationConfig, initial_state
+from .kernels import N_LOG, BatchState, EpisodeState, PlantArgs, run_split
+from .kernels_baselines import ct_batch, ct_episode, pid_batch, pid_episode
+from .results import BatchResult, EpisodeResult, divergence_message, metrics_from_sums
+from .signals import reference_velocity, signals_of
+
+__all__ = [
+    'baseline_batch',
+    'baseline_classes',
+    'baseline_kernel',
+    'computed_torque_config',
+    'pid_config',
+]
+
+_CTRL_ROWS = ('e', 'de', 'E', 'DE', 'U', 'alpha', 'integral')
+
+
+def _column(g: NDArray[np.float64], name: str, field: str) -> tuple[float, ...]:
+    return tuple(float(v) for v in g[:, GAIN_FIELDS_OF[name].index(field)])
+
+
+def pid_config(cfg: SimulationConfig, g: NDArray[np.float64]) -> PidConfig:
+    """Return the :class:`PidConfig` of gains ``g`` (3, 4: kp, ki, kd, tf) under ``cfg``."""
+    lim = cfg.effort_limit
+    return PidConfig(
+        kp=_column(g, 'pid', 'kp'),
+        ki=_column(g, 'pid', 'ki'),
+        kd=_column(g, 'pid', 'kd'),
+        h=cfg.controller.h,
+        tf=_column(g, 'pid', 'tf'),
+        u_min=-lim,
+        u_max=lim,
+        antiwindup=cfg.antiwindup,
+        tt=cfg.tt,
+    )
+
+
+def computed_torque_config(
+    cfg: SimulationConfig, g: NDArray[np.float64], model: ArmModel | None = None
+) -> ComputedTorqueConfig:
+    """Return the :class:`ComputedTorqueConfig` of gains ``g`` (3, 3: kp, ki, kd) under ``cfg``.
+
+    ``model`` defaults to ``cfg.nominal_model()``; the nominal gravity is ``cfg.arm.g``.
+    """
+    lim = cfg.effort_limit
+    name = 'computed_torque'
+    return ComputedTorqueConfig(
+        model=cfg.nominal_model() if model is None else model,
+        kp=_column(g, name, 'kp'),
+        kd=_column(g, name, 'kd'),
+        ki=_column(g, name, 'ki'),
+        h=cfg.controller.h,
+        u_min=-lim,
+        u_max=lim,
+        antiwindup=cfg.antiwindup,
+        tt=cfg.tt,
+        g=cfg.arm.g,
+        rdd_source=cfg.rdd_source,
+    )
+
+
+def _plant_args(case: StudyCase, cfg: SimulationConfig) -> PlantArgs:
+    return PlantArgs(
+        case.h, cfg.effort_limit, cfg.max_velocity, case.arm_params(cfg.arm).as_array()
+    )
+
+
+def baseline_classes(
+    g: NDArray[np.float64], case: StudyCase, cfg: SimulationConfig
+) -> EpisodeResult:
+    """One episode of baseline ``cfg.baseline`` stepping the node classes (the reference)."""
+    n, h, lim = case.n_steps, case.h, cfg.effort_limit
+    x0 = initial_state(cfg, case)
+    plant = Plant(PlantConfig(case.arm_params(cfg.arm), h, lim, cfg.max_velocity), x0[:3], x0[3:])
+    is_pid = cfg.baseline == 'pid'
+    pid = PidController(pid_config(cfg, g)) if is_pid else None
+    ct = None if is_pid else ComputedTorqueController(computed_torque_config(cfg, g))
+    ref = Reference(cfg.reference)
+    od = case.output_disturbance()
+    noise = case.sensor_noise()
+    ind = case.input_disturbance()
+    logs = {name: np.empty((n, 3)) for name in EpisodeResult.SIGNALS}
+    for name in ('E', 'DE', 'U', 'alpha'):
+        logs[name][:] = np.nan
+    for k in range(n):
+        theta = plant.q  # 1
+        thetadot = plant.qd
+        r = ref.at_step(k, h)  # 2
+        yp = theta + od.sample(k)  # 3
+        y = yp + noise.sample(r)  # 4
+        if pid is not None:  # 5
+            u = pid.step(r, y)
+            logs['e'][k] = pid.error
+            logs['de'][k] = pid.derivative
+            logs['integral'][k] = pid.integral
+        else:
+            assert ct is not None  # noqa: S101 - narrows the type
+            rd = reference_velocity(cfg.reference, k, h)
+            u = ct.step(r, rd, None, y, thetadot)
+            logs['e'][k] = ct.error
+            logs['de'][k] = rd - thetadot
+            logs['integral'][k] = ct.integral
+        u = np.clip(u, -lim, lim)
+        c = u + ind.at_step(k, h)  # 6
+        tau = plant.step(c)  # 7 (saturates, integrates; raises PlantDivergedError)
+        logs['r'][k] = r
+        logs['theta'][k] = theta
+        logs['thetadot'][k] = thetadot
+        logs['y'][k] = y
+        logs['u'][k] = u
+        logs['tau'][k] = tau
+    metrics = compute_metrics(logs['r'], logs['theta'], logs['tau'], h)
+    return EpisodeResult(case, cfg, g, 'classes', metrics, t=np.arange(n) * h, **logs)
+
+
+def baseline_kernel(
+    g: NDArray[np.float64], case: StudyCase, cfg: SimulationConfig, record: bool
+) -> EpisodeResult:
+    """One episode of baseline ``cfg.baseline`` with the fused kernel."""
+    n, h = case.n_steps, case.h
+    sig = signals_of(case, cfg.reference)
+    st = EpisodeState(
+        initial_state(cfg, case),
+        np.zeros(6),
+        np.zeros(3),
+        np.zeros(9),
+        np.empty((N_LOG, n, 3)) if record else np.empty((N_LOG, 1, 3)),
+    )
+    plant = _plant_args(case, cfg)
+    if cfg.baseline == 'pid':
+        done = pid_episode(0, sig, plant, pack_pid(pid_config(cfg, g)), st, record)
+    else:
+        pk = pack_computed_torque(computed_torque_config(cfg, g))
+        done = ct_episode(0, sig, plant, pk, np.zeros(3), st, record)
+    if done < n:
+        raise PlantDivergedError(
+            divergence_message(case, done, st.xn, st.x, st.tau, cfg.max_velocity)
+        )
+    if not record:
+        metrics = metrics_from_sums(st.acc[0:3].copy(), st.acc[3:6].copy(), h)
+        return EpisodeResult(case, cfg, g, 'kernel', metrics)
+    log = st.log
+    logs = {'r': np.array(sig.r)}
+    for m, name in enumerate(('theta', 'thetadot', 'y', 'u', 'tau')):
+        logs[name] = log[m]
+    for m, name in enumerate(_CTRL_ROWS):
+        logs[name] = log[5 + m]
+    metrics = compute_metrics(logs['r'], logs['theta'], logs['tau'], h)
+    return EpisodeResult(case, cfg, g, 'kernel', metrics, t=np.arange(n) * h, **logs)
+
+
+def baseline_batch(
+    G: NDArray[np.float64], case: StudyCase, cfg: SimulationConfig, n_threads: int
+) -> BatchResult:
+    """Metrics of the episodes of baseline ``cfg.baseline`` for gains ``G`` (P, 3, F)."""
+    P = G.shape[0]
+    sig = signals_of(case, cfg.reference)
+    x0 = initial_state(cfg, case)
+    bst = BatchState(
+        np.zeros((P, 6)),
+        np.zeros((P, 6)),
+        np.zeros((P, 3)),
+        np.zeros((P, 9)),
+        np.empty((N_LOG, 1, 3)),
+        np.zeros(P, dtype=np.int64),
+    )
+    plant = _plant_args(case, cfg)
+    if cfg.baseline == 'pid':
+        kernel = pid_batch
+        args: tuple = (x0, sig, plant, pack_pid([pid_config(cfg, g) for g in G]), bst)
+    else:
+        model = cfg.nominal_model()
+        pk = pack_computed_torque([computed_torque_config(cfg, g, model) for g in G])
+        kernel = ct_batch
+        args = (x0, sig, plant, pk, np.zeros((P, 3)), bst)
+    run_split(kernel, P, n_threads, args)
+    diverged = bst.steps < case.n_steps
+    m = metrics_from_sums(bst.ACC[:, 0:3], bst.ACC[:, 3:6], case.h)
+    iae = np.where(diverged[:, None], np.inf, m.iae)
+    iacco = np.where(diverged[:, None], np.inf, m.iacco)
+    obf = np.where(diverged, np.inf, m.obf)
+    return BatchResult(cfg.controller_type, case, iae, iacco, obf, diverged, bst.steps)
