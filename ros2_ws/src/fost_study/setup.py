@@ -2,15 +2,14 @@
 
 from glob import glob
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 package_name = 'fost_study'
 
 setup(
     name=package_name,
     version='0.1.0',
-    packages=['fost_study', 'fost_study.analysis', 'fost_study.tuning',
-              'fost_study.cuckoo'],
+    packages=find_packages(exclude=['test', 'test.*']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
