@@ -35,7 +35,6 @@ from fost_controller.core.baselines_packed import pack_computed_torque, pack_pid
 from fost_controller.core.computed_torque import ComputedTorqueConfig, ComputedTorqueController
 from fost_controller.core.pid import ANTIWINDUP, PidConfig, PidController
 
-URDF_PATH = Path(__file__).resolve().parents[2] / 'arm_sim' / 'urdf' / 'three_link_arm.urdf'
 N_STEPS = 300
 TOL = {'rtol': 1e-12, 'atol': 1e-12}
 
@@ -111,7 +110,6 @@ def _planar_model_with_inertia() -> ArmModel:
 
 MODELS = {
     'paper': ArmModel.from_lengths,
-    'urdf': lambda: ArmModel.from_urdf(URDF_PATH.read_text(encoding='utf-8')),
     'inertia': _planar_model_with_inertia,
 }
 

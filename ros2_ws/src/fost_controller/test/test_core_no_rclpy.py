@@ -1,4 +1,4 @@
-"""The numerical core needs neither ROS nor the plant: import it with those (and numba) blocked.
+"""The numerical core needs no ROS: import it with rclpy and the node plumbing (and numba) blocked.
 
 Runs in a subprocess so that the blocked modules do not leak into the test session.
 """
@@ -15,14 +15,14 @@ SRC = PKG_ROOT.parent
 
 _IMPORT_ALL = """
 import importlib, pkgutil, sys
-for blocked in ('rclpy', 'arm_sim', 'fost_study', 'fost_ros'):
+for blocked in ('rclpy', 'fost_ros'):
     sys.modules[blocked] = None
 import fost_controller.core as core
 names = sorted(m.name for m in pkgutil.iter_modules(core.__path__))
 for name in names:
     importlib.import_module('fost_controller.core.' + name)
 loaded = {k.split('.')[0] for k, v in sys.modules.items() if v is not None}
-assert not loaded & {'rclpy', 'arm_sim', 'fost_study', 'fost_ros'}, loaded
+assert not loaded & {'rclpy', 'fost_ros'}, loaded
 print(','.join(names))
 """
 
@@ -57,7 +57,7 @@ def _run(code: str) -> subprocess.CompletedProcess[str]:
 
 
 def test_every_core_module_imports_without_rclpy() -> None:
-    """Every module in fost_controller.core imports with rclpy, the plant and the study blocked."""
+    """Every module in fost_controller.core imports with rclpy and fost_ros blocked."""
     proc = _run(_IMPORT_ALL)
     assert proc.returncode == 0, proc.stderr
     names = proc.stdout.strip().split(',')

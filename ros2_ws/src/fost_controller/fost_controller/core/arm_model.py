@@ -1,7 +1,7 @@
 """Rigid-body model of a planar serial arm of revolute z-joints (nominal model for baselines).
 
-A generic model, independent of the printed equations of the plant (``arm_sim.dynamics``,
-eqs. 1-19), used by the model-based baseline :mod:`.computed_torque` and as an independent
+A generic model, independent of the printed equations of the plant (the simulator's eqs. 1-19),
+used by the model-based baseline :mod:`.computed_torque` and as an independent
 check of the plant. It is built from a URDF (:meth:`ArmModel.from_urdf`) or directly from link
 lengths and tip masses (:meth:`ArmModel.from_lengths`).
 

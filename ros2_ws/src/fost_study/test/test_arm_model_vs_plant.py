@@ -15,6 +15,7 @@ This folder may import both packages; the packages' own tests never import each 
 from __future__ import annotations
 
 import importlib.util
+import math
 import re
 import sys
 from pathlib import Path
@@ -22,8 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-SRC = ROOT / 'ros2_ws' / 'src'
+SRC = Path(__file__).resolve().parents[2]
 URDF = SRC / 'arm_sim' / 'urdf' / 'three_link_arm.urdf'
 
 for _name in ('fost_controller', 'arm_sim'):
@@ -113,3 +113,96 @@ def test_urdf_model_and_plant_equal_pinocchio(m3: float) -> None:
     params = dynamics.ArmParams(m3=m3)
     _assert_rows_close(ArmModel.from_urdf(text).forward_dynamics(q, qd, tau), ref)
     _assert_rows_close(dynamics.forward_dynamics(q, qd, tau, params), ref)
+
+
+L = (0.8, 0.4, 0.2)
+M = (0.1, 0.1, 0.1)
+
+
+def _urdf_text() -> str:
+    return URDF.read_text(encoding='utf-8')
+
+
+def _random_states(n: int, seed: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-math.pi, math.pi, (n, 3)), rng.uniform(-3.0, 3.0, (n, 3))
+
+
+def test_urdf_parses_to_the_paper_arm() -> None:
+    """The URDF gives the paper's l, m (tip masses, izz = 0), +z axes, joint names, 200 N·m."""
+    model = ArmModel.from_urdf(_urdf_text())
+    assert model.joint_names == ('joint1', 'joint2', 'joint3')
+    np.testing.assert_allclose(model.lengths, L, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(model.masses, M, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(model.com, [[0.8, 0.0], [0.4, 0.0], [0.2, 0.0]], atol=1e-15)
+    np.testing.assert_array_equal(model.izz, np.zeros(3))
+    np.testing.assert_array_equal(model.axes, np.ones(3))
+    np.testing.assert_array_equal(model.effort_limits, [200.0, 200.0, 200.0])
+    ref = ArmModel.from_lengths(L, M)
+    q, qd = _random_states(10)
+    np.testing.assert_allclose(model.mass_matrix(q), ref.mass_matrix(q), rtol=1e-14)
+    np.testing.assert_allclose(model.bias(q, qd), ref.bias(q, qd), rtol=1e-13, atol=1e-14)
+
+
+def test_urdf_fixed_frames_and_split_masses_are_merged() -> None:
+    """A fixed intermediate frame and a mass split over welded links leave the dynamics as is."""
+    text = _urdf_text()
+    # Move joint3 behind a fixed 90-degree frame on link2 (rotated back by the joint's yaw)
+    # and split m3 over link3 and a welded child at the same tip.
+    text = text.replace(
+        '<joint name="joint3" type="revolute">\n    <parent link="link2"/>',
+        '<link name="link2b"/>\n'
+        '  <joint name="link2_fix" type="fixed">\n    <parent link="link2"/>\n'
+        '    <child link="link2b"/>\n    <origin xyz="0.3 0 0" rpy="0 0 1.5707963267948966"/>\n'
+        '  </joint>\n'
+        '  <joint name="joint3" type="revolute">\n    <parent link="link2b"/>',
+    )
+    text = text.replace(
+        '<origin xyz="0.4 0 0" rpy="0 0 0"/>\n    <axis xyz="0 0 1"/>',
+        '<origin xyz="0 -0.1 0" rpy="0 0 -1.5707963267948966"/>\n    <axis xyz="0 0 1"/>',
+    )
+    text = text.replace(
+        '<link name="tool0"/>',
+        '<link name="tool0"><inertial><origin xyz="0 0 0"/><mass value="0.04"/>'
+        '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>',
+    )
+    text = text.replace(
+        '<origin xyz="0.2 0 0" rpy="0 0 0"/>\n      <mass value="0.1"/>',
+        '<origin xyz="0.2 0 0" rpy="0 0 0"/>\n      <mass value="0.06"/>',
+    )
+    model = ArmModel.from_urdf(text)
+    ref = ArmModel.from_lengths(L, M)
+    assert model.joint_names == ('joint1', 'joint2', 'joint3')
+    np.testing.assert_allclose(model.lengths, L, atol=1e-15)
+    np.testing.assert_allclose(model.masses, M, atol=1e-15)
+    q, qd = _random_states(10)
+    np.testing.assert_allclose(model.mass_matrix(q), ref.mass_matrix(q), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(model.bias(q, qd), ref.bias(q, qd), rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(model.forward_kinematics(q), ref.forward_kinematics(q), atol=1e-14)
+
+
+@pytest.mark.parametrize(
+    ('old', 'new', 'match'),
+    [
+        ('<robot name="three_link_arm">', '<robot name="x"', 'well-formed'),
+        (
+            'type="revolute">\n    <parent link="link1"/>',
+            'type="prismatic">\n    <parent link="link1"/>',
+            'prismatic',
+        ),
+        ('<axis xyz="0 0 1"/>', '<axis xyz="1 0 0"/>', 'axis'),
+        (
+            '<origin xyz="0.8 0 0" rpy="0 0 0"/>\n    <axis',
+            '<origin xyz="0.8 0 0" rpy="0.1 0 0"/>\n    <axis',
+            'roll',
+        ),
+        ('<mass value="0.1"/>', '<mass value="-0.1"/>', 'mass'),
+        ('<child link="link2"/>', '<child link="nowhere"/>', 'unknown link'),
+    ],
+)
+def test_urdf_rejects_unsupported_models(old: str, new: str, match: str) -> None:
+    """Malformed XML, non-planar or non-revolute joints and bad numbers raise ValueError."""
+    text = _urdf_text()
+    assert old in text
+    with pytest.raises(ValueError, match=match):
+        ArmModel.from_urdf(text.replace(old, new, 1))

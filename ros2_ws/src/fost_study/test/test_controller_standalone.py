@@ -1,7 +1,7 @@
-"""controller_node stands alone, without the plant and the experiment packages.
+"""The controller package stands alone, without the plant and the experiment packages.
 
-It starts and answers joint states with ``arm_sim`` and ``fost_study`` not importable, which
-is what a robot computer without the simulator has.
+Its core imports, and ``controller_node`` starts and answers joint states, with ``arm_sim``
+and ``fost_study`` not importable: what a robot computer without the simulator has.
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-pytestmark = pytest.mark.graph
 
 _ANSWER = """
 import sys
@@ -48,6 +47,28 @@ print(got[0][0], len(got[0][1]), all(v == v for v in got[0][1]))
 """
 
 
+_CORE = """
+import importlib, pkgutil, sys
+for blocked in ('arm_sim', 'fost_study', 'rclpy'):
+    sys.modules[blocked] = None
+import fost_controller.core as core
+for m in pkgutil.iter_modules(core.__path__):
+    importlib.import_module('fost_controller.core.' + m.name)
+loaded = {k.split('.')[0] for k, v in sys.modules.items() if v is not None}
+assert not loaded & {'arm_sim', 'fost_study', 'rclpy'}, loaded
+print('ok')
+"""
+
+
+def test_core_imports_without_plant_study_and_rclpy() -> None:
+    """Every core module imports with the plant, the study package and rclpy blocked."""
+    proc = subprocess.run([sys.executable, '-c', _CORE], capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.strip() == 'ok'
+
+
+@pytest.mark.graph
 def test_controller_node_runs_without_plant_and_study() -> None:
     """With arm_sim and fost_study blocked, a state gets a tagged command of 3 torques."""
     proc = subprocess.run([sys.executable, '-c', _ANSWER], capture_output=True, text=True,
