@@ -3,7 +3,8 @@
 Two independent paths, each enabled by a read-only parameter:
 
 input path (``input_enabled``)
-    ``/fost_controller/commands`` -> ``/fost_controller/commands/disturbed``:
+    ``commands`` -> ``commands/disturbed`` (relative names; the graph's plan remaps them to
+    ``/fost_controller/commands`` -> ``/fost_controller/commands/disturbed``):
     ``c_k = u_k + d(t_k)`` with ``d = InputDisturbance.at_step(k, h)``
     (:class:`arm_sim.signals.InputDisturbance`: ``A`` on all joints for
     ``input_t_on <= t < input_t_off``). ``k`` comes from the command's lockstep tag
@@ -11,7 +12,8 @@ input path (``input_enabled``)
     command (a plain ros2_control controller, realtime) is disturbed at the node's clock
     (``/clock`` under ``use_sim_time``) and forwarded untagged (counted ``untagged``).
 output path (``output_enabled``)
-    ``/joint_states`` -> ``/joint_states/disturbed``: ``y'_k = theta_k + od_k`` with
+    ``joint_states`` -> ``joint_states/disturbed`` (relative; ``/joint_states`` in the root
+    namespace): ``y'_k = theta_k + od_k`` with
     ``od_k = OutputDisturbance.sample(k)`` (:class:`arm_sim.signals.OutputDisturbance`, the
     gated pulse train through ``1/(tau s + 1)``, same value on all joints), stamps, names,
     velocity and effort passed on. ``k = round(t / h)`` from the stamp. The filter is
@@ -49,7 +51,7 @@ from fost_ros.cdr import JointStateData, decode_command, encode_command_cdr, joi
 from fost_ros.composition import Outlet
 from fost_ros.graph_node import GraphNode
 from fost_ros.pairing import StepSequencer
-from fost_ros.params import descriptor
+from fost_ros.params import declare
 from fost_ros.qos import QOS_DATA, QOS_DATA_PUB
 from fost_ros.runtime import node_main
 from fost_ros.stamps import NS_PER_S, encode_command
@@ -98,37 +100,37 @@ class DisturbanceNode(GraphNode):
         wired = self.wired
         inf = math.inf
 
-        def dp(name: str, default: Any, text: str, ro: bool = False,
-               fp: tuple[float, float] | None = None, ir: tuple[int, int] | None = None) -> Any:
-            return self.declare_parameter(name, default,
-                                          descriptor(text, read_only=ro, fp=fp, ir=ir)).value
-
-        joints = list(dp('joints', ['joint1', 'joint2', 'joint3'],
-                         'Joint names (commands are ordered so; states are matched by name).',
-                         True))
-        h = dp('h', 1e-3, 'Step h (s): k = round(t / h); signals evaluated at k * h.', True,
-               fp=(0.0, 1.0))
-        max_gap = dp('max_gap', 0, 'Output path: largest forward jump (steps) of the state '
-                     'stamps bridged by advancing the filter; larger jumps are rejected. 0 in '
-                     'lockstep (every step arrives), e.g. 1000 in realtime.', True,
-                     ir=(0, 2**31 - 1))
-        self._input_enabled = bool(dp('input_enabled', True, 'Disturb the command path '
-                                      '(eq. 48).', True))
-        self._output_enabled = bool(dp('output_enabled', True, 'Disturb the measurement path '
-                                       '(eq. 49).', True))
-        ia = dp('input_amplitude', 0.0, 'Eq. 48 amplitude A (N*m, either sign; paper '
-                '+-0.5 ... +-5), added to all joints for input_t_on <= t < input_t_off.',
-                fp=(-inf, inf))
-        ion = dp('input_t_on', 2.0, 'Eq. 48 switch-on time (s), >= 0.', fp=(0.0, inf))
-        ioff = dp('input_t_off', 6.0, 'Eq. 48 switch-off time (s), >= input_t_on.', fp=(0.0, inf))
-        oa = dp('output_amplitude', 0.0, 'Eq. 49 pulse amplitude A (rad; paper 0.05 ... 0.5).',
-                True, fp=(-inf, inf))
-        oper = dp('output_period', 4.0, 'Eq. 49 pulse period (s), > 0.', True, fp=(0.0, inf))
-        oduty = dp('output_duty', 0.75, 'Eq. 49 duty cycle (fraction of the period high).', True,
-                   fp=(0.0, 1.0))
-        oon = dp('output_t_on', 1.0, 'Eq. 49 gate-on time (s), >= 0.', True, fp=(0.0, inf))
-        otau = dp('output_tau_filter', 1.0, 'Eq. 49 filter time constant tau of 1/(tau s + 1) '
-                  '(s), > 0.', True, fp=(0.0, inf))
+        joints = list(declare(self, 'joints', ['joint1', 'joint2', 'joint3'],
+                              'Joint names (commands are ordered so; states are matched by '
+                              'name).', read_only=True))
+        h = declare(self, 'h', 1e-3, 'Step h (s): k = round(t / h); signals evaluated at k * h.',
+                    read_only=True, limits=(0.0, 1.0))
+        max_gap = declare(self, 'max_gap', 0, 'Output path: largest forward jump (steps) of the '
+                          'state stamps bridged by advancing the filter; larger jumps are '
+                          'rejected. 0 in lockstep (every step arrives), e.g. 1000 in realtime.',
+                          read_only=True, limits=(0, 2**31 - 1))
+        self._input_enabled = bool(declare(self, 'input_enabled', True,
+                                           'Disturb the command path (eq. 48).', read_only=True))
+        self._output_enabled = bool(declare(self, 'output_enabled', True,
+                                            'Disturb the measurement path (eq. 49).',
+                                            read_only=True))
+        ia = declare(self, 'input_amplitude', 0.0, 'Eq. 48 amplitude A (N*m, either sign; paper '
+                     '+-0.5 ... +-5), added to all joints for input_t_on <= t < input_t_off.',
+                     limits=(-inf, inf))
+        ion = declare(self, 'input_t_on', 2.0, 'Eq. 48 switch-on time (s), >= 0.',
+                      limits=(0.0, inf))
+        ioff = declare(self, 'input_t_off', 6.0, 'Eq. 48 switch-off time (s), >= input_t_on.',
+                       limits=(0.0, inf))
+        oa = declare(self, 'output_amplitude', 0.0, 'Eq. 49 pulse amplitude A (rad; paper '
+                     '0.05 ... 0.5).', read_only=True, limits=(-inf, inf))
+        oper = declare(self, 'output_period', 4.0, 'Eq. 49 pulse period (s), > 0.',
+                       read_only=True, limits=(0.0, inf))
+        oduty = declare(self, 'output_duty', 0.75, 'Eq. 49 duty cycle (fraction of the period '
+                        'high).', read_only=True, limits=(0.0, 1.0))
+        oon = declare(self, 'output_t_on', 1.0, 'Eq. 49 gate-on time (s), >= 0.',
+                      read_only=True, limits=(0.0, inf))
+        otau = declare(self, 'output_tau_filter', 1.0, 'Eq. 49 filter time constant tau of '
+                       '1/(tau s + 1) (s), > 0.', read_only=True, limits=(0.0, inf))
         try:
             if len(joints) != 3 or len(set(joints)) != 3:
                 raise ValueError(f'joints = {joints!r}: 3 distinct joint names expected')
@@ -151,15 +153,15 @@ class DisturbanceNode(GraphNode):
         self.joint_states_out: Outlet | None = None
         if self._input_enabled:
             self.commands_out = Outlet(self.create_publisher(
-                Float64MultiArray, '/fost_controller/commands/disturbed', QOS_DATA_PUB))
+                Float64MultiArray, 'commands/disturbed', QOS_DATA_PUB))
             if 'commands' not in wired:
-                self.create_subscription(Float64MultiArray, '/fost_controller/commands',
-                                         self.on_command, QOS_DATA, raw=True)
+                self.create_subscription(Float64MultiArray, 'commands', self.on_command,
+                                         QOS_DATA, raw=True)
         if self._output_enabled:
             self.joint_states_out = Outlet(self.create_publisher(
-                JointState, '/joint_states/disturbed', QOS_DATA_PUB))
+                JointState, 'joint_states/disturbed', QOS_DATA_PUB))
             if 'joint_states' not in wired:
-                self.create_subscription(JointState, '/joint_states', self.on_joint_state,
+                self.create_subscription(JointState, 'joint_states', self.on_joint_state,
                                          QOS_DATA, raw=True)
         self.start_counters()
         self.get_logger().info(
@@ -241,7 +243,7 @@ class DisturbanceNode(GraphNode):
 
     # ------------------------------------------------------------------ diagnostics
     def outlets(self) -> tuple[Any, ...]:
-        """The outlets whose readers :meth:`close` waits for."""
+        """Return the outlets whose readers :meth:`close` waits for."""
         return (self.commands_out, self.joint_states_out)
 
 

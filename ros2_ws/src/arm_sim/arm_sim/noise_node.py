@@ -30,7 +30,7 @@ from fost_ros.cdr import JointStateData, joint_state_codec
 from fost_ros.composition import Outlet
 from fost_ros.graph_node import GraphNode
 from fost_ros.pairing import StampPairer, StepSequencer
-from fost_ros.params import descriptor
+from fost_ros.params import declare
 from fost_ros.qos import QOS_DATA, QOS_DATA_PUB
 from fost_ros.runtime import node_main
 from fost_ros.validation import Rejected, validate_joint_state
@@ -69,20 +69,17 @@ class NoiseNode(GraphNode):
     def __init__(self, *, wired_inputs: Collection[str] = (), **node_kwargs: Any) -> None:
         super().__init__(wired_inputs=wired_inputs, **node_kwargs)
         wired = self.wired
-        joints = list(self.declare_parameter('joints', ['joint1', 'joint2', 'joint3'], descriptor(
-            'Joint names (inputs are matched by name).', read_only=True)).value)
-        h = self.declare_parameter('h', 1e-3, descriptor(
-            'Step h (s) of the stamps: k = round(t / h).', read_only=True, fp=(0.0, 1.0))).value
-        per = self.declare_parameter('per', 0.0, descriptor(
-            'Noise level per (fraction of the reference, >= 0; paper 0.001 ... 0.010): '
-            'y = y\' + r * per * U(-1, 1).', fp=(0.0, 1e6))).value
-        seed = self.declare_parameter('seed', 0, descriptor(
-            'Seed of numpy.random.default_rng (integer >= 0): runs are repeatable.',
-            read_only=True, ir=(0, 2**63 - 1))).value
-        max_gap = self.declare_parameter('max_gap', 0, descriptor(
-            'Largest forward jump (steps) of the stamps bridged by drawing the missing steps; '
-            'larger jumps are rejected. 0 in lockstep.', read_only=True,
-            ir=(0, 2**31 - 1))).value
+        joints = list(declare(self, 'joints', ['joint1', 'joint2', 'joint3'],
+                              'Joint names (inputs are matched by name).', read_only=True))
+        h = declare(self, 'h', 1e-3, 'Step h (s) of the stamps: k = round(t / h).',
+                    read_only=True, limits=(0.0, 1.0))
+        per = declare(self, 'per', 0.0, 'Noise level per (fraction of the reference, >= 0; '
+                      "paper 0.001 ... 0.010): y = y' + r * per * U(-1, 1).", limits=(0.0, 1e6))
+        seed = declare(self, 'seed', 0, 'Seed of numpy.random.default_rng (integer >= 0): runs '
+                       'are repeatable.', read_only=True, limits=(0, 2**63 - 1))
+        max_gap = declare(self, 'max_gap', 0, 'Largest forward jump (steps) of the stamps '
+                          'bridged by drawing the missing steps; larger jumps are rejected. 0 in '
+                          'lockstep.', read_only=True, limits=(0, 2**31 - 1))
         try:
             if len(joints) != 3 or len(set(joints)) != 3:
                 raise ValueError(f'joints = {joints!r}: 3 distinct joint names expected')
@@ -102,12 +99,12 @@ class NoiseNode(GraphNode):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._post_set_parameters)
         self.joint_states_out = Outlet(self.create_publisher(
-            JointState, '/joint_states/measured', QOS_DATA_PUB))
+            JointState, 'joint_states/measured', QOS_DATA_PUB))
         if 'joint_states' not in wired:
-            self.create_subscription(JointState, '/joint_states/disturbed', self.on_joint_state,
+            self.create_subscription(JointState, 'joint_states/disturbed', self.on_joint_state,
                                      QOS_DATA, raw=True)
         if 'reference' not in wired:
-            self.create_subscription(JointState, '/reference', self.on_reference, QOS_DATA,
+            self.create_subscription(JointState, 'reference', self.on_reference, QOS_DATA,
                                      raw=True)
         self.start_counters()
         self.get_logger().info(f'sensor noise {self._cfg}, wired {sorted(wired)}')
@@ -210,7 +207,7 @@ class NoiseNode(GraphNode):
 
     # ------------------------------------------------------------------ diagnostics
     def outlets(self) -> tuple[Any, ...]:
-        """The outlets whose readers :meth:`close` waits for."""
+        """Return the outlets whose readers :meth:`close` waits for."""
         return (self.joint_states_out,)
 
 

@@ -46,14 +46,24 @@ publish has returned, yielding to the executor every ``slice_s`` of wall time.
 first), FAILED with a detail on :class:`~arm_sim.dynamics.PlantDivergedError` or a timeout, after
 which ``main`` exits non-zero. ``duration = 0`` runs until stopped.
 
-Parameters: see :data:`PARAMETERS` (every one has a descriptor with unit and range; structural
-ones are read-only; the masses, lengths and ``g`` can be changed live, validated through
-:class:`~arm_sim.dynamics.ArmParams`).
+Parameters: see :data:`arm_sim.plant_params.PARAMETERS` (every one has a descriptor with unit
+and range; structural ones are read-only; the masses, lengths and ``g`` can be changed live,
+validated through :class:`~arm_sim.dynamics.ArmParams`).
+
+Topics: ``joint_states`` and ``commands_topic`` (default ``commands``) are relative names (in the
+root namespace ``/joint_states``, ``/commands``); the graph's plan
+(:func:`fost_study.graph_container.plan_graph`) sets ``commands_topic`` to the controller's or
+the disturbance node's topic. ``/clock`` and ``/plant/status`` are absolute.
+
+The node is split by concern: :mod:`arm_sim.plant_params` (parameter table and checks),
+:mod:`arm_sim.plant_lockstep` (lockstep stepping, recorder flow control),
+:mod:`arm_sim.plant_timing` (the realtime loop, zero-order hold and timing statistics) and
+:mod:`arm_sim.plant_status` (``/plant/status``, the end of the run); this module holds the node
+itself: configuration, publishing of the states, the input dispatch and the start-up watchdog.
 """
 
 from __future__ import annotations
 
-import ctypes
 import math
 import sys
 import threading
@@ -64,20 +74,13 @@ from typing import Any
 import numpy as np
 from builtin_interfaces.msg import Time
 from fost_msgs.msg import RunStatus
-from fost_ros.cdr import (
-    JointStateCodec,
-    JointStateData,
-    decode_command,
-    encode_clock,
-    header_stamp_ns,
-)
+from fost_ros.cdr import JointStateCodec, JointStateData, decode_command, encode_clock
 from fost_ros.composition import Outlet
 from fost_ros.graph_node import GraphNode
-from fost_ros.params import descriptor
 from fost_ros.qos import QOS_DATA, QOS_DATA_PUB, QOS_LATCHED
 from fost_ros.runtime import node_main, steady_clock
-from fost_ros.stamps import NS_PER_S, ns_to_stamp, step_ns
-from fost_ros.validation import Rejected, check_values
+from fost_ros.stamps import ns_to_stamp, step_ns
+from fost_ros.validation import Rejected
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -85,91 +88,24 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from arm_sim.dynamics import ArmParams, Plant, PlantConfig, PlantDivergedError
+from arm_sim.plant_lockstep import LockstepMixin
+from arm_sim.plant_params import (
+    ARM_FIELDS,
+    INITIAL_STATES,
+    MODES,
+    PARAMETERS,
+    REALTIME_LOOPS,
+    check_option,
+    declare_parameters,
+)
+from arm_sim.plant_status import RunStatusMixin
+from arm_sim.plant_timing import TimingMixin
 from arm_sim.signals import Reference, ReferenceConfig
 
 __all__ = ['MODES', 'PARAMETERS', 'WIRABLE_INPUTS', 'PlantNode', 'main']
 
 #: Inputs a composing container may deliver in-process (:meth:`PlantNode.on_command`).
 WIRABLE_INPUTS = ('commands',)
-MODES = ('lockstep', 'realtime')
-INITIAL_STATES = ('reference', 'zero', 'given')
-TIMEOUT_POLICIES = ('zero', 'hold')
-REALTIME_LOOPS = ('thread', 'timer')
-
-_INF = math.inf
-#: name -> (default, description, read_only, floating/integer range or None)
-PARAMETERS: dict[str, tuple[Any, str, bool, tuple[float, float] | None]] = {
-    'joints': (['joint1', 'joint2', 'joint3'],
-               'Joint names, in the order of /joint_states and of the command vector.', True,
-               None),
-    'm1': (0.1, 'Tip mass of link 1 (kg), > 0.', False, (0.0, _INF)),
-    'm2': (0.1, 'Tip mass of link 2 (kg), > 0.', False, (0.0, _INF)),
-    'm3': (0.1, 'Tip mass of link 3 (kg), > 0 (the mass study varies it).', False, (0.0, _INF)),
-    'l1': (0.8, 'Length of link 1 (m), > 0.', False, (0.0, _INF)),
-    'l2': (0.4, 'Length of link 2 (m), > 0.', False, (0.0, _INF)),
-    'l3': (0.2, 'Length of link 3 (m), > 0.', False, (0.0, _INF)),
-    'g': (9.8, 'Gravitational acceleration along -y (m/s^2), >= 0.', False, (0.0, _INF)),
-    'h': (1e-3, 'RK4 step and period of the published states (s), > 0.', True, (0.0, 1.0)),
-    'effort_limit': (200.0, 'Torque saturation: tau = clip(c, -limit, limit) (N*m), > 0.', True,
-                     (0.0, _INF)),
-    'max_velocity': (1e3, 'Divergence threshold on |thetadot_i| (rad/s), > 0: beyond it the '
-                     'run FAILS (PlantDivergedError).', True, (0.0, _INF)),
-    'initial_state': ('reference', "Initial state: 'reference' (theta(0) = r(0) of the "
-                      "reference_* parameters, at rest; the simulator's default), 'zero', or "
-                      "'given' (initial_position / initial_velocity).", True, None),
-    'initial_position': ([0.0, 0.0, 0.0], "theta(0) (rad) when initial_state = 'given'.", True,
-                         None),
-    'initial_velocity': ([0.0, 0.0, 0.0], "thetadot(0) (rad/s) when initial_state = 'given'.",
-                         True, None),
-    'reference_amplitude': (1.0, 'Amplitude (rad) of the reference used by initial_state = '
-                            "'reference' (must match the reference node).", True, (0.0, _INF)),
-    'reference_frequency_hz': (0.1, 'Frequency (Hz) of that reference.', True, (0.0, _INF)),
-    'reference_phases': ([0.0, -math.pi / 4.0, -math.pi / 2.0],
-                         'Phases (rad) of that reference, one per joint.', True, None),
-    'mode': ('lockstep', "'lockstep' (step k waits for the command tagged t_k; deterministic) "
-             "or 'realtime' (1 kHz wall-clock loop, zero-order hold).", True, None),
-    'duration': (10.0, 'Run length (s of simulated time), a multiple of h; 0 = unbounded.',
-                 True, (0.0, _INF)),
-    'commands_topic': ('/fost_controller/commands', 'Topic of the effort commands '
-                       '(std_msgs/Float64MultiArray).', True, None),
-    'lockstep_timeout': (5.0, 'Lockstep: wall seconds to wait for the command answering a state '
-                         'before the run FAILS (a node of the loop died); 0 = forever.', False,
-                         (0.0, 3600.0)),
-    'startup_timeout': (120.0, 'Wall seconds to wait for the first answer to state 0 before '
-                        'the run FAILS; 0 = forever.', False, (0.0, 86400.0)),
-    'republish_period': (0.5, 'Start-up: re-publish state 0 every this many wall seconds until '
-                         'it is answered.', False, (0.01, 60.0)),
-    'wait_for_subscribers': (0, 'Hold state 0 until /joint_states has at least this many '
-                             'subscriptions (a recorder must not miss the start) and, when > 0, '
-                             'commands_topic a publisher.', True, (0, 1000)),
-    'wait_for_first_command': (True, 'Realtime: start the 1 kHz loop only once state 0 is '
-                               'answered (closes the loop first).', True, None),
-    'stale_command_timeout': (0.05, 'Realtime: a command older than this (s, wall) is replaced '
-                              'per command_timeout_policy.', False, (0.0, 3600.0)),
-    'command_timeout_policy': ('zero', "Realtime, command older than stale_command_timeout: "
-                               "'zero' torque or 'hold' the last command.", False, None),
-    'late_threshold': (5e-4, 'Realtime: a cycle starting more than this (s) after its slot is '
-                       'counted late.', True, (0.0, 1.0)),
-    'realtime_loop': ('thread', "Realtime loop: 'thread' (perf_counter deadlines, sleep) or "
-                      "'timer' (1 ms steady rclpy timer).", True, None),
-    'exit_on_finish': (False, 'End the process (exit code 0) shortly after FINISHED instead of '
-                       'idling until stopped.', True, None),
-    'slice_s': (0.02, 'Composed in-process lockstep: wall seconds the step loop runs before it '
-                'yields to the executor.', True, (1e-4, 10.0)),
-    'recorder_window': (0, 'Lockstep flow control for a recorder: never step more than this many '
-                        'steps ahead of the last /joint_states stamp the recorder reports on '
-                        'recorder_progress_topic (0 = do not wait). A recorder that stops '
-                        'reporting for lockstep_timeout ends the run FAILED.', True,
-                        (0, 1_000_000)),
-    'recorder_progress_topic': ('/recorder/progress', 'Where the recorder reports its progress '
-                                '(builtin_interfaces/msg/Time: the latest state it wrote).', True,
-                                None),
-    'clock_period': (0.01, 'Publish /clock every this many seconds of simulated time (a '
-                     'multiple of h; h = every step). State 0 and the final state always '
-                     'publish it. The data path carries its own stamps, so only the nodes\' '
-                     'clocks (sim time) follow /clock; each tick costs every use_sim_time node a '
-                     'message.', True, (0.0, 3600.0)),
-}
 
 _COUNTER_NAMES = (
     'steps', 'accepted', 'rejected_untagged', 'rejected_stale', 'rejected_length',
@@ -178,26 +114,9 @@ _COUNTER_NAMES = (
     'timeout_cycles',
     'untagged_commands', 'recorder_waits',
 )
-_ARM_FIELDS = ('m1', 'm2', 'm3', 'l1', 'l2', 'l3', 'g')
-_RING = 1 << 16  # wall publish times kept for the latency measurement (states)
-_FUTURE_SLACK = 100  # realtime: tags up to this many steps beyond the latest state pass
-_PR_SET_TIMERSLACK = 29
 
 
-def _reduce_timer_slack() -> None:
-    """Ask Linux for 1 ns timer slack on this thread (default 50 us): tighter sleeps."""
-    if sys.platform.startswith('linux'):
-        try:
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0)
-        except (OSError, AttributeError):
-            pass
-
-
-def _percentile_us(values: np.ndarray, q: float) -> int:
-    return int(round(float(np.percentile(values, q)) * 1e6)) if values.size else 0
-
-
-class PlantNode(GraphNode):
+class PlantNode(LockstepMixin, TimingMixin, RunStatusMixin, GraphNode):
     """The arm plant node (lockstep or real-time).
 
     Its input handler takes serialized (CDR) commands or message objects
@@ -226,14 +145,7 @@ class PlantNode(GraphNode):
     def __init__(self, *, wired_inputs: Collection[str] = (), **node_kwargs: Any) -> None:
         super().__init__(wired_inputs=wired_inputs, **node_kwargs)
         wired = self.wired
-        v: dict[str, Any] = {}
-        for name, (default, desc, ro, rng) in PARAMETERS.items():
-            kw: dict[str, Any] = {}
-            if rng is not None:
-                kw['ir' if isinstance(default, int) and not isinstance(default, bool)
-                   else 'fp'] = rng
-            v[name] = self.declare_parameter(name, default,
-                                             descriptor(desc, read_only=ro, **kw)).value
+        v = declare_parameters(self)
         try:
             self._configure(v)
         except ValueError:
@@ -244,7 +156,7 @@ class PlantNode(GraphNode):
 
         # ---- outputs (Outlets, so that a container can deliver in-process) and inputs
         self.clock_out = Outlet(self.create_publisher(Clock, '/clock', QOS_DATA_PUB))
-        self.joint_states_out = Outlet(self.create_publisher(JointState, '/joint_states',
+        self.joint_states_out = Outlet(self.create_publisher(JointState, 'joint_states',
                                                              QOS_DATA_PUB))
         self._status_pub = self.create_publisher(RunStatus, '/plant/status', QOS_LATCHED)
         self._commands_sub = None
@@ -252,9 +164,7 @@ class PlantNode(GraphNode):
             self._commands_sub = self.create_subscription(
                 Float64MultiArray, self._commands_topic, self.on_command, QOS_DATA, raw=True)
         self._codec = JointStateCodec(self._joints)
-        self._rec_k = -1  # the last step the recorder reported written
-        self._rec_wall = time.monotonic()
-        self._held_since: float | None = None
+        self._init_lockstep()
         if self._rec_window and self._mode == 'lockstep':
             self.create_subscription(Time, self._rec_topic, self.on_recorder_progress,
                                      QOS_DATA, raw=True)
@@ -262,8 +172,6 @@ class PlantNode(GraphNode):
         # ---- run state
         self._lock = threading.Lock()
         self._tau = np.zeros(3)
-        self._pending: np.ndarray | None = None
-        self._in_loop = False
         self._started = False
         self._answered = False
         self._done = False  # finished or failed
@@ -274,17 +182,7 @@ class PlantNode(GraphNode):
         self._wall_run_start: float | None = None
         self._wall_run_end: float | None = None
         self._t_first_state: float | None = None
-        self._pub_wall = np.zeros(_RING)
-        self._pub_k = np.full(_RING, -1, dtype=np.int64)
-        self._latencies: list[float] = []
-        self._jitter: list[float] = []
-        self._latest: tuple[np.ndarray, int | None, float] | None = None
-        self._rt_thread: threading.Thread | None = None
-        self._rt_stop = threading.Event()
-        self._rt_timer: Any = None
-        self._rt_n = 0
-        self._rt_prev_start: float | None = None
-        self._rt_t0 = 0.0
+        self._init_timing()
         self._continue_timer = self.create_timer(0.0, self._continue_loop, clock=steady_clock())
         self._continue_timer.cancel()
         self._watchdog = self.create_timer(0.05, self._on_watchdog, clock=steady_clock())
@@ -303,7 +201,7 @@ class PlantNode(GraphNode):
         if len(joints) != 3 or len(set(joints)) != 3 or not all(joints):
             raise ValueError(f'joints = {joints!r}: the arm has 3 distinct, non-empty joint names')
         self._joints = joints
-        self._arm = ArmParams(**{f: v[f] for f in _ARM_FIELDS})
+        self._arm = ArmParams(**{f: v[f] for f in ARM_FIELDS})
         config = PlantConfig(self._arm, v['h'], v['effort_limit'], v['max_velocity'])
         self._h = float(config.h)
         self._limit = float(config.effort_limit)
@@ -335,13 +233,13 @@ class PlantNode(GraphNode):
         except PlantDivergedError:
             pass
         self._commands_topic = str(v['commands_topic'])
-        self._check_option('command_timeout_policy', v['command_timeout_policy'])
+        check_option('command_timeout_policy', v['command_timeout_policy'])
         if v['realtime_loop'] not in REALTIME_LOOPS:
             raise ValueError(f"realtime_loop = {v['realtime_loop']!r} is not one of "
                              f'{REALTIME_LOOPS}')
         for name in ('lockstep_timeout', 'startup_timeout', 'republish_period',
                      'stale_command_timeout', 'late_threshold', 'slice_s'):
-            self._check_option(name, v[name])
+            check_option(name, v[name])
         self._policy = v['command_timeout_policy']
         self._lockstep_timeout = float(v['lockstep_timeout'])
         self._startup_timeout = float(v['startup_timeout'])
@@ -361,28 +259,14 @@ class PlantNode(GraphNode):
         self._rec_window = int(v['recorder_window'])
         self._rec_topic = str(v['recorder_progress_topic'])
 
-    @staticmethod
-    def _check_option(name: str, value: Any) -> None:
-        if name == 'command_timeout_policy':
-            if value not in TIMEOUT_POLICIES:
-                raise ValueError(f'command_timeout_policy = {value!r} is not one of '
-                                 f'{TIMEOUT_POLICIES}')
-            return
-        low_ok = (lambda x: x > 0.0) if name in ('republish_period', 'slice_s') else (
-            lambda x: x >= 0.0)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                math.isfinite(value) and low_ok(value)):
-            rng = 'finite > 0' if name in ('republish_period', 'slice_s') else 'finite >= 0'
-            raise ValueError(f'{name} = {value!r} is out of range; valid range: {rng} (s)')
-
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        arm = {f: getattr(self._arm, f) for f in _ARM_FIELDS}
+        arm = {f: getattr(self._arm, f) for f in ARM_FIELDS}
         try:
             for p in params:
-                if p.name in _ARM_FIELDS:
+                if p.name in ARM_FIELDS:
                     arm[p.name] = p.value
                 elif p.name in PARAMETERS:
-                    self._check_option(p.name, p.value)
+                    check_option(p.name, p.value)
             ArmParams(**arm)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
@@ -390,8 +274,8 @@ class PlantNode(GraphNode):
 
     def _post_set_parameters(self, params: list[Parameter]) -> None:
         names = {p.name: p.value for p in params}
-        if any(n in _ARM_FIELDS for n in names):
-            arm = {f: names.get(f, getattr(self._arm, f)) for f in _ARM_FIELDS}
+        if any(n in ARM_FIELDS for n in names):
+            arm = {f: names.get(f, getattr(self._arm, f)) for f in ARM_FIELDS}
             self._arm = ArmParams(**arm)
             with self._lock:
                 self._plant.set_params(self._arm)
@@ -434,9 +318,7 @@ class PlantNode(GraphNode):
         ns = step_ns(k, self._h)
         x = self._plant.state.tolist()
         pos, vel, eff = x[:3], x[3:], self._tau.tolist()
-        i = k % _RING
-        self._pub_k[i] = k
-        self._pub_wall[i] = time.perf_counter()
+        self._mark_published(k)
         if k % self._clock_every == 0 or k == 0 or (self._n_steps and k >= self._n_steps):
             self.clock_out.publish_cdr(encode_clock(ns), lambda: self._clock_msg(ns))
         self.joint_states_out.publish_cdr(
@@ -448,46 +330,6 @@ class PlantNode(GraphNode):
         clk = Clock()
         ns_to_stamp(ns, clk.clock)
         return clk
-
-    def _publish_status(self, state: int, detail: str) -> None:
-        msg = RunStatus(state=state, steps=self._plant.k, sim_time=self._plant.t, detail=detail)
-        msg.header.stamp = ns_to_stamp(step_ns(self._plant.k, self._h))
-        self._status_pub.publish(msg)
-
-    def _extra_counters(self) -> dict[str, int]:
-        """Return the run's figures for the counters message.
-
-        Wall time (us, from the first answer), latency percentiles (state published -> its
-        command received, us) and, in realtime, cycles and the period jitter p99.
-        """
-        s = self.realtime_stats()
-        out = {'wall_us': int(round(s['wall_s'] * 1e6)), 'latency_us_p50': s['latency_us_p50'],
-               'latency_us_p99': s['latency_us_p99']}
-        if self._mode == 'realtime':
-            out.update(cycles=s['cycles'], jitter_us_p99=s['jitter_us_p99'])
-        return out
-
-    def realtime_stats(self) -> dict[str, Any]:
-        """Real-time figures so far: cycles, rate, late %, jitter p99, latency p50/p99."""
-        cycles = self._rt_n
-        start = self._wall_run_start
-        end = self._wall_run_end if self._wall_run_end is not None else time.perf_counter()
-        wall = (end - start) if start is not None else 0.0
-        lat = np.asarray(self._latencies[-200000:])
-        jit = np.asarray(self._jitter[-200000:])
-        late = self._counters.get('late_cycles')
-        return {
-            'cycles': cycles,
-            'wall_s': wall,
-            'rate_hz': cycles / wall if wall > 0 else 0.0,
-            'late_cycles': late,
-            'late_pct': 100.0 * late / cycles if cycles else 0.0,
-            'overruns': self._counters.get('overruns'),
-            'stale_commands': self._counters.get('stale_commands'),
-            'jitter_us_p99': _percentile_us(jit, 99.0),
-            'latency_us_p50': _percentile_us(lat, 50.0),
-            'latency_us_p99': _percentile_us(lat, 99.0),
-        }
 
     # ------------------------------------------------------------------ inputs
     def on_command(self, msg: Float64MultiArray | bytes) -> None:
@@ -510,117 +352,9 @@ class PlantNode(GraphNode):
         if self._mode == 'realtime':
             self._on_realtime_command(values, tag, now)
             return
-        if tag is None:
-            self._counters.reject('rejected_untagged', 'lockstep command without the '
-                                  "'joints@<sec>.<nanosec>' tag of the state it answers")
-            return
-        awaited = step_ns(self._plant.k, self._h)
-        if tag != awaited or self._pending is not None:
-            why = 'again' if tag == awaited else f'while waiting for {awaited} ns'
-            self._counters.reject('rejected_stale', f'command tagged {tag} ns {why}')
-            return
-        try:
-            cmd = np.array(check_values(values, 3))
-        except Rejected as exc:
-            self._counters.reject(exc.key, str(exc))
-            return
-        self._counters.inc('accepted')
-        self._record_latency(tag, now)
-        self._pending = cmd
-        if not self._answered:
-            self._answered = True
-            self._wall_run_start = now
-        if not self._in_loop:
-            self._lockstep_loop()
+        self._on_lockstep_command(values, tag, now)
 
-    def _record_latency(self, tag: int, now: float) -> None:
-        k = round(tag / (self._h * NS_PER_S))
-        i = k % _RING
-        if self._pub_k[i] == k:
-            self._latencies.append(now - self._pub_wall[i])
-            if len(self._latencies) > 400_000:
-                del self._latencies[:200_000]
-
-    def _on_realtime_command(self, values: tuple[float, ...], tag: int | None,
-                             now: float) -> None:
-        latest = self._latest
-        if tag is not None and latest is not None and latest[1] is not None and tag <= latest[1]:
-            self._counters.reject('rejected_stale', f'command tagged {tag} ns is not newer than '
-                                  f'the held one ({latest[1]} ns)')
-            return
-        newest = step_ns(self._plant.k + _FUTURE_SLACK, self._h)
-        if tag is not None and tag > newest:  # would hold off every genuine command after it
-            self._counters.reject('rejected_future', f'command tagged {tag} ns answers no '
-                                  'published state (the latest is '
-                                  f'{step_ns(self._plant.k, self._h)} ns)')
-            return
-        try:
-            cmd = np.array(check_values(values, 3))
-        except Rejected as exc:
-            self._counters.reject(exc.key, str(exc))
-            return
-        self._counters.inc('accepted')
-        if tag is None:
-            self._counters.inc('untagged_commands')
-        else:
-            self._record_latency(tag, now)
-            if tag < step_ns(self._plant.k, self._h):
-                self._counters.inc('late_commands')
-        self._latest = (cmd, tag, now)
-        self._answered = True
-        if self._started and not self._started_loop():
-            self._start_realtime()
-
-    # ------------------------------------------------------------------ lockstep loop
-    def on_recorder_progress(self, msg: Any) -> None:
-        """The recorder wrote the state stamped ``msg`` (``builtin_interfaces/Time``, CDR or
-        message): steps held by ``recorder_window`` may go on."""
-        try:
-            ns = (header_stamp_ns(msg) if isinstance(msg, (bytes, bytearray, memoryview))
-                  else msg.sec * NS_PER_S + msg.nanosec)
-        except Rejected as exc:
-            self._counters.reject(exc.key, f'recorder progress: {exc}')
-            return
-        k = round(ns / (self._h * NS_PER_S))
-        if k > self._rec_k:
-            self._rec_k = k
-            self._rec_wall = time.monotonic()
-        if self._pending is not None and not self._in_loop and not self._held():
-            self._lockstep_loop()
-
-    def _held(self) -> bool:
-        """True while the recorder is more than ``recorder_window`` steps behind (lockstep)."""
-        if self._rec_window and self._mode == 'lockstep' and (
-                self._plant.k - self._rec_k > self._rec_window):
-            if self._held_since is None:
-                self._held_since = time.monotonic()
-                self._counters.inc('recorder_waits')
-            return True
-        self._held_since = None
-        return False
-
-    def _lockstep_loop(self) -> None:
-        """Take every step whose command is there; yield after ``slice_s`` of wall time."""
-        self._in_loop = True
-        deadline = time.perf_counter() + self._slice
-        try:
-            while self._pending is not None and not self._done:
-                if self._held():  # on_recorder_progress resumes
-                    return
-                cmd, self._pending = self._pending, None
-                if not self._step(cmd):
-                    return
-                if self._pending is not None and time.perf_counter() > deadline:
-                    self._continue_timer.reset()  # continue from the executor, not recursively
-                    return
-        finally:
-            self._in_loop = False
-
-    def _continue_loop(self) -> None:
-        self._continue_timer.cancel()
-        if self._pending is not None and not self._in_loop:
-            self._lockstep_loop()
-
+    # ------------------------------------------------------------------ stepping
     def _step(self, cmd: np.ndarray) -> bool:
         """Integrate one step with ``cmd``, publish the new state; False once the run ended."""
         try:
@@ -704,117 +438,8 @@ class PlantNode(GraphNode):
                        "loop (controller, disturbance, noise) died or stopped answering on "
                        f"'{self._commands_topic}'")
 
-    # ------------------------------------------------------------------ realtime loop
-    def _started_loop(self) -> bool:
-        return self._rt_thread is not None or self._rt_timer is not None
-
-    def _start_realtime(self) -> None:
-        self._rt_t0 = time.perf_counter()
-        self._wall_run_start = self._rt_t0
-        self._last_progress = time.monotonic()
-        if self._realtime_loop == 'timer':
-            self._rt_timer = self.create_timer(self._h, self._rt_timer_cb, clock=steady_clock())
-        else:
-            # a thread woken at its deadline waits for the GIL at most this long (and so does a
-            # command arriving on the executor thread while the loop holds it)
-            sys.setswitchinterval(min(sys.getswitchinterval(), 5e-5))
-            self._rt_thread = threading.Thread(target=self._rt_thread_main, name='plant-1kHz',
-                                               daemon=True)
-            self._rt_thread.start()
-
-    def _rt_thread_main(self) -> None:
-        _reduce_timer_slack()
-        h = self._h
-        while not self._rt_stop.is_set() and not self._done:
-            self._rt_cycle(time.perf_counter())
-            delay = self._rt_t0 + self._rt_n * h - time.perf_counter()
-            if delay > 0.0:
-                time.sleep(delay)
-
-    def _rt_timer_cb(self) -> None:
-        h = self._h
-        now = time.perf_counter()
-        # catch up every slot that is due (the rcl timer skips missed periods)
-        while not self._done and self._rt_t0 + self._rt_n * h <= now + 1e-6:
-            self._rt_cycle(now)
-            now = time.perf_counter()
-
-    def _rt_cycle(self, now: float) -> None:
-        """One real-time cycle ``n``: step ``k = n`` with the held command, publish ``k + 1``."""
-        h = self._h
-        n = self._rt_n
-        lateness = now - (self._rt_t0 + n * h)
-        if lateness > self._late_threshold:
-            self._counters.inc('late_cycles')
-        if lateness > h:
-            self._counters.inc('overruns')
-            if lateness > 0.05:  # more than 50 slots behind: re-anchor instead of bursting
-                self._counters.inc('resyncs')
-                self._rt_t0 = now - n * h
-        prev = self._rt_prev_start
-        if prev is not None:
-            self._jitter.append(abs(now - prev - h))
-            if len(self._jitter) > 400_000:
-                del self._jitter[:200_000]
-        self._rt_prev_start = now
-        latest = self._latest
-        if latest is None or time.perf_counter() - latest[2] > self._stale_timeout:
-            self._counters.inc('timeout_cycles')
-            cmd = np.zeros(3) if self._policy == 'zero' or latest is None else latest[0]
-        else:
-            cmd = latest[0]
-        if latest is None or (latest[1] is not None
-                              and latest[1] != step_ns(self._plant.k, self._h)):
-            self._counters.inc('stale_commands')
-        self._rt_n = n + 1
-        self._step(cmd)
-
-    # ------------------------------------------------------------------ end of run
-    def _finish(self) -> None:
-        self._done = True
-        self._rt_stop.set()
-        self._state = RunStatus.FINISHED
-        if self._wall_run_end is None:
-            self._wall_run_end = time.perf_counter()
-        wall = self._wall_run_end - (self._wall_run_start or self._wall_run_end)
-        detail = (f'{self._plant.k} steps, {self._plant.t:.6g} s simulated in {wall:.3f} s wall '
-                  f'(real-time factor {self._plant.t / wall if wall > 0 else math.inf:.3f})')
-        if self._mode == 'realtime':
-            s = self.realtime_stats()
-            detail += (f'; realtime {s["rate_hz"]:.1f} Hz, late {s["late_pct"]:.2f} % '
-                       f'(> {self._late_threshold * 1e6:.0f} us), overruns {s["overruns"]}, '
-                       f'jitter p99 {s["jitter_us_p99"]} us, latency p50 {s["latency_us_p50"]} '
-                       f'/ p99 {s["latency_us_p99"]} us, stale commands {s["stale_commands"]}')
-        if self._t_first_state is not None and self._wall_run_start is not None:
-            detail += (f'; state 0 answered {self._wall_run_start - self._t_first_state:.3f} s '
-                       'after it was first published')
-        self._publish_status(RunStatus.FINISHED, detail)
-        self.publish_counters()
-        self.get_logger().info(f'FINISHED: {detail}; counters {self.counters}')
-        if self._exit_on_finish:
-            self._exit_later(0.5, 0, 'finished')
-
-    def _fail(self, detail: str) -> None:
-        if self._done:
-            return
-        self._done = True
-        self._state = RunStatus.FAILED
-        self._wall_run_end = time.perf_counter()
-        self._publish_status(RunStatus.FAILED, detail)
-        self.publish_counters()
-        self.get_logger().error(f'FAILED at step {self._plant.k}: {detail}')
-        self.exit_request.set_code(1, detail)  # the process ends non-zero, whoever stops it
-        # linger briefly so that the latched FAILED status reaches the subscribers
-        self._exit_later(0.3, 1, detail)
-
-    def _exit_later(self, delay: float, code: int, reason: str) -> None:
-        """Request the exit after ``delay`` s (from any thread; the spin loop polls it)."""
-        timer = threading.Timer(delay, self.exit_request.request, (code, reason))
-        timer.daemon = True
-        timer.start()
-
     def outlets(self) -> tuple[Any, ...]:
-        """The outlets whose readers :meth:`close` waits for."""
+        """Return the outlets whose readers :meth:`close` waits for."""
         return (self.joint_states_out, self.clock_out)
 
     def close(self) -> None:
@@ -829,7 +454,8 @@ class PlantNode(GraphNode):
 def main(args: list[str] | None = None) -> int:
     """Run the plant node until the run ends (exit_on_finish), SIGINT or SIGTERM.
 
-    Returns 0 on a clean stop, 1 when the run FAILED, 2 on a configuration error."""
+    Returns 0 on a clean stop, 1 when the run FAILED, 2 on a configuration error.
+    """
     return node_main(PlantNode, 'plant_node', args)
 
 

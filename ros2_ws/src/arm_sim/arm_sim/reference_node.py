@@ -39,7 +39,7 @@ import numpy as np
 from fost_ros.cdr import JointStateCodec, JointStateData, header_stamp_ns
 from fost_ros.composition import Outlet
 from fost_ros.graph_node import GraphNode
-from fost_ros.params import descriptor
+from fost_ros.params import declare
 from fost_ros.qos import QOS_DATA, QOS_DATA_PUB
 from fost_ros.runtime import node_main
 from fost_ros.stamps import NS_PER_S, step_ns
@@ -79,21 +79,21 @@ class ReferenceNode(GraphNode):
         super().__init__(wired_inputs=wired_inputs, **node_kwargs)
         wired = self.wired
         inf = math.inf
-        joints = list(self.declare_parameter('joints', ['joint1', 'joint2', 'joint3'], descriptor(
-            'Joint names of the published reference, one per phase.', read_only=True)).value)
-        h = self.declare_parameter('h', 1e-3, descriptor(
-            'Step h (s) of the plant: k = round(t / h), r evaluated at k * h.',
-            read_only=True, fp=(0.0, 1.0))).value
-        self._ahead = bool(self.declare_parameter('publish_ahead', True, descriptor(
-            'On state k also publish r_{k+1} (once), so that consumers hold it before state k+1 '
-            'arrives (the reference hop leaves the critical path).', read_only=True)).value)
-        amplitude = self.declare_parameter('amplitude', 1.0, descriptor(
-            'Amplitude A (rad) of eqs. 43-45, >= 0.', fp=(0.0, inf))).value
-        frequency = self.declare_parameter('frequency_hz', 0.1, descriptor(
-            'Frequency f (Hz), >= 0; the paper has 0.2 pi rad/s = 0.1 Hz.', fp=(0.0, inf))).value
-        phases = self.declare_parameter('phases', [0.0, -math.pi / 4.0, -math.pi / 2.0],
-                                        descriptor('Phases phi_i (rad) of joints 1-3 '
-                                                   '(paper: 0, -pi/4, -pi/2).')).value
+        joints = list(declare(self, 'joints', ['joint1', 'joint2', 'joint3'],
+                              'Joint names of the published reference, one per phase.',
+                              read_only=True))
+        h = declare(self, 'h', 1e-3, 'Step h (s) of the plant: k = round(t / h), r evaluated at '
+                    'k * h.', read_only=True, limits=(0.0, 1.0))
+        self._ahead = bool(declare(self, 'publish_ahead', True, 'On state k also publish '
+                                   'r_{k+1} (once), so that consumers hold it before state k+1 '
+                                   'arrives (the reference hop leaves the critical path).',
+                                   read_only=True))
+        amplitude = declare(self, 'amplitude', 1.0, 'Amplitude A (rad) of eqs. 43-45, >= 0.',
+                            limits=(0.0, inf))
+        frequency = declare(self, 'frequency_hz', 0.1, 'Frequency f (Hz), >= 0; the paper has '
+                            '0.2 pi rad/s = 0.1 Hz.', limits=(0.0, inf))
+        phases = declare(self, 'phases', [0.0, -math.pi / 4.0, -math.pi / 2.0],
+                         'Phases phi_i (rad) of joints 1-3 (paper: 0, -pi/4, -pi/2).')
         try:
             if len(joints) != 3 or len(set(joints)) != 3:
                 raise ValueError(f'joints = {joints!r}: 3 distinct joint names expected')
@@ -111,9 +111,9 @@ class ReferenceNode(GraphNode):
         self._codec = JointStateCodec(joints, n_velocity=3, n_effort=0)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._post_set_parameters)
-        self.reference_out = Outlet(self.create_publisher(JointState, '/reference', QOS_DATA_PUB))
+        self.reference_out = Outlet(self.create_publisher(JointState, 'reference', QOS_DATA_PUB))
         if 'joint_states' not in wired:
-            self.create_subscription(JointState, '/joint_states', self.on_joint_state, QOS_DATA,
+            self.create_subscription(JointState, 'joint_states', self.on_joint_state, QOS_DATA,
                                      raw=True)
         self.start_counters()
         self.get_logger().info(f'reference {self._config} on joints {joints}, h = {h:g} s')
@@ -187,7 +187,7 @@ class ReferenceNode(GraphNode):
             lambda: JointStateData(ns, self._joints, pos, vel, ()).to_msg())
 
     def outlets(self) -> tuple[Any, ...]:
-        """The outlets whose readers :meth:`close` waits for."""
+        """Return the outlets whose readers :meth:`close` waits for."""
         return (self.reference_out,)
 
 

@@ -2,7 +2,12 @@
 # Every parameter the node declares is listed here (test_nodes.py checks it).
 #
 #   ros2 run arm_sim disturbance_node --ros-args \
-#     --params-file $(ros2 pkg prefix arm_sim)/share/arm_sim/config/disturbance.yaml
+#     --params-file $(ros2 pkg prefix arm_sim)/share/arm_sim/config/disturbance.yaml \
+#     -r /commands:=/fost_controller/commands \
+#     -r /commands/disturbed:=/fost_controller/commands/disturbed
+#
+# Topics are relative: commands -> commands/disturbed, joint_states -> joint_states/disturbed
+# (the graph's plan remaps the command topics to the controller's).
 #
 # Types are strict: a double needs a decimal point. (ro) = read-only: start-up only.
 # scripts/run_graph writes the values of a study on top of these defaults.

@@ -16,8 +16,10 @@ plant:
     # Realtime, command older than stale_command_timeout: 'zero' torque or 'hold' the last
     # command.
     command_timeout_policy: zero
-    # Topic of the effort commands (std_msgs/Float64MultiArray). (ro)
-    commands_topic: /fost_controller/commands
+    # Topic of the effort commands (std_msgs/Float64MultiArray); relative names resolve in the
+    # node namespace (here /commands). The graph's plan sets the controller's
+    # (/fost_controller/commands) or the disturbance node's topic. (ro)
+    commands_topic: commands
     # Run length (s of simulated time), a multiple of h; 0 = unbounded. (ro) Range [0, inf].
     duration: 10.0
     # Torque saturation: tau = clip(c, -limit, limit) (N*m), > 0. (ro) Range [0, inf].

@@ -33,10 +33,11 @@ one cycle boundary. Changing gains keeps the error/U history (``FostController.s
 
 Services and diagnostics: ``~/reset`` (``std_srvs/Trigger``) clears, between cycles, the
 error/U histories, the cycle counter, the last answered stamp (so a plant restarted at t = 0 is
-answered, not rejected as stale) and the inputs waiting for a partner; ``~/counters`` (``fost_msgs/NodeCounters``, transient local) once per second of wall
-time: ``cycles``, ``commands``, ``repeated_states``, ``repeated_references``, ``stale_stamps``,
-``rejected_*`` (``rejected_reference_*`` for the reference stream), ``unpaired_dropped``,
-``irregular_intervals``, ``watchdog_trips``, ``param_rejections``.
+answered, not rejected as stale) and the inputs waiting for a partner; ``~/counters``
+(``fost_msgs/NodeCounters``, transient local, :class:`fost_ros.graph_node.GraphNode`) once per
+second of wall time: ``cycles``, ``commands``, ``repeated_states``, ``repeated_references``,
+``stale_stamps``, ``rejected_*`` (``rejected_reference_*`` for the reference stream),
+``unpaired_dropped``, ``irregular_intervals``, ``watchdog_trips``, ``param_rejections``.
 
 Watchdog: when no valid joint state has arrived for ``state_timeout`` seconds of **wall** time
 the node trips: it logs once, counts ``watchdog_trips``, discards inputs waiting for a partner
@@ -71,24 +72,18 @@ from collections.abc import Collection
 from typing import Any
 
 import numpy as np
-from fost_msgs.msg import ControllerState, JointControllerState, NodeCounters
+from fost_msgs.msg import ControllerState, JointControllerState
 from fost_ros.cdr import JointStateData, encode_command_cdr, joint_state_codec
 from fost_ros.composition import Outlet
-from fost_ros.counters import Counters
+from fost_ros.graph_node import GraphNode
 from fost_ros.pairing import StampPairer
-from fost_ros.runtime import node_main
+from fost_ros.params import declare
+from fost_ros.qos import QOS_DATA, QOS_DATA_PUB
+from fost_ros.runtime import node_main, steady_clock
 from fost_ros.stamps import encode_command, ns_to_stamp
 from fost_ros.validation import Rejected, validate_joint_state
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -135,24 +130,9 @@ _COUNTER_NAMES = (
 _INT64_MAX = 2**63 - 1
 #: A command as sent: CDR bytes, the values (N*m) and the lockstep tag (ns) or None.
 _Command = tuple[bytes, list[float], int | None]
-_IO_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-_COUNTERS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def _descriptor(description: str, *, read_only: bool = False,
-                fp: tuple[float, float] | None = None, ir: tuple[int, int] | None = None,
-                constraints: str = '') -> ParameterDescriptor:
-    d = ParameterDescriptor(description=description, read_only=read_only,
-                            additional_constraints=constraints)
-    if fp is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=fp[0], to_value=fp[1], step=0.0)]
-    if ir is not None:
-        d.integer_range = [IntegerRange(from_value=ir[0], to_value=ir[1], step=1)]
-    return d
-
-
-class ControllerNode(Node):
+class ControllerNode(GraphNode):
     """The arm controller node: pairs state and reference, steps the core, publishes the command.
 
     Parameters
@@ -175,19 +155,17 @@ class ControllerNode(Node):
     #: The input handlers take CDR bytes as well as message objects (JointState or
     #: :class:`fost_ros.cdr.JointStateData`).
     cdr_inputs = True
+    wirable = WIRABLE_INPUTS
+    default_name = 'fost_controller'
+    counter_names = _COUNTER_NAMES
 
     def __init__(self, *, wired_inputs: Collection[str] = (), **node_kwargs: Any) -> None:
-        wired = set(wired_inputs)
-        unknown = wired.difference(WIRABLE_INPUTS)
-        if unknown:
-            raise ValueError(f'wired_inputs {sorted(unknown)} not in {WIRABLE_INPUTS}')
-        node_name = node_kwargs.pop('node_name', 'fost_controller')
-        super().__init__(node_name, **node_kwargs)
+        super().__init__(wired_inputs=wired_inputs, **node_kwargs)
+        wired = self.wired
         self._lock = threading.RLock()
         self._ready = False
         self._param_attempts = 0
         self._param_accepts = 0
-        self._counters = Counters(self.get_logger(), _COUNTER_NAMES)
         self._gain_specs: dict[str, tuple[int, str]] = {}  # '<joint>.<suffix>' -> (i, field)
         self._gain_values: list[dict[str, float]] = []  # committed gains, per joint
         # registered first, so the on-set callback also validates the declared values
@@ -196,26 +174,25 @@ class ControllerNode(Node):
         self.add_post_set_parameters_callback(self._post_set_parameters)
 
         # ---- structural parameters (read-only) and the core configuration
-        ctype = self.declare_parameter('controller_type', ControllerType.FOSTFPID.value,
-                                       _descriptor(
-            'Controller law: fostfpid (self-tuned, eq. 41), fofpid (alpha = 1, eq. 36) or '
-            'iostfpid (mu = lambda = 1, eq. 42).', read_only=True,
-            constraints='one of ' + ', '.join(c.value for c in ControllerType))).value
-        joints = list(self.declare_parameter('joints', ['joint1', 'joint2', 'joint3'],
-                                             _descriptor(
-            'Joint names: the order of the command vector and of ControllerState.joints, one '
-            'SISO loop each (incoming JointState names may come in any order).',
-            read_only=True, constraints='non-empty, unique, [A-Za-z][A-Za-z0-9_]*')).value)
-        h = self.declare_parameter('h', 1e-3, _descriptor(
-            'Controller sample time h (s) of the Grunwald-Letnikov operators; must equal the '
-            'period of the joint-state stamps (1 ms in the graph).', read_only=True,
-            fp=(0.0, math.inf), constraints='finite > 0')).value
-        memory = self.declare_parameter('memory', 100, _descriptor(
-            'Grunwald-Letnikov memory L (samples) of D^mu e and I^lambda U.', read_only=True,
-            ir=(1, _INT64_MAX), constraints='integer >= 1')).value
-        reference_topic = self.declare_parameter('reference_topic', '/reference', _descriptor(
-            'Topic of the reference (sensor_msgs/JointState, position = theta_r in rad), '
-            'paired with joint_states by identical stamp.', read_only=True)).value
+        ctype = declare(self, 'controller_type', ControllerType.FOSTFPID.value,
+                        'Controller law: fostfpid (self-tuned, eq. 41), fofpid (alpha = 1, '
+                        'eq. 36) or iostfpid (mu = lambda = 1, eq. 42).', read_only=True,
+                        constraints='one of ' + ', '.join(c.value for c in ControllerType))
+        joints = list(declare(self, 'joints', ['joint1', 'joint2', 'joint3'],
+                              'Joint names: the order of the command vector and of '
+                              'ControllerState.joints, one SISO loop each (incoming JointState '
+                              'names may come in any order).', read_only=True,
+                              constraints='non-empty, unique, [A-Za-z][A-Za-z0-9_]*'))
+        h = declare(self, 'h', 1e-3, 'Controller sample time h (s) of the Grunwald-Letnikov '
+                    'operators; must equal the period of the joint-state stamps (1 ms in the '
+                    'graph).', read_only=True, limits=(0.0, math.inf), constraints='finite > 0')
+        memory = declare(self, 'memory', 100, 'Grunwald-Letnikov memory L (samples) of D^mu e '
+                         'and I^lambda U.', read_only=True, limits=(1, _INT64_MAX),
+                         constraints='integer >= 1')
+        reference_topic = declare(self, 'reference_topic', '/reference', 'Topic of the '
+                                  'reference (sensor_msgs/JointState, position = theta_r in '
+                                  'rad), paired with joint_states by identical stamp.',
+                                  read_only=True)
         try:
             if not joints or len(set(joints)) != len(joints) or not all(
                     _JOINT_NAME.match(j) for j in joints):
@@ -232,19 +209,21 @@ class ControllerNode(Node):
         n = len(joints)
 
         # ---- run-time parameters
-        self._effort_limit = float(self.declare_parameter('effort_limit', 200.0, _descriptor(
-            'Saturation of the command: u = clip(u_unsaturated, -effort_limit, effort_limit) '
-            '(N*m); paper 200.', fp=(0.0, math.inf), constraints='finite > 0')).value)
-        self._state_timeout = float(self.declare_parameter('state_timeout', 0.5, _descriptor(
-            'Watchdog (s, wall time): with no valid joint state for this long the node stops '
-            'commanding (publishes nothing), counts a trip and resumes on the next state; '
-            '0 disables.', fp=(0.0, 3600.0))).value)
-        self._lockstep = bool(self.declare_parameter('lockstep', True, _descriptor(
-            'Tag each command with the stamp of the joint state it answers '
-            "(layout.dim[0].label = 'joints@<sec>.<nanosec>'); false sends plain ros2_control "
-            'commands.')).value)
-        self._publish_state = bool(self.declare_parameter('publish_state', True, _descriptor(
-            'Publish fost_msgs/ControllerState on ~/state every cycle.')).value)
+        self._effort_limit = float(declare(
+            self, 'effort_limit', 200.0, 'Saturation of the command: u = clip(u_unsaturated, '
+            '-effort_limit, effort_limit) (N*m); paper 200.', limits=(0.0, math.inf),
+            constraints='finite > 0'))
+        self._state_timeout = float(declare(
+            self, 'state_timeout', 0.5, 'Watchdog (s, wall time): with no valid joint state '
+            'for this long the node stops commanding (publishes nothing), counts a trip and '
+            'resumes on the next state; 0 disables.', limits=(0.0, 3600.0)))
+        self._lockstep = bool(declare(
+            self, 'lockstep', True, 'Tag each command with the stamp of the joint state it '
+            "answers (layout.dim[0].label = 'joints@<sec>.<nanosec>'); false sends plain "
+            'ros2_control commands.'))
+        self._publish_state = bool(declare(
+            self, 'publish_state', True, 'Publish fost_msgs/ControllerState on ~/state every '
+            'cycle.'))
 
         # ---- per-joint gains: <joint>.kp ... <joint>.lambda
         for i, joint in enumerate(joints):
@@ -255,11 +234,10 @@ class ControllerNode(Node):
         for i, joint in enumerate(joints):
             for suffix, cfield in GAIN_PARAMETERS.items():
                 hi = GAIN_MAX if cfield in ('kp', 'kd', 'kupd', 'kupi') else 1.0
-                p = self.declare_parameter(f'{joint}.{suffix}', self._gain_values[i][cfield],
-                                           _descriptor(f'{joint}: {_GAIN_DESCRIPTIONS[suffix]}.',
-                                                       fp=(0.0, hi),
-                                                       constraints=f'finite, in [0, {hi:g}]'))
-                self._gain_values[i][cfield] = float(p.value)
+                value = declare(self, f'{joint}.{suffix}', self._gain_values[i][cfield],
+                                f'{joint}: {_GAIN_DESCRIPTIONS[suffix]}.', limits=(0.0, hi),
+                                constraints=f'finite, in [0, {hi:g}]')
+                self._gain_values[i][cfield] = float(value)
         gains = [JointGains(**v) for v in self._gain_values]
 
         # ---- the core, warmed up (the first kernel call loads/compiles numba code)
@@ -291,23 +269,21 @@ class ControllerNode(Node):
         # ---- interfaces
         qos_opts = QoSOverridingOptions.with_default_policies
         self.commands_out = Outlet(self.create_publisher(
-            Float64MultiArray, '~/commands', _IO_QOS, qos_overriding_options=qos_opts()))
+            Float64MultiArray, '~/commands', QOS_DATA_PUB, qos_overriding_options=qos_opts()))
         self.state_out = Outlet(self.create_publisher(
-            ControllerState, '~/state', _IO_QOS, qos_overriding_options=qos_opts()))
-        self._counters_pub = self.create_publisher(NodeCounters, '~/counters', _COUNTERS_QOS)
+            ControllerState, '~/state', QOS_DATA_PUB, qos_overriding_options=qos_opts()))
         if 'joint_states' not in wired:
-            self.create_subscription(JointState, 'joint_states', self.on_joint_state, _IO_QOS,
+            self.create_subscription(JointState, 'joint_states', self.on_joint_state, QOS_DATA,
                                      qos_overriding_options=qos_opts(), raw=True)
         if 'reference' not in wired:
-            self.create_subscription(JointState, reference_topic, self.on_reference, _IO_QOS,
+            self.create_subscription(JointState, reference_topic, self.on_reference, QOS_DATA,
                                      qos_overriding_options=qos_opts(), raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
-        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(1.0, self.publish_counters, clock=self._steady)
+        self._steady = steady_clock()
         self._watchdog_timer: Any = None
         self._start_watchdog()
         self._ready = True
-        self.publish_counters()
+        self.start_counters(before=self._sync_param_rejections)
         self.get_logger().info(
             f'{self._config.controller_type.value} controller on joints {list(joints)}, '
             f'h = {self._config.h:g} s, L = {self._config.memory}, effort_limit = '
@@ -334,8 +310,10 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------ inputs
     def on_joint_state(self, msg: JointState | JointStateData | bytes) -> None:
-        """Handle a measured joint state ``y_k`` (CDR bytes or message; subscription or
-        in-process delivery)."""
+        """Handle a measured joint state ``y_k`` (CDR bytes or message).
+
+        Called by the subscription or, composed, by the producer's outlet in-process.
+        """
         out = None
         recovered = None
         with self._lock:
@@ -517,8 +495,11 @@ class ControllerNode(Node):
             self._start_watchdog()
 
     def _sync_param_rejections(self) -> None:
-        rejected = self._param_attempts - self._param_accepts
-        self._counters.inc('param_rejections', rejected - self._counters.get('param_rejections'))
+        """Bring ``param_rejections`` up to date: set requests that did not succeed."""
+        with self._lock:
+            rejected = self._param_attempts - self._param_accepts
+            self._counters.inc('param_rejections',
+                               rejected - self._counters.get('param_rejections'))
 
     # ------------------------------------------------------------------ reset, watchdog, counters
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Any:
@@ -563,20 +544,17 @@ class ControllerNode(Node):
             f'no valid joint state for {age:.3f} s > state_timeout = {timeout:g} s (wall time): '
             'not commanding until states return')
 
-    def publish_counters(self) -> None:
-        """Publish ``~/counters`` now (also called once per second of wall time)."""
-        with self._lock:
-            self._sync_param_rejections()
-            msg = self._counters.to_msg(self.get_fully_qualified_name(),
-                                        self.get_clock().now().to_msg())
-        self._counters_pub.publish(msg)
+    def outlets(self) -> tuple[Outlet | None, ...]:
+        """Return the outlets whose readers :meth:`close` waits for."""
+        return (self.commands_out, self.state_out)
 
 
 def main(args=None) -> int:  # the spelling test_install_layout looks for
     """Run the controller node until SIGINT/SIGTERM (exit 2 on a configuration error).
 
     ``args`` (``list[str] | None``) are the command-line arguments for ``rclpy.init``
-    (``--ros-args ...``); None reads ``sys.argv``."""
+    (``--ros-args ...``); None reads ``sys.argv``.
+    """
     return node_main(ControllerNode, 'controller_node', args)
 
 

@@ -93,16 +93,21 @@ class CountersPublisher:
     extra
         Optional callable returning more ``{name: value}`` pairs (e.g. latency percentiles),
         merged into the message.
+    before
+        Optional callable run before every message is built (a node bringing counters it
+        derives up to date, e.g. the controller's ``param_rejections``).
 
     """
 
     def __init__(self, node: Any, counters: Counters, period: float = 1.0,
-                 extra: Callable[[], dict[str, int]] | None = None) -> None:
+                 extra: Callable[[], dict[str, int]] | None = None,
+                 before: Callable[[], None] | None = None) -> None:
         from fost_msgs.msg import NodeCounters
 
         self._node = node
         self._counters = counters
         self._extra = extra
+        self._before = before
         self._pub = node.create_publisher(NodeCounters, '~/counters', QOS_LATCHED)
         self.timer = (node.create_timer(period, self.publish, clock=steady_clock())
                       if period > 0 else None)
@@ -122,6 +127,8 @@ class CountersPublisher:
         """Publish the current values now (no-op once the node's context is shut down)."""
         if not self._node.context.ok():
             return
+        if self._before is not None:
+            self._before()
         msg = self._counters.to_msg(self._node.get_fully_qualified_name(),
                                     self._node.get_clock().now().to_msg())
         if self._extra is not None:

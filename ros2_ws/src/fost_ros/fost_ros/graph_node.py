@@ -1,7 +1,8 @@
-"""The base of the arm_sim nodes: in-process wiring, counters, exit request, closing.
+"""The base of the graph's nodes: in-process wiring, counters, exit request, closing.
 
-Every node of the graph takes the same few things from here, so that each node module holds
-only its own parameters and message handling:
+Every node of the graph (the arm_sim nodes and the controller) takes the same few things from
+here, so that each node module holds only its own parameters and message handling
+(parameters are declared with :func:`fost_ros.params.declare`, QoS from :mod:`fost_ros.qos`):
 
 * ``wired_inputs``: the input roles a composing container delivers in-process (the node makes
   no subscription for them); anything outside the class's :attr:`GraphNode.wirable` is a
@@ -60,9 +61,14 @@ class GraphNode(Node):
         self._counters = Counters(self.get_logger(), self.counter_names)
         self.counters_publisher: CountersPublisher | None = None
 
-    def start_counters(self, extra: Callable[[], dict[str, int]] | None = None) -> None:
-        """Publish ``~/counters`` now and every second (call once the node is constructed)."""
-        self.counters_publisher = CountersPublisher(self, self._counters, 1.0, extra=extra)
+    def start_counters(self, extra: Callable[[], dict[str, int]] | None = None,
+                       before: Callable[[], None] | None = None) -> None:
+        """Publish ``~/counters`` now and every second (call once the node is constructed).
+
+        ``extra`` and ``before``: see :class:`fost_ros.counters.CountersPublisher`.
+        """
+        self.counters_publisher = CountersPublisher(self, self._counters, 1.0, extra=extra,
+                                                    before=before)
 
     def publish_counters(self) -> None:
         """Publish ``~/counters`` now."""
@@ -75,7 +81,7 @@ class GraphNode(Node):
         return self._counters.as_dict()
 
     def outlets(self) -> tuple[Outlet | None, ...]:
-        """The outlets whose readers :meth:`close` waits for."""
+        """Return the outlets whose readers :meth:`close` waits for."""
         return ()
 
     def close(self) -> None:

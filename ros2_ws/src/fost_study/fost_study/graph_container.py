@@ -210,9 +210,11 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
                       'output_enabled': s_out,
                       'input_amplitude': mag if study == 'input_disturbance' else 0.0,
                       'output_amplitude': mag if study == 'output_disturbance' else 0.0})
-        if s_in:
+        if s_in:  # the node's relative 'commands' and 'commands/disturbed'
             d.inputs['commands'] = '/fost_controller/commands'
             d.outputs['commands_out'] = '/fost_controller/commands/disturbed'
+            d.remaps += [('/commands', '/fost_controller/commands'),
+                         ('/commands/disturbed', '/fost_controller/commands/disturbed')]
         if s_out:
             d.inputs['joint_states'] = '/joint_states'
             d.outputs['joint_states_out'] = '/joint_states/disturbed'

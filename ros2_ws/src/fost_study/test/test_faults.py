@@ -44,6 +44,7 @@ from fost_ros.qos import QOS_LATCHED  # noqa: E402
 from fost_ros.runtime import make_executor  # noqa: E402
 from fost_ros.stamps import encode_command  # noqa: E402
 from fost_ros.testing import NodeHarness  # noqa: E402
+from fost_study.graph_container import GraphOptions, plan_graph  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
@@ -161,7 +162,7 @@ def test_sigkilled_noise_stage_ends_run_naming_it() -> None:
 # ------------------------------------------------------------------------------ (b) divergence
 @pytest.fixture(scope='module')
 def diverged(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, dict[str, Any], str]:
-    """A 1 s tracking run with every gain at GAIN_MAX = 1e6 (in range, absurd)."""
+    """Run 1 s of tracking with every gain at GAIN_MAX = 1e6 (in range, absurd)."""
     if not (INSTALL / 'arm_sim' / 'lib' / 'arm_sim' / 'plant_node').is_file():
         pytest.skip('nodes not installed (run scripts/setup)')
     gains = tmp_path_factory.mktemp('div') / 'absurd.yaml'
@@ -244,7 +245,7 @@ def test_bad_params_file_exit_2_one_line(tmp_path: Path, case: str) -> None:
 # ------------------------------------------------------------------------------ (d) CLI flags
 @pytest.fixture(scope='module')
 def cli() -> dict[str, Callable[[list[str]], int]]:
-    """The mains of run_graph, tune (scripts/lib) and analyze, as functions of argv."""
+    """Return the mains of run_graph, tune (scripts/lib) and analyze, as functions of argv."""
     from fost_study.analysis.cli import main as analyze_main
 
     run_graph = importlib.import_module('fost_study.run_graph')
@@ -338,7 +339,7 @@ class Harness(NodeHarness):
 
 @pytest.fixture
 def harness() -> Iterator[Harness]:
-    """A fresh harness, closed at teardown."""
+    """Yield a fresh harness, closed at teardown."""
     h = Harness()
     yield h
     h.close()
@@ -346,7 +347,7 @@ def harness() -> Iterator[Harness]:
 
 def js(ns: int, pos: list[float], names: list[str] = JOINTS, vel: list[float] | None = None,
        eff: list[float] | None = None) -> JointState:
-    """A JointState message object stamped ``ns``."""
+    """Return a JointState message object stamped ``ns``."""
     m = JointState(name=list(names), position=[float(v) for v in pos],
                    velocity=[float(v) for v in (vel if vel is not None else [0.0] * len(pos))],
                    effort=[float(v) for v in (eff if eff is not None else [0.0] * len(pos))])
@@ -381,9 +382,15 @@ def _garbage_states(k: int) -> list[tuple[str, JointState, str]]:
 
 
 def test_disturbance_node_rejects_garbage_over_dds(harness: Harness) -> None:
-    """Bad states/commands on the raw subscriptions are counted in ~/counters, never forwarded."""
+    """Bad states/commands on the raw subscriptions are counted in ~/counters, never forwarded.
+
+    The node's relative command topics are remapped as the graph's plan does.
+    """
     h = harness
-    node = h.add(DisturbanceNode, {'output_amplitude': 0.1, 'output_t_on': 0.0})
+    spec = {s.name: s for s in plan_graph(GraphOptions('input_disturbance', 0.5,
+                                                       all_stages=True))}['disturbance']
+    node = h.add(DisturbanceNode, {'output_amplitude': 0.1, 'output_t_on': 0.0},
+                 cli_args=spec.ros_args())
     out_js: list[JointState] = []
     out_cmd: list[Float64MultiArray] = []
     sub_js = h.helper.create_subscription(JointState, '/joint_states/disturbed', out_js.append,
@@ -413,8 +420,10 @@ def test_disturbance_node_rejects_garbage_over_dds(harness: Harness) -> None:
         h.spin_until(lambda: False, 0.02)
     want = sum(1 for _ in garbage) + len(bad_cmds)
     keys = sorted({key for *_, key in garbage} | {key for _, key in bad_cmds})
-    assert h.spin_until(lambda: sum(node.counters.get(k, 0) - before.get(k, 0) for k in keys) == want, 5.0), (
-        node.counters, before, want)
+    def grown() -> int:
+        return sum(node.counters.get(k, 0) - before.get(k, 0) for k in keys)
+
+    assert h.spin_until(lambda: grown() == want, 5.0), (node.counters, before, want)
     after = h.published_counters(node)
     for key in keys:
         n = (sum(1 for *_, kk in garbage if kk == key) + sum(1 for _, kk in bad_cmds if kk == key))
@@ -453,12 +462,15 @@ def test_noise_node_rejects_garbage_over_dds(harness: Harness) -> None:
     pub_y.publish(js(0, [0.0] * 3))  # backwards: waits unpaired, never emitted
     keys = sorted({key for *_, key in garbage})
     want = 2 * len(garbage)
-    assert h.spin_until(lambda: sum(node.counters.get(k, 0) - before.get(k, 0) for k in keys) >= want, 5.0), (
-        node.counters)
+    def grown() -> int:
+        return sum(node.counters.get(k, 0) - before.get(k, 0) for k in keys)
+
+    assert h.spin_until(lambda: grown() >= want, 5.0), node.counters
     h.spin_until(lambda: False, 0.2)
     after = h.published_counters(node)
     for key in keys:
-        assert after.get(key, 0) - before.get(key, 0) == 2 * sum(1 for *_, kk in garbage if kk == key), key
+        n = 2 * sum(1 for *_, kk in garbage if kk == key)
+        assert after.get(key, 0) - before.get(key, 0) == n, key
     assert len(out) == 2, 'garbage produced a measurement'
     pub_r.publish(js(2 * H_NS, [0.5, 0.5, 0.5], eff=[]))
     pub_y.publish(js(2 * H_NS, [0.4, 0.4, 0.4]))
@@ -468,7 +480,8 @@ def test_noise_node_rejects_garbage_over_dds(harness: Harness) -> None:
 def _rt_plant(h: Harness) -> tuple[Any, Any, list[JointState]]:
     node = h.add(PlantNode, {'mode': 'realtime', 'duration': 0.0, 'wait_for_subscribers': 1,
                              'republish_period': 5.0, 'stale_command_timeout': 30.0,
-                             'command_timeout_policy': 'hold'})
+                             'command_timeout_policy': 'hold',
+                             'commands_topic': '/fost_controller/commands'})
     states: list[JointState] = []
     sub = h.helper.create_subscription(JointState, '/joint_states', states.append,
                                        QoSProfile(depth=5000,
@@ -501,11 +514,14 @@ def test_realtime_plant_rejects_garbage_commands(harness: Harness) -> None:
     for msg, _ in bad:
         pub.publish(msg)
     keys = sorted({k for _, k in bad})
-    assert h.spin_until(lambda: sum(node.counters.get(k, 0) - before.get(k, 0) for k in keys) == len(bad))
+    assert h.spin_until(lambda: sum(node.counters.get(k, 0) - before.get(k, 0)
+                                    for k in keys) == len(bad))
     after = h.published_counters(node)
     for key in keys:
-        assert after.get(key, 0) - before.get(key, 0) == sum(1 for _, k in bad if k == key), (key, after)
-    assert after.get('accepted', 0) == before.get('accepted', 0) and (node._latest[0] == held).all()
+        n = sum(1 for _, k in bad if k == key)
+        assert after.get(key, 0) - before.get(key, 0) == n, (key, after)
+    assert after.get('accepted', 0) == before.get('accepted', 0)
+    assert (node._latest[0] == held).all()
     # a huge finite command is accepted and clipped to effort_limit (design: tau = clip(c))
     pub.publish(encode_command([1e300, -1e300, 0.0], _tag_now(states) + H_NS))
     assert h.spin_until(lambda: node.counters['accepted'] == before.get('accepted', 0) + 1)
