@@ -10,7 +10,8 @@ input path (``input_enabled``)
     ``input_t_on <= t < input_t_off``). ``k`` comes from the command's lockstep tag
     (:func:`fost_ros.stamps.command_stamp_ns`), which is passed on unchanged. An untagged
     command (a plain ros2_control controller, realtime) is disturbed at the node's clock
-    (``/clock`` under ``use_sim_time``) and forwarded untagged (counted ``untagged``).
+    (``/clock`` under ``use_sim_time``) and forwarded untagged (counted ``untagged``); a
+    malformed tag (``joints@1.5``) is rejected (``rejected_tag``), not forwarded.
 output path (``output_enabled``)
     ``joint_states`` -> ``joint_states/disturbed`` (relative; ``/joint_states`` in the root
     namespace): ``y'_k = theta_k + od_k`` with
@@ -74,7 +75,7 @@ WIRABLE_INPUTS = ('commands', 'joint_states')
 _COUNTER_NAMES = (
     'commands', 'untagged', 'states', 'repeated_states', 'gap_steps', 'rejected_length',
     'rejected_nonfinite', 'rejected_names', 'rejected_offgrid', 'rejected_out_of_order',
-    'rejected_gap', 'rejected_encoding',
+    'rejected_gap', 'rejected_encoding', 'rejected_tag',
 )
 _INPUT_LIVE = ('input_amplitude', 'input_t_on', 'input_t_off')
 

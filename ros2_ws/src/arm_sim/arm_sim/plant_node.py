@@ -12,9 +12,10 @@ Modes (parameter ``mode``):
 
 ``lockstep``
     State ``k`` is published, then the node waits for the command tagged ``t_k``
-    (:func:`fost_ros.stamps.command_stamp_ns`); untagged and otherwise-tagged commands are
-    dropped and counted (``rejected_untagged``, ``rejected_stale``). The run is deterministic
-    and equals the offline simulator. Start-up: state 0 is re-published every
+    (:func:`fost_ros.stamps.command_stamp_ns`); untagged, malformed-tag (``joints@1.5``) and
+    otherwise-tagged commands are dropped and counted (``rejected_untagged``,
+    ``rejected_tag``, ``rejected_stale``). The run is deterministic and equals the offline
+    simulator. Start-up: state 0 is re-published every
     ``republish_period`` s (wall) until it is answered, so nodes that join late are no
     deadlock. No answer within ``lockstep_timeout`` s (wall) after that, or none to state 0
     within ``startup_timeout``, ends the run FAILED (a node of the loop died). With
@@ -34,7 +35,8 @@ Modes (parameter ``mode``):
     tagged ``t_k`` (p50, p99, microseconds). ``realtime_loop`` chooses a dedicated thread with
     ``time.perf_counter`` deadlines (default) or a 1 ms steady rclpy timer.
 
-In both modes NaN/inf and wrong-length commands are rejected and counted and never integrated.
+In both modes NaN/inf, wrong-length and malformed-tag commands are rejected and counted and
+never integrated.
 The node never steps from inside a callback chain it started itself: in a composed process with
 in-process delivery (``graph_container --intra-process``) the command answering state ``k``
 arrives synchronously inside the publish of state ``k``; :meth:`PlantNode.on_command` only
@@ -112,7 +114,7 @@ _COUNTER_NAMES = (
     'rejected_nonfinite', 'rejected_encoding', 'republished_state0', 'after_finish',
     'rejected_future', 'late_cycles', 'overruns', 'resyncs', 'stale_commands', 'late_commands',
     'timeout_cycles',
-    'untagged_commands', 'recorder_waits',
+    'untagged_commands', 'recorder_waits', 'rejected_tag',
 )
 
 

@@ -4,7 +4,10 @@
   independent numpy RK4 step), rejected commands (untagged, stale tag, NaN, wrong length) are
   counted and never advance the state, FINISHED after ``duration``, FAILED on divergence and on
   a lockstep timeout, the start-up re-publish of state 0, parameter validation, and the
-  in-process path (a command delivered inside the plant's own publish is stepped after it).
+  in-process path (a command delivered inside the plant's own publish is stepped after it);
+  realtime: a stale command gives way to zero torque or is held (``command_timeout_policy``);
+  malformed ``joints@`` tags are rejected (``rejected_tag``) by the parsers, plant and
+  disturbance node.
 * Disturbance: amplitude 0 is bit-exact pass-through on both paths; eq. 48 and eq. 49 against
   closed forms; repeated, out-of-order and jumping stamps.
 * Noise: eq. 50 against ``default_rng(seed).uniform(-1, 1, (N, 3))`` drawn in the test, one draw
@@ -42,12 +45,14 @@ from fost_ros.cdr import (  # noqa: E402
     encode_command_cdr,
 )
 from fost_ros.qos import QOS_LATCHED  # noqa: E402
-from fost_ros.stamps import command_stamp_ns, encode_command, stamp_to_ns  # noqa: E402
+from fost_ros.stamps import command_stamp_ns, encode_command, stamp_to_ns, step_ns  # noqa: E402
 from fost_ros.testing import NodeHarness  # noqa: E402
+from fost_ros.validation import Rejected  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension  # noqa: E402
 
 pytestmark = pytest.mark.graph
 
@@ -278,8 +283,7 @@ def test_plant_clock_every_clock_period(harness: Harness) -> None:
 
 
 def test_plant_waits_for_the_recorder(harness: Harness) -> None:
-    """recorder_window: the plant stops that many steps ahead of the recorder's progress, goes
-    on when progress comes, and FAILS naming the recorder when progress stops."""
+    """recorder_window holds the plant ahead of the recorder, progress frees it, silence FAILS."""
     from builtin_interfaces.msg import Time
 
     plant = harness.add(PlantNode, plant_params(duration=0.0, wait_for_subscribers=0,
@@ -300,6 +304,72 @@ def test_plant_waits_for_the_recorder(harness: Harness) -> None:
     assert plant.plant.k == 9 and plant.run_state == RunStatus.RUNNING
     assert harness.spin_until(lambda: plant.run_state == RunStatus.FAILED, 5.0)
     assert plant.exit_request.code == 1 and 'recorder' in plant.exit_request.reason
+
+
+@pytest.mark.parametrize('policy', ['zero', 'hold'])
+def test_plant_realtime_stale_command_policy(harness: Harness, policy: str) -> None:
+    """Realtime: a command older than stale_command_timeout gives zero / stays (hold); counted."""
+    plant = harness.add(PlantNode, plant_params(mode='realtime', wait_for_subscribers=0,
+                                                stale_command_timeout=0.05,
+                                                command_timeout_policy=policy),
+                        wired_inputs=('commands',))
+    efforts: list[tuple[float, ...]] = []
+    plant.joint_states_out.connect(lambda data: efforts.append(
+        plant._codec.decode(data).effort), raw=True)
+    plant.start()
+    first = (5.0, -5.0, 2.0)
+    plant.on_command(encode_command_cdr(list(first), 0))  # answers state 0: the loop starts
+    assert harness.spin_until(lambda: len(efforts) > 300, 10.0)
+    seen = efforts[1:300]  # states 1 ... : the torque applied over the previous step
+    zero = (0.0, 0.0, 0.0)
+    assert set(seen) <= {first, zero}
+    assert plant.counters['timeout_cycles'] > 0
+    if policy == 'zero':
+        switch = seen.index(zero)  # held while fresh, then zero for good
+        assert switch > 0 and all(e == first for e in seen[:switch])
+        assert all(e == zero for e in seen[switch:])
+    else:
+        assert all(e == first for e in seen)
+    again = (1.0, 2.0, -3.0)
+    n = len(efforts)
+    plant.on_command(encode_command_cdr(list(again), step_ns(plant.plant.k, H)))
+    assert harness.spin_until(lambda: again in efforts[n:], 5.0)
+
+
+def test_malformed_tags_are_rejected_not_untagged(harness: Harness) -> None:
+    """Malformed 'joints@' tags are rejected (rejected_tag) by parsers, plant and disturbance."""
+    def labelled(label: str) -> Float64MultiArray:
+        msg = Float64MultiArray(data=[1.0, 2.0, 3.0])
+        msg.layout.dim = [MultiArrayDimension(label=label, size=3, stride=3)]
+        return msg
+
+    bad = [labelled(t) for t in ('joints@1.5', 'joints@x', 'joints@-1.000000000',
+                                 'joints@1.0000000001')]
+    for msg in bad:
+        for parse in (command_stamp_ns, lambda m: decode_command(serialize_message(m))):
+            with pytest.raises(Rejected) as info:
+                parse(msg)
+            assert info.value.key == 'rejected_tag' and 'joints@' in str(info.value)
+    assert command_stamp_ns(labelled('joints@2.000000005')) == 2_000_000_005
+    assert decode_command(serialize_message(labelled('effort'))) == ((1.0, 2.0, 3.0), None)
+
+    plant = harness.add(PlantNode, plant_params(wait_for_subscribers=0),
+                        wired_inputs=('commands',))
+    plant.start()
+    for msg in bad:
+        plant.on_command(msg)
+        plant.on_command(serialize_message(msg))
+    c = plant.counters
+    assert c['rejected_tag'] == 2 * len(bad) and c['rejected_untagged'] == 0
+    assert plant.plant.k == 0 and c['accepted'] == 0
+    assert 'joints@' in plant._counters.last_rejection
+
+    node = harness.add(DisturbanceNode, {}, wired_inputs=('commands',))
+    cmds = captured(node.commands_out)
+    for msg in bad:
+        node.on_command(serialize_message(msg))
+    assert cmds == [] and node.counters['rejected_tag'] == len(bad)
+    assert node.counters['untagged'] == 0
 
 
 # ------------------------------------------------------------------------------ disturbance
@@ -467,8 +537,7 @@ def test_noise_repeated_stamp_resends_the_same_draw(harness: Harness) -> None:
 
 # ------------------------------------------------------------------------------ reference
 def test_reference_answers_plant_states(harness: Harness) -> None:
-    """Each plant state t_k gives /reference stamped t_k (A sin(w t + phi), A w cos(...)) and,
-    ahead, t_k+1 once; repeated states are answered again, never twice ahead."""
+    """State t_k gives r(t_k), r'(t_k) (math.sin/cos) and r(t_k+1) ahead once; repeats answered."""
     node = harness.add(ReferenceNode, {'amplitude': 0.5, 'frequency_hz': 0.25})
     refs: list[JointState] = []
     harness.helper.create_subscription(JointState, '/reference', refs.append, RELIABLE)

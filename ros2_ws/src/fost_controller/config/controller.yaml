@@ -33,14 +33,29 @@ fost_controller:
     # ---- run time (may be changed while running; applied at the next cycle boundary) ----
     # Command saturation |u| <= effort_limit (N*m); finite > 0 (paper: 200).
     effort_limit: 200.0
-    # Watchdog (s, wall time, in [0, 3600]): with no valid joint state for this long the node
-    # stops commanding (publishes nothing), counts a trip and resumes on the next state.
-    # 0 disables. Wall time because in lockstep simulated time stops when the loop stops.
-    state_timeout: 0.5
+    # Input-loss watchdog (s, wall time, in [0, 3600]); 0 disables. Armed by the first cycle.
+    # When no valid, fresh joint state or reference has arrived for this long, or (lockstep
+    # false) the joint states only repeat the last answered stamp (frozen), the node trips,
+    # counts watchdog_trips and applies timeout_policy until fresh input returns; it then
+    # resumes with the history kept. With lockstep a repeated stamp is the plant's start-up
+    # re-publish of state 0 (answered, not a loss), so keep this above the plant's
+    # republish_period (0.5 s). Wall time because in lockstep simulated time stops with the loop.
+    state_timeout: 1.0
+    # What to publish while the inputs are lost, untagged, at timeout_rate (each one counted in
+    # timeout_commands and reported on ~/state with header.frame_id naming policy and reason):
+    #   zero: zero torques (safe default; an effort interface keeps applying its last command)
+    #   hold: the last command sent, again
+    #   none: nothing (UNSAFE with such an interface: the arm keeps the last torque)
+    # SIGINT/SIGTERM always publish one final zero command before the node exits.
+    timeout_policy: zero
+    # Rate (Hz, wall time, in [0, 10000]) of those commands; 0 = the control rate 1/h (1 kHz).
+    timeout_rate: 0.0
     # Tag every command with the stamp of the state it answers
-    # (layout.dim[0].label = 'joints@<sec>.<nanosec>'); false: plain ros2_control commands.
+    # (layout.dim[0].label = 'joints@<sec>.<nanosec>'); false: plain ros2_control commands
+    # (and a repeated joint-state stamp counts as frozen, see state_timeout).
     lockstep: true
-    # Publish fost_msgs/ControllerState (per-joint e, D^mu e, E, DE, U, alpha, I, u) on ~/state.
+    # Publish fost_msgs/ControllerState (per-joint e, D^mu e, E, DE, U, alpha, I, u) on ~/state
+    # every cycle and for every command of timeout_policy.
     publish_state: true
     # use_sim_time (rclpy's own parameter) is set by the graph launcher; add it here to run on
     # /clock:  use_sim_time: true

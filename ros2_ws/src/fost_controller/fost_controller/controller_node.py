@@ -24,10 +24,11 @@ Parameters (all with descriptors; ``ros2 param describe`` shows units and ranges
 ``controller_type``, ``joints``, ``h``, ``memory``, ``reference_topic`` (read-only, structural);
 ``<joint>.kp|kd|kupd|kupi|mu|lambda`` (gains, validated through
 :class:`~fost_controller.core.controllers.JointGains`), ``effort_limit``, ``state_timeout``,
-``lockstep``, ``publish_state``. ``config/controller.yaml`` documents all of them. Gains a
-launch does not set default to :data:`fost_controller.core.gains.DEFAULT_GAINS` (joint
-``i``; joints beyond its length take its last entry). Updates are
-validated in the on-set callback and *staged* in the post-set callback; the control cycle
+``timeout_policy``, ``timeout_rate``, ``lockstep``, ``publish_state``, declared in
+:mod:`fost_controller.controller_params`; ``config/controller.yaml`` documents all of them.
+Gains a launch does not set default to :data:`fost_controller.core.gains.DEFAULT_GAINS` (joint
+``i``; joints beyond its length take its last entry). Updates are validated in the on-set
+callback and *staged* in the post-set callback; the control cycle
 applies everything staged before it computes, so an atomic multi-parameter set takes effect at
 one cycle boundary. Changing gains keeps the error/U history (``FostController.set_gains``).
 
@@ -37,16 +38,29 @@ answered, not rejected as stale) and the inputs waiting for a partner; ``~/count
 (``fost_msgs/NodeCounters``, transient local, :class:`fost_ros.graph_node.GraphNode`) once per
 second of wall time: ``cycles``, ``commands``, ``repeated_states``, ``repeated_references``,
 ``stale_stamps``, ``rejected_*`` (``rejected_reference_*`` for the reference stream),
-``unpaired_dropped``, ``irregular_intervals``, ``watchdog_trips``, ``param_rejections``.
+``unpaired_dropped``, ``irregular_intervals``, ``watchdog_trips``, ``timeout_commands``,
+``param_rejections``.
 
-Watchdog: when no valid joint state has arrived for ``state_timeout`` seconds of **wall** time
-the node trips: it logs once, counts ``watchdog_trips``, discards inputs waiting for a partner
-and publishes **nothing** (no zero or hold command: what the actuator does without commands is
-the plant's / driver's policy, e.g. the realtime plant's zero-order hold). The next valid state
-resumes control with the history kept. Wall time, because in lockstep the plant publishes
-``/clock``: when the loop stops, simulated time stops with it and a sim-time watchdog could
-never expire. Everything else follows the node clock, which is ``/clock`` when ``use_sim_time``
-is set (the graph sets it).
+Input loss (:mod:`fost_controller.input_watchdog`): a real effort interface keeps applying the
+last command it got, so silence is unsafe. Once the first cycle has run, when no valid, fresh
+joint state or no valid, fresh reference has arrived for ``state_timeout`` seconds of **wall**
+time, or (``lockstep`` false) the joint states only repeat the last answered stamp for that
+long (frozen stamps; with ``lockstep`` a repeated stamp is the plant's documented re-publish of
+state 0 and is answered as input), the node trips: it counts ``watchdog_trips``, discards the
+inputs waiting for a partner, logs the reason (then once a second while it lasts) and, per
+``timeout_policy``, publishes at ``timeout_rate`` (wall clock; 0 = 1/h) an **untagged** command
+(it answers no state): ``zero`` torques (default), ``hold`` (the last command's values again)
+or, with ``none``, nothing (the previous behaviour, unsafe with such an interface). Each such
+command is counted (``timeout_commands``) and, with ``publish_state``, reported on ``~/state``:
+``header.frame_id = 'timeout_policy <policy>: <reason>'`` (empty in normal cycles), the stamp
+from the system clock (no joint state is answered), ``effort`` the command, the loop internals
+NaN. While tripped, repeated stamps are not answered. The next normal command (a fresh pair, or
+with ``lockstep`` a repeated state) resumes control with the history kept. Wall time, because
+in lockstep the plant publishes ``/clock``: when the loop stops, simulated time stops with it
+and a sim-time watchdog could never expire. Everything else follows the node clock, which is
+``/clock`` when ``use_sim_time`` is set (the graph sets it). :meth:`ControllerNode.close` (what
+SIGINT/SIGTERM lead to in ``main`` and in a composing container) publishes one final untagged
+zero command before the node goes.
 
 Composition (``graph_container``): ``ControllerNode(wired_inputs=('joint_states',
 'reference'))`` creates no subscription for the named inputs; the container calls
@@ -64,7 +78,6 @@ command.
 from __future__ import annotations
 
 import math
-import re
 import sys
 import threading
 import time
@@ -77,57 +90,42 @@ from fost_ros.cdr import JointStateData, encode_command_cdr, joint_state_codec
 from fost_ros.composition import Outlet
 from fost_ros.graph_node import GraphNode
 from fost_ros.pairing import StampPairer
-from fost_ros.params import declare
 from fost_ros.qos import QOS_DATA, QOS_DATA_PUB
 from fost_ros.runtime import node_main, steady_clock
 from fost_ros.stamps import encode_command, ns_to_stamp
 from fost_ros.validation import Rejected, validate_joint_state
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from fost_controller.core.controllers import (
-    GAIN_MAX,
-    ControllerConfig,
-    ControllerType,
-    FostController,
-    JointGains,
+from fost_controller.controller_params import (
+    GAIN_PARAMETERS,
+    declare_gains,
+    declare_options,
+    declare_structure,
+    gain_layout,
 )
-from fost_controller.core.gains import DEFAULT_GAINS, check_effort_limit
+from fost_controller.core.controllers import FostController, JointGains
+from fost_controller.core.gains import check_effort_limit
+from fost_controller.input_watchdog import InputWatchdog, check_timeout_policy, policy_command
 
 __all__ = ['GAIN_PARAMETERS', 'WIRABLE_INPUTS', 'ControllerNode', 'main']
 
 #: Inputs a composing container may wire in-process instead of subscribing.
 WIRABLE_INPUTS = ('joint_states', 'reference')
 
-#: Per-joint parameter suffix -> :class:`JointGains` field (the ROS name spells ``lambda``).
-GAIN_PARAMETERS: dict[str, str] = {
-    'kp': 'kp', 'kd': 'kd', 'kupd': 'kupd', 'kupi': 'kupi', 'mu': 'mu', 'lambda': 'lam',
-}
-
-_GAIN_DESCRIPTIONS = {
-    'kp': 'error gain kp (1/rad): E = sat(kp * e), e = reference - measured',
-    'kd': 'derivative gain kd (s^mu/rad): DE = sat(kd * D^mu e)',
-    'kupd': 'output gain kupd on the layer-I output U (N*m): u = alpha (kupd U + kupi I)',
-    'kupi': 'output gain kupi on I^lambda U (N*m/s^lambda): u = alpha (kupd U + kupi I)',
-    'mu': 'order mu of the Grunwald-Letnikov derivative D^mu e (dimensionless; '
-          'iostfpid forces 1)',
-    'lambda': 'order lambda of the Grunwald-Letnikov integral I^lambda U (dimensionless; '
-              'iostfpid forces 1)',
-}
-
-_JOINT_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 _COUNTER_NAMES = (
     'cycles', 'commands', 'repeated_states', 'repeated_references', 'stale_stamps',
     'rejected_names', 'rejected_length', 'rejected_nonfinite', 'rejected_encoding',
     'rejected_reference_names', 'rejected_reference_length', 'rejected_reference_nonfinite',
     'rejected_reference_encoding',
-    'unpaired_dropped', 'irregular_intervals', 'watchdog_trips', 'param_rejections',
+    'unpaired_dropped', 'irregular_intervals', 'watchdog_trips', 'timeout_commands',
+    'param_rejections',
 )
-_INT64_MAX = 2**63 - 1
 #: A command as sent: CDR bytes, the values (N*m) and the lockstep tag (ns) or None.
 _Command = tuple[bytes, list[float], int | None]
 
@@ -173,71 +171,23 @@ class ControllerNode(GraphNode):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._post_set_parameters)
 
-        # ---- structural parameters (read-only) and the core configuration
-        ctype = declare(self, 'controller_type', ControllerType.FOSTFPID.value,
-                        'Controller law: fostfpid (self-tuned, eq. 41), fofpid (alpha = 1, '
-                        'eq. 36) or iostfpid (mu = lambda = 1, eq. 42).', read_only=True,
-                        constraints='one of ' + ', '.join(c.value for c in ControllerType))
-        joints = list(declare(self, 'joints', ['joint1', 'joint2', 'joint3'],
-                              'Joint names: the order of the command vector and of '
-                              'ControllerState.joints, one SISO loop each (incoming JointState '
-                              'names may come in any order).', read_only=True,
-                              constraints='non-empty, unique, [A-Za-z][A-Za-z0-9_]*'))
-        h = declare(self, 'h', 1e-3, 'Controller sample time h (s) of the Grunwald-Letnikov '
-                    'operators; must equal the period of the joint-state stamps (1 ms in the '
-                    'graph).', read_only=True, limits=(0.0, math.inf), constraints='finite > 0')
-        memory = declare(self, 'memory', 100, 'Grunwald-Letnikov memory L (samples) of D^mu e '
-                         'and I^lambda U.', read_only=True, limits=(1, _INT64_MAX),
-                         constraints='integer >= 1')
-        reference_topic = declare(self, 'reference_topic', '/reference', 'Topic of the '
-                                  'reference (sensor_msgs/JointState, position = theta_r in '
-                                  'rad), paired with joint_states by identical stamp.',
-                                  read_only=True)
+        # ---- parameters (fost_controller.controller_params) and the core configuration
         try:
-            if not joints or len(set(joints)) != len(joints) or not all(
-                    _JOINT_NAME.match(j) for j in joints):
-                raise ValueError(f'parameter joints = {joints!r}: must be non-empty, unique '
-                                 'names matching [A-Za-z][A-Za-z0-9_]*')
-            try:
-                self._config = ControllerConfig(controller_type=ctype, h=h, memory=memory)
-            except ValueError as exc:
-                raise ValueError(f'controller parameters: {exc}') from None
+            self._config, joints, reference_topic = declare_structure(self)
+            opts = declare_options(self)
         except ValueError:
             self.destroy_node()
             raise
         self._joints: tuple[str, ...] = tuple(joints)
         n = len(joints)
-
-        # ---- run-time parameters
-        self._effort_limit = float(declare(
-            self, 'effort_limit', 200.0, 'Saturation of the command: u = clip(u_unsaturated, '
-            '-effort_limit, effort_limit) (N*m); paper 200.', limits=(0.0, math.inf),
-            constraints='finite > 0'))
-        self._state_timeout = float(declare(
-            self, 'state_timeout', 0.5, 'Watchdog (s, wall time): with no valid joint state '
-            'for this long the node stops commanding (publishes nothing), counts a trip and '
-            'resumes on the next state; 0 disables.', limits=(0.0, 3600.0)))
-        self._lockstep = bool(declare(
-            self, 'lockstep', True, 'Tag each command with the stamp of the joint state it '
-            "answers (layout.dim[0].label = 'joints@<sec>.<nanosec>'); false sends plain "
-            'ros2_control commands.'))
-        self._publish_state = bool(declare(
-            self, 'publish_state', True, 'Publish fost_msgs/ControllerState on ~/state every '
-            'cycle.'))
-
-        # ---- per-joint gains: <joint>.kp ... <joint>.lambda
-        for i, joint in enumerate(joints):
-            default = DEFAULT_GAINS[min(i, len(DEFAULT_GAINS) - 1)]
-            self._gain_values.append({f: getattr(default, f) for f in GAIN_PARAMETERS.values()})
-            for suffix, cfield in GAIN_PARAMETERS.items():
-                self._gain_specs[f'{joint}.{suffix}'] = (i, cfield)
-        for i, joint in enumerate(joints):
-            for suffix, cfield in GAIN_PARAMETERS.items():
-                hi = GAIN_MAX if cfield in ('kp', 'kd', 'kupd', 'kupi') else 1.0
-                value = declare(self, f'{joint}.{suffix}', self._gain_values[i][cfield],
-                                f'{joint}: {_GAIN_DESCRIPTIONS[suffix]}.', limits=(0.0, hi),
-                                constraints=f'finite, in [0, {hi:g}]')
-                self._gain_values[i][cfield] = float(value)
+        self._effort_limit = float(opts['effort_limit'])
+        self._state_timeout = float(opts['state_timeout'])
+        self._timeout_policy = str(opts['timeout_policy'])
+        self._timeout_rate = float(opts['timeout_rate'])
+        self._lockstep = bool(opts['lockstep'])
+        self._publish_state = bool(opts['publish_state'])
+        self._gain_specs, self._gain_values = gain_layout(joints)
+        declare_gains(self, joints, self._gain_values)
         gains = [JointGains(**v) for v in self._gain_values]
 
         # ---- the core, warmed up (the first kernel call loads/compiles numba code)
@@ -254,8 +204,14 @@ class ControllerNode(GraphNode):
         self._h_ns = round(self._config.h * 1e9)
         self._cycle_index = 0
         self._u = np.zeros(n)
-        self._last_state_wall: float | None = None
+        self._watch = InputWatchdog(self._state_timeout, frozen_rule=not self._lockstep)
         self._tripped = False
+        self._trip_reason = ''
+        self._trip_wall = 0.0
+        self._trip_sent = 0  # commands of timeout_policy sent since the trip
+        self._trip_logged = 0.0
+        self._note: str | None = None  # a resumption to log outside the lock
+        self._closed = False
         self._warned_irregular = False
         self._pairer: StampPairer[np.ndarray, np.ndarray] = StampPairer(
             capacity=64, on_drop=self._on_pairer_drop)
@@ -265,6 +221,10 @@ class ControllerNode(GraphNode):
         self._state_msg = ControllerState(controller_type=self._config.controller_type.value)
         self._joint_msgs = [JointControllerState(name=j) for j in joints]
         self._state_msg.joints = self._joint_msgs
+        self._loss_msg = ControllerState(controller_type=self._config.controller_type.value)
+        self._loss_joints = [JointControllerState(name=j) for j in joints]
+        self._loss_msg.joints = self._loss_joints
+        self._system_clock = Clock(clock_type=ClockType.SYSTEM_TIME)
 
         # ---- interfaces
         qos_opts = QoSOverridingOptions.with_default_policies
@@ -288,7 +248,8 @@ class ControllerNode(GraphNode):
             f'{self._config.controller_type.value} controller on joints {list(joints)}, '
             f'h = {self._config.h:g} s, L = {self._config.memory}, effort_limit = '
             f'{self._effort_limit:g} N*m, lockstep = {self._lockstep}, reference on '
-            f"'{reference_topic}', wired inputs {sorted(wired)}")
+            f"'{reference_topic}', wired inputs {sorted(wired)}, on input loss "
+            f'{self._timeout_policy} after {self._state_timeout:g} s')
 
     # ------------------------------------------------------------------ properties
     @property
@@ -315,7 +276,6 @@ class ControllerNode(GraphNode):
         Called by the subscription or, composed, by the producer's outlet in-process.
         """
         out = None
-        recovered = None
         with self._lock:
             try:
                 data = self._js_codec.read(msg)
@@ -330,21 +290,25 @@ class ControllerNode(GraphNode):
                                       f'than the last answered {last} ns')
                 return
             now = time.monotonic()
-            if self._tripped:
-                recovered = now - (self._last_state_wall or now)
-                self._tripped = False
-            self._last_state_wall = now
-            if ns == last:
-                # already answered: send the same command again, never step twice
+            repeated = ns == last
+            fresh = self._watch.state(now, repeated)
+            if repeated:
+                # already answered: send the same command again, never step twice (with
+                # lockstep the plant's re-publish of state 0, input; without, a frozen
+                # stamp, not answered once the watchdog tripped)
                 self._counters.inc('repeated_states')
-                self._counters.inc('commands')
-                out = (None, self._cmd)
+                if fresh:
+                    self._resume(now)
+                if not self._tripped and self._cmd is not None:
+                    self._counters.inc('commands')
+                    out = (None, self._cmd)
             else:
                 pair = self._pairer.add_a(ns, y)
                 if pair is not None:
-                    out = self._cycle(ns, pair[0], pair[1])
-        if recovered is not None:
-            self.get_logger().info(f'joint states are back after {recovered:.3f} s; resuming')
+                    out = self._cycle(ns, pair[0], pair[1], now)
+            note, self._note = self._note, None
+        if note is not None:
+            self.get_logger().info(note)
         if out is not None:
             self._emit(out)
 
@@ -361,16 +325,22 @@ class ControllerNode(GraphNode):
                 return
             ns = data.stamp_ns
             last = self._last_ns
+            now = time.monotonic()
             if last is not None and ns <= last:
                 if ns == last:
                     self._counters.inc('repeated_references')
+                    self._watch.reference(now, repeated=True)
                 else:
                     self._counters.reject('stale_stamps', f'reference stamped {ns} ns is older '
                                           f'than the last answered {last} ns')
                 return
+            self._watch.reference(now, repeated=False)
             pair = self._pairer.add_b(ns, r)
             if pair is not None:
-                out = self._cycle(ns, pair[0], pair[1])
+                out = self._cycle(ns, pair[0], pair[1], now)
+            note, self._note = self._note, None
+        if note is not None:
+            self.get_logger().info(note)
         if out is not None:
             self._emit(out)
 
@@ -379,9 +349,11 @@ class ControllerNode(GraphNode):
         self._counters.reject('unpaired_dropped', f'{stream} stamped {ns} ns found no partner')
 
     # ------------------------------------------------------------------ the cycle
-    def _cycle(self, ns: int, y: np.ndarray, r: np.ndarray) -> tuple[ControllerState | None,
-                                                                      _Command]:
+    def _cycle(self, ns: int, y: np.ndarray, r: np.ndarray,
+               now: float) -> tuple[ControllerState | None, _Command]:
         """Compute cycle ``ns`` under the lock; return the messages to publish."""
+        self._watch.cycle(now)
+        self._resume(now)
         if self._dirty:
             self._apply_staged()
         res = self._controller.step(r, y, copy=False)
@@ -434,6 +406,7 @@ class ControllerNode(GraphNode):
         for name, value in self._pending_options.items():
             setattr(self, '_' + name, value)
         self._pending_options.clear()
+        self._watch.frozen_rule = not self._lockstep
         self._dirty = False
 
     # ------------------------------------------------------------------ parameters
@@ -462,6 +435,8 @@ class ControllerNode(GraphNode):
                     JointGains(**candidate)
                 elif p.name == 'effort_limit':
                     self._check_option(p.name, p.value)
+                elif p.name == 'timeout_policy':
+                    check_timeout_policy(p.value)
             except ValueError as exc:
                 reason = f'{p.name}={p.value!r}: {exc}'
                 self._counters.last_rejection = f'param_rejections: {reason}'
@@ -485,9 +460,11 @@ class ControllerNode(GraphNode):
                 elif p.name in ('effort_limit', 'lockstep', 'publish_state'):
                     cast = float if p.name == 'effort_limit' else bool
                     self._pending_options[p.name] = cast(p.value)
-                elif p.name == 'state_timeout':
-                    self._state_timeout = float(p.value)
+                elif p.name in ('state_timeout', 'timeout_rate'):
+                    setattr(self, '_' + p.name, float(p.value))
                     restart_watchdog = True
+                elif p.name == 'timeout_policy':
+                    self._timeout_policy = str(p.value)  # from the next loss command on
             for i in changed:
                 self._pending_gains[i] = JointGains(**self._gain_values[i])
             self._dirty = bool(self._pending_gains or self._pending_options)
@@ -520,29 +497,94 @@ class ControllerNode(GraphNode):
         return response
 
     def _start_watchdog(self) -> None:
+        """(Re)create the input-loss timer: ``timeout_rate`` (0: 1/h), steady wall clock."""
         if self._watchdog_timer is not None:
             self.destroy_timer(self._watchdog_timer)
             self._watchdog_timer = None
-        if self._state_timeout > 0.0:
-            period = min(max(self._state_timeout / 4.0, 0.01), 0.25)
-            self._watchdog_timer = self.create_timer(period, self._check_watchdog,
+        with self._lock:
+            self._watch.timeout = self._state_timeout
+        if self._state_timeout > 0.0 and not self._closed:
+            self._watchdog_timer = self.create_timer(1.0 / self._loss_rate(), self._on_watchdog,
                                                      clock=self._steady)
 
-    def _check_watchdog(self) -> None:
+    def _loss_rate(self) -> float:
+        """Rate (Hz) of the input-loss timer and of the commands of ``timeout_policy``."""
+        return self._timeout_rate if self._timeout_rate > 0.0 else 1.0 / self._config.h
+
+    def _resume(self, now: float) -> None:
+        """Fresh input while tripped: back to normal control (logged after the lock)."""
+        if self._tripped:
+            self._tripped = False
+            self._note = (f'inputs are back after {now - self._trip_wall:.3f} s '
+                          f'({self._trip_sent} {self._timeout_policy} commands sent); resuming '
+                          'control')
+
+    def _on_watchdog(self) -> None:
+        """Check the inputs; while they are lost, publish the command of ``timeout_policy``."""
+        now = time.monotonic()
+        log = None
+        out = None
         with self._lock:
-            last = self._last_state_wall
-            timeout = self._state_timeout
-            if self._tripped or last is None or timeout <= 0.0:
-                return
-            age = time.monotonic() - last
-            if age <= timeout:
-                return
-            self._tripped = True
-            self._counters.inc('watchdog_trips')
-            self._pairer.clear()
-        self.get_logger().warning(
-            f'no valid joint state for {age:.3f} s > state_timeout = {timeout:g} s (wall time): '
-            'not commanding until states return')
+            if not self._tripped:
+                reason = self._watch.verdict(now)
+                if reason is None:
+                    return
+                self._tripped = True
+                self._trip_reason, self._trip_wall, self._trip_sent = reason, now, 0
+                self._trip_logged = now
+                self._counters.inc('watchdog_trips')
+                self._pairer.clear()
+                policy = self._timeout_policy
+                log = (f'{reason}: ' + (
+                    f'publishing {policy} commands at {self._loss_rate():g} Hz until fresh input '
+                    'returns' if policy != 'none' else 'not commanding (timeout_policy none: '
+                    'unsafe with an effort interface that keeps applying its last command)'))
+            elif now - self._trip_logged >= 1.0:
+                self._trip_logged = now
+                log = (f'inputs still lost ({self._trip_reason}); {self._trip_sent} '
+                       f'{self._timeout_policy} commands sent')
+            values = policy_command(self._timeout_policy,
+                                    self._cmd[1] if self._cmd is not None else None,
+                                    len(self._joints))
+            if values is not None:
+                self._trip_sent += 1
+                self._counters.inc('timeout_commands')
+                out = (self._loss_state(values), (encode_command_cdr(values, None), values, None))
+        if log is not None:
+            self.get_logger().warning(log)
+        if out is not None:
+            self._emit(out)
+
+    def _loss_state(self, values: list[float]) -> ControllerState | None:
+        """Fill ``~/state`` for a command of ``timeout_policy`` (None: nobody reads it)."""
+        if not (self._publish_state and self.state_out.observed):
+            return None
+        msg = self._loss_msg
+        msg.header.stamp = self._system_clock.now().to_msg()
+        msg.header.frame_id = f'timeout_policy {self._timeout_policy}: {self._trip_reason}'
+        msg.cycle = self._cycle_index
+        nan = math.nan
+        for jm, u in zip(self._loss_joints, values, strict=True):
+            (jm.reference, jm.measured, jm.error, jm.error_derivative, jm.fuzzy_e, jm.fuzzy_de,
+             jm.layer1_output, jm.alpha, jm.integral) = (nan,) * 9
+            jm.effort_unsaturated = jm.effort = u
+        return msg
+
+    def close(self) -> None:
+        """Stop the watchdog, publish one final untagged zero command, then close the base."""
+        if not self._closed:
+            self._closed = True
+            if self._watchdog_timer is not None:
+                self.destroy_timer(self._watchdog_timer)
+                self._watchdog_timer = None
+            values = [0.0] * len(self._joints)
+            if self.context.ok():
+                try:
+                    self._emit((None, (encode_command_cdr(values, None), values, None)))
+                    self.get_logger().info('stopping: published a final zero command')
+                except Exception as exc:  # noqa: BLE001 - context torn down meanwhile
+                    self.get_logger().warning(f'stopping: final zero command not sent: {exc}')
+        super().close()
 
     def outlets(self) -> tuple[Outlet | None, ...]:
         """Return the outlets whose readers :meth:`close` waits for."""

@@ -8,11 +8,23 @@ same inputs) and clipped to ``effort_limit``; the node runs the numba-kernel bac
 Parameters are changed from the helper through ``rclpy.parameter_client.AsyncParameterClient``,
 as ``ros2 param set`` would. The in-process (composition) path is driven through the node's
 handlers and ``Outlet`` sinks, without DDS.
+
+Input loss: with ``state_timeout`` 0.3 s and ``timeout_rate`` 20 Hz the tests starve the node
+(no state, no reference, frozen stamps without lockstep) and check the untagged commands of
+``timeout_policy`` (zero, hold, none) by their reception times, the ``~/state`` report, the
+resumption on fresh input, and that with lockstep a re-published state 0 is input. A controller
+process (``python -m fost_controller.controller_node``) is sent SIGTERM and must publish a final
+zero command.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -33,10 +45,11 @@ from fost_controller.core.controllers import (  # noqa: E402
     FostController,
     JointGains,
 )
+from fost_controller.core.gains import DEFAULT_GAINS  # noqa: E402
 from fost_msgs.msg import ControllerState, NodeCounters  # noqa: E402
 from fost_ros.stamps import command_stamp_ns  # noqa: E402
 from fost_ros.testing import NodeHarness  # noqa: E402
-from fost_controller.core.gains import DEFAULT_GAINS  # noqa: E402
+from rclpy.exceptions import InvalidParameterValueException  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -56,18 +69,18 @@ RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def oracle(gains: Sequence[JointGains] = DEFAULT_GAINS, ctype: str = 'fostfpid') -> FostController:
-    """An independent controller (the numpy reference backend) to predict the node's output."""
+    """Return an independent controller (numpy reference backend) predicting the node."""
     return FostController(ControllerConfig(controller_type=ctype), gains, backend='numpy')
 
 
 def own_parameters(node: ControllerNode) -> list[str]:
-    """The node's own parameters (not rclpy's, not the QoS overrides)."""
+    """Return the node's own parameters (not rclpy's, not the QoS overrides)."""
     names = node.list_parameters([], 0).names
     return [n for n in names if n not in RCLPY_OWN and not n.startswith('qos_overrides.')]
 
 
 def inputs(k: int, n: int = 3) -> tuple[np.ndarray, np.ndarray]:
-    """Reference and measurement of step k: a smooth reference and a varying tracking error."""
+    """Return reference and measurement of step k: smooth r, a varying tracking error."""
     t = k * 1e-3
     r = np.sin(0.2 * np.pi * t - np.pi / 4 * np.arange(n))
     y = r - np.array([0.02, -0.015, 0.01])[:n] * (1.0 + 0.3 * np.cos(7.0 * k))
@@ -75,7 +88,7 @@ def inputs(k: int, n: int = 3) -> tuple[np.ndarray, np.ndarray]:
 
 
 def joint_state(ns: int, values: Sequence[float], names: Sequence[str] = JOINTS) -> JointState:
-    """A JointState stamped ``ns`` with the given positions (no velocity)."""
+    """Return a JointState stamped ``ns`` with the given positions (no velocity)."""
     msg = JointState(name=list(names), position=[float(v) for v in values])
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
     return msg
@@ -90,11 +103,11 @@ class Harness(NodeHarness):
         self.state_pub = self.helper.create_publisher(JointState, '/joint_states', RELIABLE)
         self.ref_pub = self.helper.create_publisher(JointState, '/reference', RELIABLE)
         self.commands: list[tuple[int | None, list[float]]] = []
+        self.command_times: list[float] = []  # time.monotonic() at reception
         self.states: list[ControllerState] = []
         self.counters: list[NodeCounters] = []
-        self.helper.create_subscription(
-            Float64MultiArray, '/fost_controller/commands',
-            lambda m: self.commands.append((command_stamp_ns(m), list(m.data))), RELIABLE)
+        self.helper.create_subscription(Float64MultiArray, '/fost_controller/commands',
+                                        self._on_command, RELIABLE)
         self.helper.create_subscription(ControllerState, '/fost_controller/state',
                                         self.states.append, RELIABLE)
         self.helper.create_subscription(
@@ -108,6 +121,10 @@ class Harness(NodeHarness):
             and self.node.commands_out.publisher.get_subscription_count() >= 1
             and self.node.state_out.publisher.get_subscription_count() >= 1), 10.0)
         assert ok, 'discovery between the helper and the controller did not complete'
+
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        self.command_times.append(time.monotonic())
+        self.commands.append((command_stamp_ns(msg), list(msg.data)))
 
     def send(self, k: int, y: Sequence[float], r: Sequence[float],
              names: Sequence[str] = JOINTS, ref_names: Sequence[str] = JOINTS) -> None:
@@ -136,7 +153,7 @@ class Harness(NodeHarness):
         return [response.result] if atomic else list(response.results)
 
     def get(self, *names: str) -> list[Any]:
-        """Current values of the node's parameters (read directly)."""
+        """Return the current values of the node's parameters (read directly)."""
         return [self.node.get_parameter(n).value for n in names]
 
     def latest_counters(self) -> dict[str, int]:
@@ -146,6 +163,7 @@ class Harness(NodeHarness):
         assert self.spin_until(lambda: len(self.counters) > n)
         msg = self.counters[-1]
         return dict(zip(msg.names, msg.values, strict=True))
+
 
 @pytest.fixture
 def make_harness() -> Iterator[Callable[..., Harness]]:
@@ -399,9 +417,9 @@ def test_reset_service_clears_history(make_harness: Callable[..., Harness]) -> N
     assert h.states[-1].cycle == 0
 
 
-def test_watchdog_trips_and_recovers(make_harness: Callable[..., Harness]) -> None:
-    """No state for > state_timeout trips once, nothing is sent; control resumes with history."""
-    h = make_harness(state_timeout=0.3)
+def test_policy_none_trips_silently_and_recovers(make_harness: Callable[..., Harness]) -> None:
+    """timeout_policy none: a trip counts, sends nothing; control resumes with the history."""
+    h = make_harness(state_timeout=0.3, timeout_policy='none')
     ref = oracle()
     for k in range(2):
         r, y = inputs(k)
@@ -423,6 +441,214 @@ def test_watchdog_trips_and_recovers(make_harness: Callable[..., Harness]) -> No
     assert h.spin_until(lambda: len(h.commands) == n + 1)
     np.testing.assert_allclose(h.commands[-1][1], expected_step(ref, 2)[1], rtol=0, atol=1e-12)
     assert h.node.counters['watchdog_trips'] == 1
+
+
+# ------------------------------------------------------------------------------ input loss
+TIMEOUT = 0.3  # state_timeout of the loss tests (s)
+RATE = 20.0  # timeout_rate of the loss tests (Hz): one period = 50 ms
+#: Delivery of a message through DDS to the helper plus the harness's 10 ms spin slices.
+DELIVERY = 0.05
+ZERO = [0.0, 0.0, 0.0]
+
+
+def loss_harness(make_harness: Callable[..., Harness], **kw: Any) -> Harness:
+    """Return a harness whose controller trips after TIMEOUT and publishes at RATE."""
+    return make_harness(state_timeout=TIMEOUT, timeout_rate=RATE, **kw)
+
+
+def run_cycles(h: Harness, ref: FostController, ks: range) -> list[float]:
+    """Run cycles ``ks`` (checked against the oracle); return the send time of the last state."""
+    t_send = 0.0
+    for k in ks:
+        r, y = inputs(k)
+        t_send = time.monotonic()
+        _, data = h.cycle(k, y, r)
+        np.testing.assert_allclose(data, expected_step(ref, k)[1], rtol=0, atol=1e-12)
+    return t_send
+
+
+def loss_commands(h: Harness, start: int) -> list[tuple[int | None, list[float]]]:
+    """Return the commands received from index ``start`` on."""
+    return h.commands[start:]
+
+
+def test_starved_controller_publishes_zero_and_resumes(
+        make_harness: Callable[..., Harness]) -> None:
+    """No state: untagged zeros within state_timeout + 1 period, at the rate; input resumes."""
+    h = loss_harness(make_harness)
+    ref = oracle()
+    t_last = run_cycles(h, ref, range(3))
+    n = len(h.commands)
+    assert h.spin_until(lambda: len(h.commands) > n, 2.0), 'no command after the inputs stopped'
+    first = h.command_times[n] - t_last
+    assert TIMEOUT <= first <= TIMEOUT + 1.0 / RATE + DELIVERY, first
+    h.spin_for(0.5)
+    got = loss_commands(h, n)
+    assert all(c == (None, ZERO) for c in got)
+    span = h.command_times[-1] - h.command_times[n]
+    assert 0.6 * RATE * span <= len(got) - 1 <= RATE * span + 2, (len(got), span)
+    c = h.latest_counters()
+    assert c['watchdog_trips'] == 1 and c['timeout_commands'] >= len(got)
+    assert h.spin_until(lambda: any(s.header.frame_id for s in h.states))
+    loss = [s for s in h.states if s.header.frame_id][-1]
+    assert 'zero' in loss.header.frame_id and 'no valid joint state' in loss.header.frame_id
+    assert [j.effort for j in loss.joints] == ZERO and loss.cycle == 3
+    # fresh input: normal control with the history kept (the oracle saw no gap either)
+    m = len(h.commands)
+    r, y = inputs(3)
+    h.send(3, y, r)
+    assert h.spin_until(lambda: any(c[0] == 3 * H_NS for c in h.commands[m:]))
+    k = next(i for i in range(m, len(h.commands)) if h.commands[i][0] == 3 * H_NS)
+    np.testing.assert_allclose(h.commands[k][1], expected_step(ref, 3)[1], rtol=0, atol=1e-12)
+    h.spin_for(TIMEOUT / 2)  # well inside the timeout: no loss command after the answer
+    assert h.commands[k + 1:] == []
+    assert h.node.counters['cycles'] == 4
+
+
+def test_hold_policy_resends_last_command(make_harness: Callable[..., Harness]) -> None:
+    """timeout_policy hold: on loss the last command's values are re-sent, untagged."""
+    h = loss_harness(make_harness, timeout_policy='hold')
+    run_cycles(h, oracle(), range(2))
+    last = h.commands[-1][1]
+    assert last != ZERO
+    n = len(h.commands)
+    assert h.spin_until(lambda: len(h.commands) >= n + 3, 2.0)
+    assert all(c == (None, last) for c in loss_commands(h, n))
+    assert h.node.counters['timeout_commands'] >= 3
+
+
+def test_lost_reference_stream_trips(make_harness: Callable[..., Harness]) -> None:
+    """States keep coming but references stop: zeros after state_timeout; references resume it."""
+    h = loss_harness(make_harness)
+    ref = oracle()
+    t_last = run_cycles(h, ref, range(3))  # the last reference goes out with state 2
+    n = len(h.commands)
+    k = 3
+    t_stop = time.monotonic()
+    while time.monotonic() - t_stop < TIMEOUT + 0.3:  # states only, every 20 ms
+        h.state_pub.publish(joint_state(k * H_NS, inputs(k)[1]))
+        k += 1
+        h.spin_for(0.02)
+    got = loss_commands(h, n)
+    assert got and all(c == (None, ZERO) for c in got)
+    assert TIMEOUT <= h.command_times[n] - t_last <= TIMEOUT + 1.0 / RATE + DELIVERY
+    assert h.spin_until(lambda: any(s.header.frame_id for s in h.states))
+    assert 'no valid reference' in [s for s in h.states if s.header.frame_id][-1].header.frame_id
+    r, y = inputs(k)
+    m = len(h.commands)
+    h.send(k, y, r)
+    assert h.spin_until(lambda: any(c[0] == k * H_NS for c in h.commands[m:]))
+    data = next(c[1] for c in h.commands[m:] if c[0] == k * H_NS)
+    np.testing.assert_allclose(data, expected_step(ref, k)[1], rtol=0, atol=1e-12)
+
+
+def test_frozen_stamps_trip_without_lockstep(make_harness: Callable[..., Harness]) -> None:
+    """Without lockstep, states repeating one stamp for state_timeout are a loss (zeros)."""
+    h = loss_harness(make_harness, lockstep=False)
+    ref = oracle()
+    run_cycles(h, ref, range(3))
+    held = h.commands[-1]
+    r, y = inputs(2)
+    n = len(h.commands)
+    t_frozen = time.monotonic()
+    while time.monotonic() - t_frozen < TIMEOUT + 0.3:  # the driver repeats state 2
+        h.send(2, y, r)
+        h.spin_for(0.02)
+    got = loss_commands(h, n)
+    assert ZERO in [c[1] for c in got], 'frozen stamps did not trip'
+    i = [c[1] for c in got].index(ZERO)
+    assert all(c == held for c in got[:i]) and all(c == (None, ZERO) for c in got[i:])
+    assert h.command_times[n + i] - t_frozen >= TIMEOUT
+    assert h.node.counters['repeated_states'] >= 10 and h.node.counters['cycles'] == 3
+    assert h.spin_until(lambda: any(s.header.frame_id for s in h.states))
+    assert 'frozen' in [s for s in h.states if s.header.frame_id][-1].header.frame_id
+    r3, y3 = inputs(3)
+    m = len(h.commands)
+    h.send(3, y3, r3)
+    want = expected_step(ref, 3)[1]
+    assert h.spin_until(lambda: any(np.allclose(c[1], want, rtol=0, atol=1e-12)
+                                    for c in h.commands[m:]))
+
+
+def test_repeated_stamps_are_input_in_lockstep(make_harness: Callable[..., Harness]) -> None:
+    """With lockstep, the re-published state 0 is answered beyond state_timeout, no trip."""
+    h = loss_harness(make_harness)
+    first = h.cycle(0, inputs(0)[1], inputs(0)[0])
+    n = len(h.commands)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < TIMEOUT + 0.3:  # the plant re-publishing state 0 (and
+        h.send(0, inputs(0)[1], inputs(0)[0])  # the reference node answering it again)
+        h.spin_for(0.05)
+    h.spin_for(0.05)
+    got = loss_commands(h, n)
+    assert len(got) >= 8 and all(c == first for c in got)
+    assert h.node.counters['watchdog_trips'] == 0 and h.node.counters['timeout_commands'] == 0
+
+
+def test_timeout_parameters_validated(make_harness: Callable[..., Harness]) -> None:
+    """timeout_policy takes zero/hold/none only; timeout_rate is range-checked."""
+    h = make_harness()
+    bad = h.set(Parameter('timeout_policy', value='brake'), Parameter('timeout_rate', value=-1.0))
+    assert not bad[0].successful and 'timeout_policy' in bad[0].reason
+    assert not bad[1].successful
+    assert h.set(Parameter('timeout_policy', value='hold'))[0].successful
+    with pytest.raises(InvalidParameterValueException, match='timeout_policy'):
+        ControllerNode(context=h.context, node_name='ctrl_bad_policy', parameter_overrides=[
+            Parameter('timeout_policy', value='coast')])
+
+
+def test_close_publishes_final_zero_in_process(make_harness: Callable[..., Harness]) -> None:
+    """Composed: close() (what SIGINT/SIGTERM lead to) sends one untagged zero to the sinks."""
+    h = make_harness()
+    got: list[tuple[int | None, list[float]]] = []
+    h.node.commands_out.connect(lambda m: got.append((command_stamp_ns(m), list(m.data))))
+    r, y = inputs(0)
+    h.cycle(0, y, r)
+    assert got[-1][1] != ZERO
+    h.node.close()
+    assert got[-1] == (None, ZERO) and len(got) == 2
+
+
+_SRC = Path(__file__).resolve().parents[2]
+
+
+def test_sigterm_publishes_final_zero_realtime() -> None:
+    """A controller process (lockstep false) sends a final zero command on SIGTERM, exits 0."""
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join([str(_SRC / 'fost_controller'), str(_SRC / 'fost_ros'),
+                                         env.get('PYTHONPATH', '')])
+    proc = subprocess.Popen([sys.executable, '-m', 'fost_controller.controller_node',
+                             '--ros-args', '-p', 'lockstep:=false', '-p', 'state_timeout:=0.0'],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    h = NodeHarness('sigterm_helper', executor='single')
+    got: list[tuple[int | None, list[float]]] = []
+    try:
+        h.helper.create_subscription(Float64MultiArray, '/fost_controller/commands',
+                                     lambda m: got.append((command_stamp_ns(m), list(m.data))),
+                                     RELIABLE)
+        states = h.helper.create_publisher(JointState, '/joint_states', RELIABLE)
+        refs = h.helper.create_publisher(JointState, '/reference', RELIABLE)
+        assert h.spin_until(lambda: states.get_subscription_count() >= 1
+                            and refs.get_subscription_count() >= 1
+                            and h.helper.count_publishers('/fost_controller/commands') >= 1,
+                            60.0), 'the controller process did not come up'
+        h.spin_for(0.3)  # the command reader matched on the controller's side too
+        r, y = inputs(0)
+        refs.publish(joint_state(0, r))
+        states.publish(joint_state(0, y))
+        assert h.spin_until(lambda: len(got) == 1, 10.0)
+        np.testing.assert_allclose(got[0][1], expected_step(oracle(), 0)[1], atol=1e-12)
+        assert got[0][1] != ZERO and got[0][0] is None
+        proc.send_signal(signal.SIGTERM)
+        assert h.spin_until(lambda: len(got) == 2, 10.0), 'no final command'
+        assert got[1] == (None, ZERO)
+        assert proc.wait(timeout=10) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+        h.close()
 
 
 # ------------------------------------------------------------------------------ files, composition

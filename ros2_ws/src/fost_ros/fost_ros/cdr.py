@@ -12,7 +12,7 @@ import struct as _struct
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-from fost_ros.stamps import _TAG, NS_PER_S, command_stamp_ns, ns_to_stamp, stamp_to_ns
+from fost_ros.stamps import NS_PER_S, command_stamp_ns, ns_to_stamp, parse_tag, stamp_to_ns
 from fost_ros.validation import Rejected
 
 # rclpy spends ~40 us turning a JointState into CDR and ~70-90 us turning CDR into a message
@@ -377,7 +377,11 @@ def encode_command_cdr(values: Sequence[float], stamp_ns: int | None) -> bytes:
 
 
 def decode_command(msg: Any) -> tuple[tuple[float, ...], int | None]:
-    """``(values, tag_ns or None)`` of a command given as CDR bytes or a message object."""
+    """Return ``(values, tag_ns or None)`` of a command given as CDR bytes or a message.
+
+    Raises :class:`Rejected`: ``rejected_encoding`` (truncated CDR) or ``rejected_tag`` (a
+    malformed lockstep tag, :func:`fost_ros.stamps.parse_tag`).
+    """
     if not isinstance(msg, (bytes, bytearray, memoryview)):
         return tuple(msg.data), command_stamp_ns(msg)
     data = bytes(msg)
@@ -390,9 +394,7 @@ def decode_command(msg: Any) -> tuple[tuple[float, ...], int | None]:
             r.u32()
             r.u32()
             if i == 0:
-                m = _TAG.match(label)
-                if m is not None:
-                    tag = int(m.group(1)) * NS_PER_S + int(m.group(2))
+                tag = parse_tag(label)  # raises Rejected('rejected_tag') when malformed
         r.u32()  # data_offset
         return r.doubles(), tag
     except _struct.error as exc:

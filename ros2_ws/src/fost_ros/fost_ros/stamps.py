@@ -4,6 +4,11 @@
 ``layout.dim[0].label = 'joints@<sec>.<nanosec:09d>'`` (``docs/design.md``, "Lockstep");
 consumers that do not know the convention ignore the layout. Integer nanoseconds make pairing
 by stamp exact.
+
+A label that starts with ``joints@`` but is not ``joints@<digits>.<9 digits>`` (``joints@1.5``,
+``joints@x``) is a malformed tag: :func:`parse_tag` raises :class:`fost_ros.validation.Rejected`
+(key ``rejected_tag``), so the command is rejected, never taken for an untagged one. Any other
+label (another layout convention) or no dimension at all means untagged.
 """
 
 from __future__ import annotations
@@ -15,6 +20,9 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from fost_ros.validation import Rejected
+
+TAG_PREFIX = 'joints@'
 _TAG = re.compile(r'^joints@(\d+)\.(\d{9})$')
 NS_PER_S = 1_000_000_000
 
@@ -55,12 +63,30 @@ def encode_command(values: Sequence[float] | np.ndarray, stamp_ns: int | None,
     return m
 
 
+def parse_tag(label: str) -> int | None:
+    """Return the stamp (ns) of a ``layout.dim[0].label``, None if it is no lockstep tag.
+
+    Raises
+    ------
+    fost_ros.validation.Rejected
+        ``rejected_tag``: the label starts with ``joints@`` but is malformed.
+
+    """
+    if not label.startswith(TAG_PREFIX):
+        return None
+    match = _TAG.match(label)
+    if match is None:
+        raise Rejected('rejected_tag', f'malformed lockstep tag {label[:64]!r}: expected '
+                       "'joints@<sec>.<nanosec, 9 digits>'")
+    return int(match.group(1)) * NS_PER_S + int(match.group(2))
+
+
 def command_stamp_ns(msg: Float64MultiArray) -> int | None:
-    """Return the lockstep tag of a command in nanoseconds, or None if it carries none."""
+    """Return the lockstep tag of a command in nanoseconds, or None if it carries none.
+
+    Raises :class:`fost_ros.validation.Rejected` (``rejected_tag``) for a malformed tag.
+    """
     dims = msg.layout.dim
     if not dims:
         return None
-    match = _TAG.match(dims[0].label)
-    if match is None:
-        return None
-    return int(match.group(1)) * NS_PER_S + int(match.group(2))
+    return parse_tag(dims[0].label)
