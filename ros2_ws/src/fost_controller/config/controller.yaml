@@ -16,7 +16,13 @@ fost_controller:
   ros__parameters:
     # ---- structural (read-only: set at start-up only) ----
     # Controller law: fostfpid (self-tuned, eq. 41), fofpid (alpha = 1, eq. 36) or
-    # iostfpid (FOSTFPID with mu = lambda = 1, eq. 42; the mu/lambda below are then ignored).
+    # iostfpid (FOSTFPID with mu = lambda = 1, eq. 42; the mu/lambda below are then ignored),
+    # or a baseline: pid (per joint u = kp e + ki I[e] + kd D_f[e]; gain blocks
+    # <joint>: {kp (N*m/rad), ki (N*m/(rad*s)), kd (N*m*s/rad), tf (s)}, defaults 50, 5, 2,
+    # 0.002) or computed_torque (tau = M(q) (rdd + kp e + kd ed + ki I[e]) + b(q, qd) on the
+    # nominal model of robot_description, with the measured and reference velocities and rdd
+    # the backward difference of the reference velocity; <joint>: {kp (1/s^2), ki (1/s^3),
+    # kd (1/s)}, defaults 300, 1000, 30). The baselines' gains and effort_limit are read-only.
     controller_type: fostfpid
     # Joint names: order of the command vector and of ControllerState.joints; one SISO loop
     # and one block of gains (<joint>.kp ...) each. JointState names may arrive in any order.
@@ -29,6 +35,12 @@ fost_controller:
     # Topic of the reference (sensor_msgs/JointState, position = theta_r, rad), paired with
     # joint_states by identical header stamp.
     reference_topic: /reference
+    # URDF text of the arm (computed_torque only: its nominal model, ArmModel.from_urdf; the
+    # joint names must be the joints above). Empty: robot_description_file is read instead.
+    robot_description: ''
+    # Path of the arm's URDF file (computed_torque, when robot_description is empty), e.g.
+    # arm_sim's urdf/three_link_arm.urdf.
+    robot_description_file: ''
 
     # ---- run time (may be changed while running; applied at the next cycle boundary) ----
     # Command saturation |u| <= effort_limit (N*m); finite > 0 (paper: 200).

@@ -1,13 +1,17 @@
-"""ROS 2 node of the FOSTFPID / FOFPID / IOSTFPID arm controller (step 5 of ``docs/design.md``).
+"""ROS 2 node of the arm controller: FOSTFPID / FOFPID / IOSTFPID or a baseline (step 5).
 
-The node adapts messages and parameters to :class:`~fost_controller.core.controllers.
-FostController`; no control maths lives here. One control cycle answers one joint state:
+The node adapts messages and parameters to the control law of ``controller_type``
+(:mod:`fost_controller.control_laws`: :class:`~fost_controller.core.controllers.FostController`
+of ``docs/design.md``, or the baselines ``pid`` and ``computed_torque``, the latter on the
+nominal model of ``robot_description``); no control maths lives here. One control cycle answers
+one joint state:
 
 * a measurement ``y_k`` (``sensor_msgs/JointState`` on ``joint_states``, relative, so the
   launcher remaps it, e.g. to ``/joint_states/measured``) and a reference ``r_k``
   (``sensor_msgs/JointState`` on ``reference_topic``) with the **identical** stamp ``t_k`` are
   paired (:class:`fost_ros.pairing.StampPairer`);
-* ``res = FostController.step(r_k, y_k)``; the command ``u_k = clip(res.u, +-effort_limit)``
+* the law's step (``FostController.step(r_k, y_k)``; ``computed_torque`` also takes the
+  velocities of both messages, which it then requires); ``u_k = clip(u, +-effort_limit)``
   (N·m) goes out on ``~/commands`` (``std_msgs/Float64MultiArray``, ordered as ``joints``,
   tagged ``joints@<sec>.<nanosec>`` with ``t_k`` when ``lockstep`` is true) and the loop
   internals on ``~/state`` (``fost_msgs/ControllerState``, header stamp ``t_k``).
@@ -41,26 +45,26 @@ second of wall time: ``cycles``, ``commands``, ``repeated_states``, ``repeated_r
 ``unpaired_dropped``, ``irregular_intervals``, ``watchdog_trips``, ``timeout_commands``,
 ``param_rejections``.
 
-Input loss (:mod:`fost_controller.input_watchdog`): a real effort interface keeps applying the
-last command it got, so silence is unsafe. Once the first cycle has run, when no valid, fresh
-joint state or no valid, fresh reference has arrived for ``state_timeout`` seconds of **wall**
-time, or (``lockstep`` false) the joint states only repeat the last answered stamp for that
-long (frozen stamps; with ``lockstep`` a repeated stamp is the plant's documented re-publish of
-state 0 and is answered as input), the node trips: it counts ``watchdog_trips``, discards the
-inputs waiting for a partner, logs the reason (then once a second while it lasts) and, per
-``timeout_policy``, publishes at ``timeout_rate`` (wall clock; 0 = 1/h) an **untagged** command
-(it answers no state): ``zero`` torques (default), ``hold`` (the last command's values again)
-or, with ``none``, nothing (the previous behaviour, unsafe with such an interface). Each such
-command is counted (``timeout_commands``) and, with ``publish_state``, reported on ``~/state``:
-``header.frame_id = 'timeout_policy <policy>: <reason>'`` (empty in normal cycles), the stamp
-from the system clock (no joint state is answered), ``effort`` the command, the loop internals
-NaN. While tripped, repeated stamps are not answered. The next normal command (a fresh pair, or
-with ``lockstep`` a repeated state) resumes control with the history kept. Wall time, because
-in lockstep the plant publishes ``/clock``: when the loop stops, simulated time stops with it
-and a sim-time watchdog could never expire. Everything else follows the node clock, which is
-``/clock`` when ``use_sim_time`` is set (the graph sets it). :meth:`ControllerNode.close` (what
-SIGINT/SIGTERM lead to in ``main`` and in a composing container) publishes one final untagged
-zero command before the node goes.
+Input loss (:mod:`fost_controller.input_watchdog`, :mod:`fost_controller.input_loss`): a real
+effort interface keeps applying the last command it got, so silence is unsafe. Once the first cycle
+has run, when no valid, fresh joint state or no valid, fresh reference has arrived for
+``state_timeout`` seconds of **wall** time, or (``lockstep`` false) the joint states only repeat
+the last answered stamp for that long (frozen stamps; with ``lockstep`` a repeated stamp is the
+plant's documented re-publish of state 0 and is answered as input), the node trips: it counts
+``watchdog_trips``, discards the inputs waiting for a partner, logs the reason (then once a second
+while it lasts) and, per ``timeout_policy``, publishes at ``timeout_rate`` (wall clock; 0 = 1/h) an
+**untagged** command (it answers no state): ``zero`` torques (default), ``hold`` (the last
+command's values again) or, with ``none``, nothing (the previous behaviour, unsafe with such an
+interface). Each such command is counted (``timeout_commands``) and, with ``publish_state``,
+reported on ``~/state``: ``header.frame_id = 'timeout_policy <policy>: <reason>'`` (empty in normal
+cycles), the stamp from the system clock (no joint state is answered), ``effort`` the command, the
+loop internals NaN. While tripped, repeated stamps are not answered. The next normal command (a
+fresh pair, or with ``lockstep`` a repeated state) resumes control with the history kept. Wall
+time, because in lockstep the plant publishes ``/clock``: when the loop stops, simulated time stops
+with it and a sim-time watchdog could never expire. Everything else follows the node clock, which
+is ``/clock`` when ``use_sim_time`` is set (the graph sets it). :meth:`ControllerNode.close` (what
+SIGINT/SIGTERM lead to in ``main`` and in a composing container) publishes one final untagged zero
+command before the node goes.
 
 Composition (``graph_container``): ``ControllerNode(wired_inputs=('joint_states',
 'reference'))`` creates no subscription for the named inputs; the container calls
@@ -102,6 +106,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
+from fost_controller.control_laws import ControlLaw, make_law
 from fost_controller.controller_params import (
     GAIN_PARAMETERS,
     declare_gains,
@@ -109,9 +114,10 @@ from fost_controller.controller_params import (
     declare_structure,
     gain_layout,
 )
-from fost_controller.core.controllers import FostController, JointGains
-from fost_controller.core.gains import check_effort_limit
-from fost_controller.input_watchdog import InputWatchdog, check_timeout_policy, policy_command
+from fost_controller.core.controllers import JointGains
+from fost_controller.core.gains import BASELINES, check_effort_limit
+from fost_controller.input_loss import InputLossMixin
+from fost_controller.input_watchdog import InputWatchdog, check_timeout_policy
 
 __all__ = ['GAIN_PARAMETERS', 'WIRABLE_INPUTS', 'ControllerNode', 'main']
 
@@ -128,9 +134,17 @@ _COUNTER_NAMES = (
 )
 #: A command as sent: CDR bytes, the values (N*m) and the lockstep tag (ns) or None.
 _Command = tuple[bytes, list[float], int | None]
+#: A validated sample: positions (rad) and velocities (rad/s, None when absent), joint order.
+_Sample = tuple[np.ndarray, np.ndarray | None]
 
 
-class ControllerNode(GraphNode):
+def _check_baseline_gain(value: Any) -> None:
+    """Raise ``ValueError`` unless a baseline gain is a finite float >= 0."""
+    if not isinstance(value, float) or not math.isfinite(value) or value < 0.0:
+        raise ValueError(f'must be a finite float >= 0, got {value!r}')
+
+
+class ControllerNode(InputLossMixin, GraphNode):
     """The arm controller node: pairs state and reference, steps the core, publishes the command.
 
     Parameters
@@ -173,11 +187,13 @@ class ControllerNode(GraphNode):
 
         # ---- parameters (fost_controller.controller_params) and the core configuration
         try:
-            self._config, joints, reference_topic = declare_structure(self)
-            opts = declare_options(self)
+            st = declare_structure(self)
+            opts = declare_options(self, st.controller_type)
         except ValueError:
             self.destroy_node()
             raise
+        self._ctype, self._h, self._memory = st.controller_type, st.h, st.memory
+        joints, reference_topic = list(st.joints), st.reference_topic
         self._joints: tuple[str, ...] = tuple(joints)
         n = len(joints)
         self._effort_limit = float(opts['effort_limit'])
@@ -186,22 +202,27 @@ class ControllerNode(GraphNode):
         self._timeout_rate = float(opts['timeout_rate'])
         self._lockstep = bool(opts['lockstep'])
         self._publish_state = bool(opts['publish_state'])
-        self._gain_specs, self._gain_values = gain_layout(joints)
-        declare_gains(self, joints, self._gain_values)
-        gains = [JointGains(**v) for v in self._gain_values]
+        self._gain_specs, self._gain_values = gain_layout(self._ctype, joints)
+        declare_gains(self, self._ctype, joints, self._gain_values)
 
         # ---- the core, warmed up (the first kernel call loads/compiles numba code)
-        self._controller = FostController(self._config, gains)
-        self._controller.step(np.zeros(n), np.zeros(n), copy=False)
-        self._controller.reset()
+        try:
+            self._law: ControlLaw = make_law(self._ctype, self._h, self._memory, joints,
+                                             self._gain_values, self._effort_limit, st.model)
+        except ValueError:
+            self.destroy_node()
+            raise
+        z = np.zeros(n)
+        self._law.step(z, z, z, z)
+        self._law.reset()
 
         # ---- cycle state
-        self._pending_gains: dict[int, JointGains] = {}
+        self._pending_gains: dict[int, dict[str, float]] = {}
         self._pending_options: dict[str, Any] = {}
         self._dirty = False
         self._last_ns: int | None = None
         self._prev_cycle_ns: int | None = None
-        self._h_ns = round(self._config.h * 1e9)
+        self._h_ns = round(self._h * 1e9)
         self._cycle_index = 0
         self._u = np.zeros(n)
         self._watch = InputWatchdog(self._state_timeout, frozen_rule=not self._lockstep)
@@ -213,15 +234,15 @@ class ControllerNode(GraphNode):
         self._note: str | None = None  # a resumption to log outside the lock
         self._closed = False
         self._warned_irregular = False
-        self._pairer: StampPairer[np.ndarray, np.ndarray] = StampPairer(
+        self._pairer: StampPairer[_Sample, _Sample] = StampPairer(
             capacity=64, on_drop=self._on_pairer_drop)
         self._cmd: _Command | None = None  # the last command sent
         self._js_codec = joint_state_codec(tuple(joints), n, n)  # the plant's (others parse too)
         self._ref_codec = joint_state_codec(tuple(joints), n, 0)
-        self._state_msg = ControllerState(controller_type=self._config.controller_type.value)
+        self._state_msg = ControllerState(controller_type=self._ctype)
         self._joint_msgs = [JointControllerState(name=j) for j in joints]
         self._state_msg.joints = self._joint_msgs
-        self._loss_msg = ControllerState(controller_type=self._config.controller_type.value)
+        self._loss_msg = ControllerState(controller_type=self._ctype)
         self._loss_joints = [JointControllerState(name=j) for j in joints]
         self._loss_msg.joints = self._loss_joints
         self._system_clock = Clock(clock_type=ClockType.SYSTEM_TIME)
@@ -245,8 +266,8 @@ class ControllerNode(GraphNode):
         self._ready = True
         self.start_counters(before=self._sync_param_rejections)
         self.get_logger().info(
-            f'{self._config.controller_type.value} controller on joints {list(joints)}, '
-            f'h = {self._config.h:g} s, L = {self._config.memory}, effort_limit = '
+            f'{self._ctype} controller on joints {list(joints)}, '
+            f'h = {self._h:g} s, L = {self._memory}, effort_limit = '
             f'{self._effort_limit:g} N*m, lockstep = {self._lockstep}, reference on '
             f"'{reference_topic}', wired inputs {sorted(wired)}, on input loss "
             f'{self._timeout_policy} after {self._state_timeout:g} s')
@@ -258,9 +279,9 @@ class ControllerNode(GraphNode):
         return self._joints
 
     @property
-    def controller(self) -> FostController:
-        """The core controller (read it between cycles only)."""
-        return self._controller
+    def controller(self) -> Any:
+        """The core controller of the law (read it between cycles only)."""
+        return self._law.core
 
     @property
     def counters(self) -> dict[str, int]:
@@ -279,7 +300,8 @@ class ControllerNode(GraphNode):
         with self._lock:
             try:
                 data = self._js_codec.read(msg)
-                y, _ = validate_joint_state(data, self._joints)
+                y = validate_joint_state(data, self._joints,
+                                         need_velocity=self._law.needs_velocity)
             except Rejected as exc:
                 self._counters.reject(exc.key, f'joint_states: {exc}')
                 return
@@ -318,7 +340,8 @@ class ControllerNode(GraphNode):
         with self._lock:
             try:
                 data = self._ref_codec.read(msg)
-                r, _ = validate_joint_state(data, self._joints)
+                r = validate_joint_state(data, self._joints,
+                                         need_velocity=self._law.needs_velocity)
             except Rejected as exc:
                 key = 'rejected_reference_' + exc.key.removeprefix('rejected_')
                 self._counters.reject(key, f'reference: {exc}')
@@ -349,16 +372,17 @@ class ControllerNode(GraphNode):
         self._counters.reject('unpaired_dropped', f'{stream} stamped {ns} ns found no partner')
 
     # ------------------------------------------------------------------ the cycle
-    def _cycle(self, ns: int, y: np.ndarray, r: np.ndarray,
+    def _cycle(self, ns: int, ys: _Sample, rs: _Sample,
                now: float) -> tuple[ControllerState | None, _Command]:
         """Compute cycle ``ns`` under the lock; return the messages to publish."""
         self._watch.cycle(now)
         self._resume(now)
         if self._dirty:
             self._apply_staged()
-        res = self._controller.step(r, y, copy=False)
+        (y, yd), (r, rd) = ys, rs
+        u_unsat, rows = self._law.step(r, rd, y, yd)
         lim = self._effort_limit
-        u = np.clip(res.u, -lim, lim, out=self._u)
+        u = np.clip(u_unsat, -lim, lim, out=self._u)
         values = u.tolist()
         tag = ns if self._lockstep else None
         cmd = self._cmd = (encode_command_cdr(values, tag), values, tag)
@@ -369,7 +393,7 @@ class ControllerNode(GraphNode):
                 self._warned_irregular = True
                 self.get_logger().warning(
                     f'cycle interval {(ns - prev) * 1e-9:.6g} s differs from h = '
-                    f'{self._config.h:g} s (counted in irregular_intervals; the GL operators '
+                    f'{self._h:g} s (counted in irregular_intervals; the GL operators '
                     'assume samples h apart; reported once)')
         self._prev_cycle_ns = ns
         self._last_ns = ns
@@ -380,7 +404,7 @@ class ControllerNode(GraphNode):
             ns_to_stamp(ns, state.header.stamp)
             state.cycle = self._cycle_index
             for jm, ri, yi, ui, col in zip(self._joint_msgs, r.tolist(), y.tolist(), u.tolist(),
-                                           res.array.T.tolist(), strict=True):
+                                           rows.T.tolist(), strict=True):
                 jm.reference = ri
                 jm.measured = yi
                 (jm.error, jm.error_derivative, jm.fuzzy_e, jm.fuzzy_de, jm.layer1_output,
@@ -401,7 +425,7 @@ class ControllerNode(GraphNode):
 
     def _apply_staged(self) -> None:
         for i, g in self._pending_gains.items():
-            self._controller.set_gains(i, g)
+            self._law.set_gains(i, g)
         self._pending_gains.clear()
         for name, value in self._pending_options.items():
             setattr(self, '_' + name, value)
@@ -432,7 +456,10 @@ class ControllerNode(GraphNode):
                     i, cfield = spec
                     candidate = proposed.setdefault(i, dict(self._gain_values[i]))
                     candidate[cfield] = p.value
-                    JointGains(**candidate)
+                    if self._ctype in BASELINES:  # read-only at run time: the declared values
+                        _check_baseline_gain(p.value)
+                    else:
+                        JointGains(**candidate)
                 elif p.name == 'effort_limit':
                     self._check_option(p.name, p.value)
                 elif p.name == 'timeout_policy':
@@ -466,7 +493,7 @@ class ControllerNode(GraphNode):
                 elif p.name == 'timeout_policy':
                     self._timeout_policy = str(p.value)  # from the next loss command on
             for i in changed:
-                self._pending_gains[i] = JointGains(**self._gain_values[i])
+                self._pending_gains[i] = dict(self._gain_values[i])
             self._dirty = bool(self._pending_gains or self._pending_options)
         if restart_watchdog:
             self._start_watchdog()
@@ -481,7 +508,7 @@ class ControllerNode(GraphNode):
     # ------------------------------------------------------------------ reset, watchdog, counters
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Any:
         with self._lock:
-            self._controller.reset()
+            self._law.reset()
             cycles = self._cycle_index
             self._cycle_index = 0
             self._last_ns = None
@@ -489,102 +516,12 @@ class ControllerNode(GraphNode):
             self._pairer.clear()
         response.success = True
         response.message = (
-            f'reset {self._config.controller_type.value} controller: cleared the error and U '
-            f'histories (L = {self._config.memory} samples) of joints {list(self._joints)}, the '
+            f'reset {self._ctype} controller: cleared the error and U '
+            f'histories (L = {self._memory} samples) of joints {list(self._joints)}, the '
             f'cycle counter (was {cycles}), the last answered stamp and the inputs waiting for '
             'a partner; gains and parameters kept')
         self.get_logger().info(response.message)
         return response
-
-    def _start_watchdog(self) -> None:
-        """(Re)create the input-loss timer: ``timeout_rate`` (0: 1/h), steady wall clock."""
-        if self._watchdog_timer is not None:
-            self.destroy_timer(self._watchdog_timer)
-            self._watchdog_timer = None
-        with self._lock:
-            self._watch.timeout = self._state_timeout
-        if self._state_timeout > 0.0 and not self._closed:
-            self._watchdog_timer = self.create_timer(1.0 / self._loss_rate(), self._on_watchdog,
-                                                     clock=self._steady)
-
-    def _loss_rate(self) -> float:
-        """Rate (Hz) of the input-loss timer and of the commands of ``timeout_policy``."""
-        return self._timeout_rate if self._timeout_rate > 0.0 else 1.0 / self._config.h
-
-    def _resume(self, now: float) -> None:
-        """Fresh input while tripped: back to normal control (logged after the lock)."""
-        if self._tripped:
-            self._tripped = False
-            self._note = (f'inputs are back after {now - self._trip_wall:.3f} s '
-                          f'({self._trip_sent} {self._timeout_policy} commands sent); resuming '
-                          'control')
-
-    def _on_watchdog(self) -> None:
-        """Check the inputs; while they are lost, publish the command of ``timeout_policy``."""
-        now = time.monotonic()
-        log = None
-        out = None
-        with self._lock:
-            if not self._tripped:
-                reason = self._watch.verdict(now)
-                if reason is None:
-                    return
-                self._tripped = True
-                self._trip_reason, self._trip_wall, self._trip_sent = reason, now, 0
-                self._trip_logged = now
-                self._counters.inc('watchdog_trips')
-                self._pairer.clear()
-                policy = self._timeout_policy
-                log = (f'{reason}: ' + (
-                    f'publishing {policy} commands at {self._loss_rate():g} Hz until fresh input '
-                    'returns' if policy != 'none' else 'not commanding (timeout_policy none: '
-                    'unsafe with an effort interface that keeps applying its last command)'))
-            elif now - self._trip_logged >= 1.0:
-                self._trip_logged = now
-                log = (f'inputs still lost ({self._trip_reason}); {self._trip_sent} '
-                       f'{self._timeout_policy} commands sent')
-            values = policy_command(self._timeout_policy,
-                                    self._cmd[1] if self._cmd is not None else None,
-                                    len(self._joints))
-            if values is not None:
-                self._trip_sent += 1
-                self._counters.inc('timeout_commands')
-                out = (self._loss_state(values), (encode_command_cdr(values, None), values, None))
-        if log is not None:
-            self.get_logger().warning(log)
-        if out is not None:
-            self._emit(out)
-
-    def _loss_state(self, values: list[float]) -> ControllerState | None:
-        """Fill ``~/state`` for a command of ``timeout_policy`` (None: nobody reads it)."""
-        if not (self._publish_state and self.state_out.observed):
-            return None
-        msg = self._loss_msg
-        msg.header.stamp = self._system_clock.now().to_msg()
-        msg.header.frame_id = f'timeout_policy {self._timeout_policy}: {self._trip_reason}'
-        msg.cycle = self._cycle_index
-        nan = math.nan
-        for jm, u in zip(self._loss_joints, values, strict=True):
-            (jm.reference, jm.measured, jm.error, jm.error_derivative, jm.fuzzy_e, jm.fuzzy_de,
-             jm.layer1_output, jm.alpha, jm.integral) = (nan,) * 9
-            jm.effort_unsaturated = jm.effort = u
-        return msg
-
-    def close(self) -> None:
-        """Stop the watchdog, publish one final untagged zero command, then close the base."""
-        if not self._closed:
-            self._closed = True
-            if self._watchdog_timer is not None:
-                self.destroy_timer(self._watchdog_timer)
-                self._watchdog_timer = None
-            values = [0.0] * len(self._joints)
-            if self.context.ok():
-                try:
-                    self._emit((None, (encode_command_cdr(values, None), values, None)))
-                    self.get_logger().info('stopping: published a final zero command')
-                except Exception as exc:  # noqa: BLE001 - context torn down meanwhile
-                    self.get_logger().warning(f'stopping: final zero command not sent: {exc}')
-        super().close()
 
     def outlets(self) -> tuple[Outlet | None, ...]:
         """Return the outlets whose readers :meth:`close` waits for."""

@@ -39,6 +39,11 @@ from fost_controller.controller_node import (  # noqa: E402
     WIRABLE_INPUTS,
     ControllerNode,
 )
+from fost_controller.core.arm_model import ArmModel  # noqa: E402
+from fost_controller.core.computed_torque import (  # noqa: E402
+    ComputedTorqueConfig,
+    ComputedTorqueController,
+)
 from fost_controller.core.controllers import (  # noqa: E402
     GAIN_MAX,
     ControllerConfig,
@@ -46,6 +51,7 @@ from fost_controller.core.controllers import (  # noqa: E402
     JointGains,
 )
 from fost_controller.core.gains import DEFAULT_GAINS  # noqa: E402
+from fost_controller.core.pid import PidConfig, PidController  # noqa: E402
 from fost_msgs.msg import ControllerState, NodeCounters  # noqa: E402
 from fost_ros.stamps import command_stamp_ns  # noqa: E402
 from fost_ros.testing import NodeHarness  # noqa: E402
@@ -381,7 +387,8 @@ def test_descriptors_state_ranges_and_units(make_harness: Callable[..., Harness]
         d = h.node.describe_parameter(name)
         assert d.description, name
         assert d.read_only == (name in ('controller_type', 'joints', 'h', 'memory',
-                                        'reference_topic')), name
+                                        'reference_topic', 'robot_description',
+                                        'robot_description_file')), name
     for j in JOINTS:
         for s in ('kp', 'kd', 'kupd', 'kupi'):
             fr = h.node.describe_parameter(f'{j}.{s}').floating_point_range[0]
@@ -651,6 +658,73 @@ def test_sigterm_publishes_final_zero_realtime() -> None:
         h.close()
 
 
+# ------------------------------------------------------------------------------ baselines
+URDF = Path(__file__).resolve().parents[2] / 'arm_sim' / 'urdf' / 'three_link_arm.urdf'
+
+
+def moving_state(ns: int, pos: Sequence[float], vel: Sequence[float]) -> JointState:
+    """Return a JointState stamped ``ns`` with positions and velocities."""
+    msg = joint_state(ns, pos)
+    msg.velocity = [float(v) for v in vel]
+    return msg
+
+
+def test_pid_node_matches_core(make_harness: Callable[..., Harness]) -> None:
+    """controller_type pid: commands and ~/state equal a PidController's; gains are read-only."""
+    h = make_harness(**{'controller_type': 'pid', 'effort_limit': 5.0, 'joint2.kp': 80.0,
+                        'joint3.tf': 0.0})
+    kp, ki, kd, tf = [50.0, 80.0, 50.0], 5.0, 2.0, [0.002, 0.002, 0.0]
+    ref = PidController(PidConfig(kp=kp, ki=ki, kd=kd, h=1e-3, tf=tf, u_min=-5.0, u_max=5.0))
+    for k in range(6):
+        r, y = inputs(k)
+        tag, data = h.cycle(k, y, r)
+        assert tag == k * H_NS
+        np.testing.assert_allclose(data, ref.step(r, y), rtol=0, atol=1e-12)
+    assert h.spin_until(lambda: len(h.states) == 6)
+    last = h.states[-1]
+    assert last.controller_type == 'pid'
+    np.testing.assert_allclose([j.error for j in last.joints], ref.error, rtol=0, atol=1e-15)
+    np.testing.assert_allclose([j.error_derivative for j in last.joints], ref.derivative,
+                               rtol=0, atol=1e-9)
+    np.testing.assert_allclose([j.integral for j in last.joints], ref.integral, atol=1e-15)
+    np.testing.assert_allclose([j.effort_unsaturated for j in last.joints], ref.u_unsat,
+                               rtol=0, atol=1e-12)
+    assert all(math.isnan(j.alpha) and math.isnan(j.fuzzy_e) for j in last.joints)
+    names = set(own_parameters(h.node))
+    assert {'joint1.kp', 'joint1.ki', 'joint1.kd', 'joint1.tf'} <= names
+    assert 'joint1.kupd' not in names
+    res = h.set(Parameter('joint1.kp', value=10.0), Parameter('effort_limit', value=9.0))
+    assert not any(x.successful for x in res) and all('read-only' in x.reason for x in res)
+
+
+def test_computed_torque_node_matches_core(make_harness: Callable[..., Harness]) -> None:
+    """computed_torque on the URDF: tau from measured and reference velocities, rdd = diff."""
+    h = make_harness(controller_type='computed_torque', robot_description_file=str(URDF))
+    model = ArmModel.from_urdf(URDF.read_text())
+    ref = ComputedTorqueController(ComputedTorqueConfig(model=model))
+    rd_prev = None
+    for k in range(5):
+        r, y = inputs(k)
+        rd = np.cos(0.2 * np.pi * k * 1e-3 - np.pi / 4 * np.arange(3)) * 0.2 * np.pi
+        yd = rd + np.array([0.01, -0.02, 0.03]) * (k + 1)
+        n = len(h.commands)
+        h.ref_pub.publish(moving_state(k * H_NS, r, rd))
+        h.state_pub.publish(moving_state(k * H_NS, y, yd))
+        assert h.spin_until(lambda n=n: len(h.commands) > n)
+        want = ref.step(r, rd, None, y, yd)
+        rdd = np.zeros(3) if rd_prev is None else (rd - rd_prev) / 1e-3
+        np.testing.assert_allclose(ref.rdd_used, rdd, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(h.commands[-1][1], want, rtol=0, atol=1e-9)
+        rd_prev = rd
+    assert h.spin_until(lambda: len(h.states) == 5)
+    last = h.states[-1]
+    np.testing.assert_allclose([j.error_derivative for j in last.joints], rd - yd, atol=1e-15)
+    # a state without velocities cannot be used by computed torque: rejected, not stepped
+    h.state_pub.publish(joint_state(5 * H_NS, inputs(5)[1]))
+    assert h.spin_until(lambda: h.node.counters['rejected_length'] == 1)
+    assert h.node.counters['cycles'] == 5
+
+
 # ------------------------------------------------------------------------------ files, composition
 def _flatten(tree: dict[str, Any], prefix: str = '') -> dict[str, Any]:
     out: dict[str, Any] = {}
@@ -732,7 +806,18 @@ def test_constructor_rejects_bad_structure() -> None:
                 Parameter('joints', value=['a', 'a'])])
         with pytest.raises(ValueError, match='controller_type'):
             ControllerNode(context=context, parameter_overrides=[
-                Parameter('controller_type', value='pid')])
+                Parameter('controller_type', value='bogus')])
+        with pytest.raises(ValueError, match='robot_description'):
+            ControllerNode(context=context, parameter_overrides=[
+                Parameter('controller_type', value='computed_torque')])
+        with pytest.raises(ValueError, match='robot_description_file'):
+            ControllerNode(context=context, parameter_overrides=[
+                Parameter('controller_type', value='computed_torque'),
+                Parameter('robot_description_file', value='/nonexistent/arm.urdf')])
+        with pytest.raises(ValueError, match='robot_description'):
+            ControllerNode(context=context, parameter_overrides=[
+                Parameter('controller_type', value='computed_torque'),
+                Parameter('robot_description', value='<robot name="x"/>')])
         with pytest.raises(ValueError, match='h must be'):
             ControllerNode(context=context, parameter_overrides=[Parameter('h', value=0.0)])
     finally:

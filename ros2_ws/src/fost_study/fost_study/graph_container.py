@@ -59,7 +59,8 @@ __all__ = [
     'plan_graph',
 ]
 
-CONTROLLERS = ('fostfpid', 'fofpid', 'iostfpid')
+#: Every controller_type of the controller node (the fuzzy family and the baselines).
+CONTROLLERS = ('fostfpid', 'fofpid', 'iostfpid', 'pid', 'computed_torque')
 MODES = ('lockstep', 'realtime')
 #: Input role -> handler method of the consuming node (in-process delivery).
 HANDLERS = {'commands': 'on_command', 'joint_states': 'on_joint_state',
@@ -80,7 +81,8 @@ class GraphOptions:
     ----------
     study, magnitude, seed : see :class:`fost_study.simulator.StudyCase`.
     controller : str
-        ``fostfpid``, ``fofpid`` or ``iostfpid``.
+        ``fostfpid``, ``fofpid``, ``iostfpid``, or a baseline: ``pid``, ``computed_torque``
+        (given arm_sim's installed ``urdf/three_link_arm.urdf`` as its nominal model).
     gains_file : str or None
         ROS 2 parameters file of the controller node (``fost_controller: ros__parameters:
         joint1: {kp, kd, kupd, kupi, mu, lambda} ...``); None: the node's defaults
@@ -240,6 +242,8 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
                              'state_out': '/fost_controller/state'})
     if meas != '/joint_states':
         ctrl.remaps.append(('/joint_states', meas))
+    if opts.controller == 'computed_torque':
+        ctrl.parameters['robot_description_file'] = arm_urdf()
     if opts.gains_file:
         ctrl.params_files.append(str(Path(opts.gains_file).resolve()))
     specs.append(ctrl)
@@ -272,6 +276,16 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
     plant.parameters['wait_for_subscribers'] = (subs + (1 if opts.record else 0)
                                                 + int(opts.extra_subscribers))
     return specs
+
+
+def arm_urdf() -> str:
+    """Return the path of arm_sim's installed URDF of the arm (``share/arm_sim/urdf``)."""
+    from ament_index_python.packages import get_package_share_directory
+
+    path = Path(get_package_share_directory('arm_sim')) / 'urdf' / 'three_link_arm.urdf'
+    if not path.is_file():
+        raise ValueError(f'{path} is not installed (rebuild the workspace: scripts/setup)')
+    return str(path)
 
 
 def recorder_spec(opts: GraphOptions) -> NodeSpec:

@@ -1,0 +1,144 @@
+"""The control laws the node can run, behind one interface: the fuzzy family and the baselines.
+
+:func:`make_law` builds, for a ``controller_type`` of :data:`fost_controller.core.gains.
+CONTROLLERS`, a :class:`ControlLaw` whose :meth:`ControlLaw.step` maps one paired sample to the
+unsaturated command and the per-joint internals that ``fost_msgs/ControllerState`` reports, in
+the row order of :data:`STATE_FIELDS` (a row the law does not have is NaN):
+
+``fostfpid``, ``fofpid``, ``iostfpid``
+    :class:`~fost_controller.core.controllers.FostController` (eqs. 36-42): every row.
+``pid``
+    :class:`~fost_controller.core.pid.PidController`, ``u = kp e + ki I[e] + kd D_f[e]``:
+    ``error`` e (rad), ``error_derivative`` the filtered derivative D_f (rad/s), ``integral``
+    I (rad*s), ``effort_unsaturated`` v (N*m).
+``computed_torque``
+    :class:`~fost_controller.core.computed_torque.ComputedTorqueController` on the nominal
+    model of ``robot_description``: ``tau = M(q) (rdd + kp e + kd ed + ki I) + b(q, qd)`` with
+    the measured joint velocity ``qd`` and the reference velocity ``rd`` of the messages and
+    ``rdd`` the backward difference of ``rd`` (0 on the first step): ``error`` e (rad),
+    ``error_derivative`` ed = rd - qd (rad/s), ``integral`` I (rad*s),
+    ``effort_unsaturated`` tau (N*m).
+
+The baselines saturate (and wind up) against ``+-effort_limit``, the node's clip.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fost_controller.core.arm_model import ArmModel
+from fost_controller.core.computed_torque import ComputedTorqueConfig, ComputedTorqueController
+from fost_controller.core.controllers import ControllerConfig, FostController, JointGains
+from fost_controller.core.gains import BASELINES
+from fost_controller.core.pid import PidConfig, PidController
+
+__all__ = ['STATE_FIELDS', 'ControlLaw', 'make_law']
+
+#: Rows of :meth:`ControlLaw.step`'s internals = fields of ``fost_msgs/JointControllerState``.
+STATE_FIELDS = ('error', 'error_derivative', 'fuzzy_e', 'fuzzy_de', 'layer1_output', 'alpha',
+                'integral', 'effort_unsaturated')
+
+
+class ControlLaw:
+    """One of the node's control laws (see the module docstring); subclasses implement it."""
+
+    #: The law uses the joint velocities of the state and of the reference.
+    needs_velocity = False
+    #: Gains may change at run time (:meth:`set_gains`) with the history kept.
+    live_gains = False
+
+    def __init__(self, core: Any) -> None:
+        self.core = core
+
+    def step(self, r: NDArray[np.float64], rd: NDArray[np.float64] | None,
+             y: NDArray[np.float64],
+             yd: NDArray[np.float64] | None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Return ``(u_unsaturated (n,), internals (8, n))`` for one sample (rad, rad/s)."""
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        """Clear the law's history (``~/reset``)."""
+        self.core.reset()
+
+    def set_gains(self, i: int, gains: dict[str, float]) -> None:
+        """Set joint ``i``'s gains (only when :attr:`live_gains`)."""
+        raise ValueError(f'{type(self).__name__}: gains are set at start-up only')
+
+
+class _FuzzyLaw(ControlLaw):
+    live_gains = True
+
+    def step(self, r: NDArray[np.float64], rd: NDArray[np.float64] | None,
+             y: NDArray[np.float64],
+             yd: NDArray[np.float64] | None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        res = self.core.step(r, y, copy=False)
+        return res.u, res.array
+
+    def set_gains(self, i: int, gains: dict[str, float]) -> None:
+        self.core.set_gains(i, JointGains(**gains))
+
+
+def _rows(n: int, **rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    out = np.full((len(STATE_FIELDS), n), math.nan)
+    for name, values in rows.items():
+        out[STATE_FIELDS.index(name)] = values
+    return out
+
+
+class _PidLaw(ControlLaw):
+    def step(self, r: NDArray[np.float64], rd: NDArray[np.float64] | None,
+             y: NDArray[np.float64],
+             yd: NDArray[np.float64] | None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        c = self.core
+        c.step(r, y)
+        v = c.u_unsat
+        return v, _rows(len(r), error=c.error, error_derivative=c.derivative,
+                        integral=c.integral, effort_unsaturated=v)
+
+
+class _ComputedTorqueLaw(ControlLaw):
+    needs_velocity = True
+
+    def step(self, r: NDArray[np.float64], rd: NDArray[np.float64] | None,
+             y: NDArray[np.float64],
+             yd: NDArray[np.float64] | None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        if rd is None or yd is None:  # the node validates with need_velocity
+            raise ValueError('computed_torque needs the reference and joint velocities')
+        c = self.core
+        c.step(r, rd, None, y, yd)
+        v = c.tau_unsat
+        return v, _rows(len(r), error=c.error, error_derivative=rd - yd, integral=c.integral,
+                        effort_unsaturated=v)
+
+
+def make_law(controller_type: str, h: float, memory: int, joints: Sequence[str],
+             gains: Sequence[dict[str, float]], effort_limit: float,
+             model: ArmModel | None = None) -> ControlLaw:
+    """Build the law of ``controller_type`` (``ValueError`` naming a bad value).
+
+    ``gains[i]``: joint ``i``'s fields of :data:`fost_controller.core.gains.GAIN_FIELDS_OF`;
+    ``model``: the nominal arm (``computed_torque`` only; its joint names must be ``joints``).
+    """
+    n = len(joints)
+    if controller_type not in BASELINES:
+        config = ControllerConfig(controller_type=controller_type, h=h, memory=memory)
+        return _FuzzyLaw(FostController(config, [JointGains(**g) for g in gains]))
+    per = {f: [g[f] for g in gains] for f in gains[0]}
+    lim = float(effort_limit)
+    if controller_type == 'pid':
+        return _PidLaw(PidController(PidConfig(kp=per['kp'], ki=per['ki'], kd=per['kd'], h=h,
+                                               tf=per['tf'], u_min=-lim, u_max=lim,
+                                               n_joints=n)))
+    if model is None:
+        raise ValueError('controller_type computed_torque needs robot_description or '
+                         'robot_description_file (the URDF of the arm)')
+    if tuple(model.joint_names) != tuple(joints):
+        raise ValueError(f'robot_description: joints {list(model.joint_names)} of the URDF are '
+                         f'not the parameter joints = {list(joints)}')
+    return _ComputedTorqueLaw(ComputedTorqueController(ComputedTorqueConfig(
+        model=model, kp=per['kp'], kd=per['kd'], ki=per['ki'], h=h, u_min=-lim, u_max=lim)))
