@@ -52,6 +52,7 @@ from fost_controller.core.controllers import (  # noqa: E402
 )
 from fost_controller.core.gains import DEFAULT_GAINS  # noqa: E402
 from fost_controller.core.pid import PidConfig, PidController  # noqa: E402
+from fost_controller.input_watchdog import InputWatchdog, policy_command  # noqa: E402
 from fost_msgs.msg import ControllerState, NodeCounters  # noqa: E402
 from fost_ros.stamps import command_stamp_ns  # noqa: E402
 from fost_ros.testing import NodeHarness  # noqa: E402
@@ -590,6 +591,33 @@ def test_repeated_stamps_are_input_in_lockstep(make_harness: Callable[..., Harne
     got = loss_commands(h, n)
     assert len(got) >= 8 and all(c == first for c in got)
     assert h.node.counters['watchdog_trips'] == 0 and h.node.counters['timeout_commands'] == 0
+
+
+def test_input_watchdog_verdicts() -> None:
+    """InputWatchdog (pure Python): armed by a cycle, names the lost stream, frozen rule only."""
+    w = InputWatchdog(0.5, frozen_rule=True)
+    assert w.verdict(100.0) is None  # not armed before the first cycle
+    w.cycle(0.0)
+    w.state(0.3, repeated=False)
+    assert w.verdict(0.55) is not None and 'reference' in w.verdict(0.55)
+    w.reference(0.5, repeated=False)
+    assert w.verdict(0.79) is None
+    for t in (0.9, 1.0, 1.2):  # only the answered stamp again: not fresh
+        assert not w.state(t, repeated=True)
+    w.reference(1.2, repeated=False)
+    assert 'frozen' in w.verdict(1.21)
+    lock = InputWatchdog(0.5, frozen_rule=False)
+    lock.cycle(0.0)
+    assert lock.state(0.4, repeated=True)  # lockstep: the re-published state 0 is input
+    lock.reference(0.4, repeated=True)
+    assert lock.verdict(0.85) is None and 'no valid joint state' in lock.verdict(0.95)
+    assert InputWatchdog(0.0, True).verdict(1e9) is None  # 0 disables
+    assert policy_command('zero', [1.0, 2.0], 2) == [0.0, 0.0]
+    assert policy_command('hold', [1.0, 2.0], 2) == [1.0, 2.0]
+    assert policy_command('hold', None, 2) == [0.0, 0.0]
+    assert policy_command('none', [1.0, 2.0], 2) is None
+    with pytest.raises(ValueError, match='timeout_policy'):
+        policy_command('brake', None, 2)
 
 
 def test_timeout_parameters_validated(make_harness: Callable[..., Harness]) -> None:
