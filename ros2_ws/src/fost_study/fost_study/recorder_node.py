@@ -314,7 +314,7 @@ class RecorderNode(Node):
                    for w in self._wanted)
 
     def matched(self) -> dict[str, int]:
-        """Publishers matched (DDS level) with each subscription: what is being heard."""
+        """Return the publishers matched (DDS level) with each subscription: what is heard."""
         return {t.name: t.subscription.get_publisher_count() for t in self._topics.values()}
 
     def _poll(self) -> None:
@@ -387,8 +387,11 @@ class RecorderNode(Node):
         return {t.name: t.written for t in self._topics.values()}
 
     def publish_counters(self) -> None:
-        """Publish ``~/counters``: ``written`` (total), ``written:<topic>``, ``write_errors``,
-        ``skipped_topics`` and ``matched:<topic>`` (publishers the subscription is matched with)."""
+        """Publish ``~/counters``.
+
+        ``written`` (total), ``written:<topic>``, ``write_errors``, ``skipped_topics`` and
+        ``matched:<topic>`` (publishers the subscription is matched with).
+        """
         if self._closed:
             return
         counts = self.counts()

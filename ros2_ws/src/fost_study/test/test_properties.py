@@ -98,7 +98,7 @@ R_MAX = 1e3
 
 @st.composite
 def signals(draw: st.DrawFn, steps: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Reference and measurement sequences ``(steps, n)`` with ``|r|, |y| <= R_MAX``.
+    """Draw reference and measurement sequences ``(steps, n)`` with ``|r|, |y| <= R_MAX``.
 
     Either arrays drawn element-wise by hypothesis (constants, repeats and extreme jumps) or a
     seeded sinusoid plus noise of random scale with occasional steps (typical closed loop).
@@ -149,7 +149,7 @@ def _u_bound(ctrl: FostController) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _gl_run(orders: np.ndarray, memory: int, h: float, x: np.ndarray) -> np.ndarray:
-    """Outputs of a fresh GLOperator fed ``x`` (steps, N) row by row, shape (steps, N)."""
+    """Return the outputs of a fresh GLOperator fed ``x`` (steps, N) row by row, shape (steps, N)."""
     op = GLOperator(orders, memory, h)
     return np.stack([op.update(x[k]) for k in range(x.shape[0])])
 

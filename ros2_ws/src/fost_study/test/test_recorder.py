@@ -282,8 +282,8 @@ def test_bad_progress_every_refused(tmp_path: Path) -> None:
 def test_replayed_offline_episode_reads_back_exactly(tmp_path: Path) -> None:
     """An offline episode published with the graph's topics and stamps is read back bit-exact."""
     import numpy as np
-    from fost_study import simulator as sim
     from fost_msgs.msg import ControllerState, JointControllerState, RunStatus
+    from fost_study import simulator as sim
     from fost_study.analysis import read_bag
     from fost_study.analysis.run import run_from_episode
     from rosgraph_msgs.msg import Clock
