@@ -149,7 +149,7 @@ def _u_bound(ctrl: FostController) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _gl_run(orders: np.ndarray, memory: int, h: float, x: np.ndarray) -> np.ndarray:
-    """Return the outputs of a fresh GLOperator fed ``x`` (steps, N) row by row, shape (steps, N)."""
+    """Return the outputs of a new GLOperator fed ``x`` (steps, N) row by row, shape (steps, N)."""
     op = GLOperator(orders, memory, h)
     return np.stack([op.update(x[k]) for k in range(x.shape[0])])
 
