@@ -71,8 +71,28 @@ build_parser = cli.build_parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point: parse ``argv`` (default ``sys.argv[1:]``), tune, return the exit status."""
+    """Entry point: parse ``argv`` (default ``sys.argv[1:]``), tune, return the exit status.
+
+    ``--controller pid`` or ``computed_torque`` tunes a baseline
+    (:mod:`fost_study.tuning.baselines`); the fuzzy controllers go to :mod:`.tuning.cli`.
+    """
+    args = list(sys.argv[1:] if argv is None else argv)
+    if _baseline_requested(args):
+        from fost_study.tuning import baselines
+
+        return baselines.main(args)
     return cli.main(argv)
+
+
+def _baseline_requested(args: Sequence[str]) -> bool:
+    from fost_controller.core.gains import BASELINES
+
+    for i, a in enumerate(args):
+        value = a.split('=', 1)[1] if a.startswith('--controller=') else (
+            args[i + 1] if a == '--controller' and i + 1 < len(args) else None)
+        if value is not None:
+            return value in BASELINES
+    return False
 
 
 if __name__ == '__main__':

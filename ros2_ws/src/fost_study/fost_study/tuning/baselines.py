@@ -1,0 +1,216 @@
+"""Tuning of the baselines (``pid``, ``computed_torque``) with the tuner's objective and protocol.
+
+The baselines show what this plant allows a plain or a model-based controller, tuned on the
+same objective (the paper's OBF, tracking, nominal plant) and then run unchanged in every
+study, like the fuzzy controllers. Their gains are searched in log10 over the boxes below
+(the same for every joint), with the paper's cuckoo search or differential evolution; the
+record carries the same fields as a fuzzy tuning record (bounds and their reasons, history,
+metrics, chatter, sensitivity, machine, revision).
+
+``scripts/tune --controller pid|computed_torque ...`` lands here (:func:`main`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fost_controller.core.gains import BASELINES, GAIN_FIELDS_OF, GAIN_UNITS, JOINTS
+from fost_controller.params_file import ControllerParams, write_params_file
+
+from fost_study.cuckoo_search import Bounds, CuckooSearch, CuckooSettings
+from fost_study.differential_evolution import DESettings, DifferentialEvolution
+from fost_study.provenance import machine, revision
+
+__all__ = ['BASELINE_BOUNDS', 'BASELINE_RATIONALE', 'main', 'tune_baseline']
+
+#: Search box per field in natural units (log10-searched), the same for every joint.
+BASELINE_BOUNDS: dict[str, dict[str, tuple[float, float]]] = {
+    'pid': {'kp': (1.0, 1e5), 'ki': (0.1, 1e6), 'kd': (1e-3, 1e3), 'tf': (1e-3, 0.1)},
+    'computed_torque': {'kp': (1.0, 1e6), 'ki': (0.1, 1e6), 'kd': (0.1, 3e3)},
+}
+BASELINE_RATIONALE: dict[str, dict[str, str]] = {
+    'pid': {
+        'kp': 'torque per rad: 200 N*m at 2 rad (1e2) up to at 2 mrad (1e5); 1 N*m/rad is a '
+              'loop far below the 3.3 N*m joint-1 gravity load',
+        'ki': 'integral gain up to kp^2/(4 kd)-scale values of a fast loop; 0.1 is no integral',
+        'kd': 'damping per rad/s; kd/kp spans the 1 ms sample time to 1 s',
+        'tf': 'derivative filter time constant from the sample time (1 ms) to 0.1 s',
+    },
+    'computed_torque': {
+        'kp': 'closed-loop (s + a)^3 has kp = 3 a^2: a from 0.6 to 600 rad/s (h = 1 ms)',
+        'ki': 'ki = a^3: a from 0.5 to 100 rad/s (1e6 is the core\'s gain limit)',
+        'kd': 'kd = 3 a: a from 0.03 to 1000 rad/s',
+    },
+}
+
+
+def _space(controller: str) -> tuple[Bounds, list[str]]:
+    fields = GAIN_FIELDS_OF[controller]
+    names = [f'{f}{j + 1}' for j in range(len(JOINTS)) for f in fields]
+    box = BASELINE_BOUNDS[controller]
+    lo = [math.log10(box[n.rstrip('0123456789')][0]) for n in names]
+    hi = [math.log10(box[n.rstrip('0123456789')][1]) for n in names]
+    return Bounds(tuple(names), tuple(lo), tuple(hi)), names
+
+
+class _LogObjective:
+    """Picklable ``Z (P, D) log10 gains -> OBF`` of the simulator's batched objective.
+
+    ``10**Z`` is clipped into the natural-unit box (``10**log10(hi)`` may exceed ``hi`` by an
+    ulp, and the core rejects gains above its limit).
+    """
+
+    def __init__(self, inner: Any, lo: np.ndarray, hi: np.ndarray) -> None:
+        self.inner, self.lo, self.hi = inner, lo, hi
+
+    def natural(self, Z: np.ndarray) -> np.ndarray:
+        """Return the natural-unit gains of log10 points ``Z``."""
+        return np.clip(np.power(10.0, np.asarray(Z, dtype=np.float64)), self.lo, self.hi)
+
+    def __call__(self, Z: np.ndarray) -> np.ndarray:
+        return np.asarray(self.inner(self.natural(Z)))
+
+
+def tune_baseline(controller: str, *, seed: int = 0, optimizer: str = 'de',
+                  de: DESettings | None = None, cuckoo: CuckooSettings | None = None,
+                  duration: float = 10.0, executor: Any = None, chunks: int = 1,
+                  progress: Any = None) -> dict[str, Any]:
+    """Tune one baseline on the tracking case; return the record (JSON-ready dict).
+
+    Parameters
+    ----------
+    controller : {'pid', 'computed_torque'}
+        The baseline to tune.
+    seed : int
+        Seed of the optimizer.
+    optimizer : {'de', 'cuckoo'}
+        Differential evolution (default) or the paper's cuckoo search.
+    de : DESettings, optional
+        Settings of differential evolution (default :class:`DESettings`).
+    cuckoo : CuckooSettings, optional
+        Settings of the cuckoo search (default: the paper's); its seed is replaced by ``seed``.
+    duration : float
+        Episode length (s) of the tracking case.
+    executor, chunks
+        Where population blocks are evaluated (:mod:`fost_study.executors`).
+    progress : callable, optional
+        ``progress(k, best_f, best_x)`` after each iteration.
+
+    """
+    from fost_study.chatter import chatter_figures
+    from fost_study.simulator import StudyCase, make_objective, simulate
+    from fost_study.tuning.sensitivity import SENSITIVITY_REL
+
+    if controller not in BASELINES:
+        raise ValueError(f'controller {controller!r} is not a baseline {BASELINES}')
+    case = StudyCase('tracking', 0.0, 0, duration)
+    bounds, names = _space(controller)
+    box = BASELINE_BOUNDS[controller]
+    lo = np.array([box[n.rstrip('0123456789')][0] for n in names])
+    hi = np.array([box[n.rstrip('0123456789')][1] for n in names])
+    objective = _LogObjective(make_objective(controller, case), lo, hi)
+    t0 = time.perf_counter()
+    if optimizer == 'de':
+        settings: Any = de or DESettings()
+        result = DifferentialEvolution(objective, bounds, settings, executor=executor,
+                                       chunks=chunks).run(seed, progress)
+    elif optimizer == 'cuckoo':
+        base = (cuckoo or CuckooSettings()).to_dict()
+        settings = CuckooSettings.from_dict({**base, 'seed': seed})
+        result = CuckooSearch(objective, bounds, settings, executor=executor,
+                              chunks=chunks).run(callback=progress)
+    else:
+        raise ValueError(f'optimizer {optimizer!r} is not de or cuckoo')
+    wall = time.perf_counter() - t0
+    x = objective.natural(np.asarray(result.best_x)[None, :])[0]
+    gains = x.reshape(len(JOINTS), -1)
+    ep = simulate(gains, case, controller_type=controller, engine='kernel', record=True)
+    m = ep.metrics
+    rng = np.random.default_rng(0)
+    X = np.vstack([x, x * (1.0 + SENSITIVITY_REL * rng.choice([-1.0, 1.0], size=(4, x.size)))])
+    X = np.clip(X, 0.0, hi)
+    obfs = make_objective(controller, case)(X)
+    sens = max(abs(float(v) - float(obfs[0])) / float(obfs[0]) for v in obfs[1:])
+    return {
+        'controller': controller, 'optimizer': optimizer, 'seed': seed,
+        'settings': settings.to_dict(), 'case': {'study': 'tracking', 'duration': duration},
+        'bounds': {f: list(v) for f, v in BASELINE_BOUNDS[controller].items()},
+        'bounds_units': {f: GAIN_UNITS[controller][f] for f in BASELINE_BOUNDS[controller]},
+        'bounds_rationale': BASELINE_RATIONALE[controller], 'gain_scale': 'log10',
+        'history': [float(h) for h in result.history], 'best_f': float(result.best_f),
+        'best_vector': dict(zip(names, (float(v) for v in x), strict=True)),
+        'best_gains': {j: dict(zip(GAIN_FIELDS_OF[controller], (float(v) for v in row),
+                                   strict=True)) for j, row in zip(JOINTS, gains, strict=True)},
+        'best': {'obf': float(m.obf), 'iae': [float(v) for v in m.iae],
+                 'iacco': [float(v) for v in m.iacco],
+                 'diverged': not math.isfinite(float(m.obf))},
+        'chatter': chatter_figures(ep.tau, ep.r, case.h),
+        'sensitivity': sens, 'evaluations': int(result.n_evaluations),
+        'iterations': int(result.iterations), 'wall_time_s': wall, 'machine': machine(),
+        'revision': revision(),
+    }
+
+
+def _parser() -> argparse.ArgumentParser:
+    from fost_study.executors import add_executor_arguments
+
+    p = argparse.ArgumentParser(
+        prog='tune', description='Tune a baseline controller (pid, computed_torque) on the '
+        "paper's OBF (tracking, nominal plant), log10 search over documented boxes.")
+    p.add_argument('--controller', required=True, choices=BASELINES)
+    p.add_argument('--out', required=True, type=Path, help='params YAML to write (+ .json)')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--optimizer', choices=('de', 'cuckoo'), default='de')
+    p.add_argument('--popsize', type=int, default=10, help='DE population per dimension')
+    p.add_argument('--generations', type=int, default=100, help='DE generations')
+    p.add_argument('--iterations', type=int, default=100, help='cuckoo iterations')
+    p.add_argument('--duration', type=float, default=10.0)
+    p.add_argument('--quiet', action='store_true')
+    add_executor_arguments(p)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line of ``scripts/tune`` for the baselines; exit 0, or 2 on a usage error."""
+    from fost_study.executors import open_executor
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = _parser().parse_args(argv)
+    try:
+        de = DESettings(popsize=args.popsize, maxiter=args.generations)
+        cuckoo = CuckooSettings(max_iter=args.iterations)
+    except ValueError as exc:
+        print(f'tune: error: {exc}', file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+
+    def progress(k: int, best_f: float, best_x: Any) -> None:
+        if not args.quiet:
+            print(f'[tune {args.controller}] iteration {k}  best OBF {best_f:.6g}  '
+                  f'elapsed {time.perf_counter() - t0:.0f}s', file=sys.stderr, flush=True)
+
+    with open_executor(args.executor, args.workers, args.scheduler) as ex:
+        rec = tune_baseline(args.controller, seed=args.seed, optimizer=args.optimizer, de=de,
+                            cuckoo=cuckoo, duration=args.duration, executor=ex,
+                            chunks=args.workers or 2, progress=progress)
+    rec['command'] = 'scripts/tune ' + shlex.join(argv)
+    gains = tuple(rec['best_gains'][j] for j in JOINTS)
+    header = (f'{args.controller} gains tuned by scripts/tune ({args.optimizer}, seed '
+              f'{args.seed}): OBF {rec["best"]["obf"]:.6g} on {args.duration:g} s tracking',
+              f'record: {args.out.with_suffix(".json").name}')
+    write_params_file(args.out, ControllerParams(args.controller, gains, header=header))
+    args.out.with_suffix('.json').write_text(json.dumps(rec, indent=2) + '\n', encoding='utf8')
+    print(f'[tune] {args.controller}: OBF {rec["best"]["obf"]:.6g}, sensitivity '
+          f'{rec["sensitivity"]:.2g}, tv ratio {[round(v, 2) for v in rec["chatter"]["tv_ratio"]]}'
+          f'; {rec["evaluations"]} evaluations in {rec["wall_time_s"]:.0f} s; wrote {args.out}',
+          file=sys.stderr)
+    return 0
