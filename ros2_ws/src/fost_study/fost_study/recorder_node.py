@@ -1,9 +1,10 @@
-r"""Recorder: write the arm graph's topics to a self-describing rosbag2 (MCAP or SQLite3).
+r"""Recorder: write the arm graph's topics to a self-describing, crash-safe rosbag2 (MCAP/SQLite3).
 
 ``rosbag2``/``ros2 bag`` are not installable next to the ROS 2 wheels, so the project records
 with rclpy + rosbags: every subscription is ``raw=True`` (the callback receives the CDR bytes
-as published, nothing is deserialised) and the bytes go straight into
-``rosbags.rosbag2.Writer(path, version=9, storage_plugin=MCAP|SQLITE3)``. Each connection is
+as published, nothing is deserialised) and the bytes go straight into a
+:class:`fost_study.bag_writer.DurableWriter` (``rosbags.rosbag2.Writer`` with storage that is
+flushed on demand, see Crash safety below). Each connection is
 added with a typestore that knows the Jazzy standard types and the ``fost_msgs`` types
 (:func:`fost_study.analysis.typestore.project_typestore`), so the bag carries every
 message definition and RIHS01 hash and can be read without this workspace.
@@ -37,14 +38,23 @@ poll_period : float
     Graph polling period for topics that appear later (s of wall time, default 0.5; > 0).
 counters_period : float
     Period of ``~/counters`` (``fost_msgs/NodeCounters``, s of wall time, default 1.0; > 0).
+flush_period : float
+    Longest time (s of wall time, default 0.5; > 0) a received message stays only in the
+    recorder's memory: a SIGKILL loses at most the messages received in the last
+    ``flush_period`` (see Crash safety).
+fsync : bool
+    Also wait for the disk on every flush (default false): only needed to survive a power cut
+    or an OS crash, not a killed recorder.
 progress_topic : str
-    Where the recorder reports how far it has written (``builtin_interfaces/msg/Time``: the
-    stamp of the latest ``/joint_states`` message written), every ``progress_every`` such
-    messages; default ``/recorder/progress``, empty = off. A lockstep plant with
+    Where the recorder reports how far its bag is **on disk** (``builtin_interfaces/msg/Time``:
+    the stamp of the latest ``/joint_states`` message flushed), after every flush that added
+    one; default ``/recorder/progress``, empty = off. A lockstep plant with
     ``recorder_window > 0`` never runs more than that many steps ahead of it, so a recording
-    is lossless however fast the graph runs (flow control, see ``docs/design.md``).
+    is lossless however fast the graph runs (flow control, see ``docs/design.md``), and a
+    killed recorder has the stamps it reported on disk.
 progress_every : int
-    Report progress every this many ``/joint_states`` messages written (default 20; >= 1).
+    Flush (and report progress) at the latest after this many ``/joint_states`` messages
+    (default 20; >= 1), so the flow control does not wait for ``flush_period``.
 executor : str
     ``events`` (default: rclpy's experimental C++ ``EventsExecutor``, about 1.5x the
     throughput here) or ``single`` (``SingleThreadedExecutor``). Either is lossless behind a
@@ -69,10 +79,20 @@ Shutdown
 --------
 SIGINT and SIGTERM only set a flag; the spin loop then drains what the middleware has already
 delivered (until ``0.2 s`` without a message, at most ``2 s``) and the writer is closed in a
-``finally``, which writes the MCAP summary and ``metadata.yaml``: the bag is complete. A
-``SIGKILL`` cannot be handled: the bag then has no ``metadata.yaml`` and the MCAP file no
-summary, and only its completed 1 MiB chunks are on disk (see :mod:`fost_study.analysis.bag`,
-which reports such a bag as truncated).
+``finally``, which writes the MCAP summary and ``metadata.yaml``: the bag is complete.
+
+Crash safety
+------------
+A ``SIGKILL`` cannot be handled: the bag then has no ``metadata.yaml`` (the analysis calls it
+truncated) and the MCAP file no summary, but everything flushed is on disk and
+``scripts/analyze --salvage BAG --out FIXED`` (:mod:`fost_study.salvage`) copies it into a
+complete bag. The schema and channel records (SQLite3: definitions and topics, committed) of a
+topic are on disk before its first message. The writer is flushed (MCAP: the pending chunk is
+closed and written; SQLite3: the transaction is committed) when the oldest message not yet on
+disk is ``flush_period / 2`` old (checked on every message and by a ``flush_period / 4`` timer),
+after ``progress_every`` ``/joint_states`` messages, and when an MCAP chunk passes 1 MiB.
+``recorder.json`` (written beside the storage on open) records ``flush_period`` for the
+salvage report.
 
 """
 
@@ -97,11 +117,13 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import get_types_from_msg
 
 from fost_study.analysis.typestore import project_typestore
+from fost_study.bag_writer import DurableWriter
+from fost_study.salvage import RECORDER_INFO
 
 __all__ = ['DEFAULT_TOPICS', 'KNOWN_TYPES', 'RecorderNode', 'main']
 
@@ -167,7 +189,7 @@ class RecorderNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('recorder', **kwargs)
-        self._writer: Writer | None = None
+        self._writer: DurableWriter | None = None
         self._topics: dict[str, _Topic] = {}
         self._skipped: dict[str, str] = {}
         self._write_errors = 0
@@ -186,6 +208,8 @@ class RecorderNode(Node):
         executor_kind = self.declare_parameter('executor', 'events').value
         progress_topic = self.declare_parameter('progress_topic', '/recorder/progress').value
         progress_every = self.declare_parameter('progress_every', 20).value
+        flush_period = self.declare_parameter('flush_period', 0.5).value
+        fsync = self.declare_parameter('fsync', False).value
 
         if not output:
             raise RecorderError('parameter output (bag directory) is required, got ""')
@@ -211,7 +235,10 @@ class RecorderNode(Node):
         self._time_cls: Any = None
         self._states_written = 0
         self._last_matched: dict[str, int] = {}
-        for pname, pval in (('poll_period', poll), ('counters_period', counters_period)):
+        if not isinstance(fsync, bool):
+            raise RecorderError(f'fsync must be a bool, got {fsync!r}')
+        for pname, pval in (('poll_period', poll), ('counters_period', counters_period),
+                            ('flush_period', flush_period)):
             if not isinstance(pval, (int, float)) or not pval > 0:
                 raise RecorderError(f'{pname} must be a number > 0 (s), got {pval!r}')
         source = 'run_config'
@@ -234,8 +261,13 @@ class RecorderNode(Node):
         if not self._wanted:
             raise RecorderError('topics must name at least one topic or pattern')
 
+        self.flush_period = float(flush_period)
+        self._pending_since: float | None = None  # monotonic time of the oldest unflushed msg
+        self._pending_state: bytes | None = None  # latest /joint_states not yet flushed
+        self._pending_states = 0
+        self._flushes = 0
         self._typestore = project_typestore()
-        self._writer = Writer(self.output, version=9, storage_plugin=STORAGES[storage])
+        self._writer = DurableWriter(self.output, storage_plugin=STORAGES[storage], fsync=fsync)
         if compression == 'zstd':
             self._writer.set_compression(
                 CompressionMode.STORAGE if storage == 'mcap' else CompressionMode.MESSAGE,
@@ -244,6 +276,11 @@ class RecorderNode(Node):
         try:
             config_text = json.dumps(config, indent=2, sort_keys=True)
             (self.output / 'run_config.json').write_text(config_text + '\n', encoding='utf8')
+            info = {'storage': storage, 'compression': compression,
+                    'flush_period': self.flush_period, 'fsync': fsync,
+                    'progress_every': self._progress_every}
+            (self.output / RECORDER_INFO).write_text(json.dumps(info, indent=2) + '\n',
+                                                     encoding='utf8')
             self._writer.set_custom_data('run_config', json.dumps(config, sort_keys=True))
             self._counters_pub = self.create_publisher(
                 self._msg_class('fost_msgs/msg/NodeCounters'), '~/counters',
@@ -265,6 +302,7 @@ class RecorderNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(float(poll), self._poll, clock=steady)
         self.create_timer(float(counters_period), self.publish_counters, clock=steady)
+        self.create_timer(self.flush_period / 4, self._flush_if_due, clock=steady)
         self.publish_counters()
         self.get_logger().info(
             f'recording to {self.output} ({storage}); topics: {", ".join(self._wanted)}'
@@ -314,7 +352,7 @@ class RecorderNode(Node):
                    for w in self._wanted)
 
     def matched(self) -> dict[str, int]:
-        """Publishers matched (DDS level) with each subscription: what is being heard."""
+        """Return the publishers matched (DDS level) with each subscription: what is heard."""
         return {t.name: t.subscription.get_publisher_count() for t in self._topics.values()}
 
     def _poll(self) -> None:
@@ -360,18 +398,52 @@ class RecorderNode(Node):
         if self._writer is None:
             return
         try:
-            self._writer.write(entry.connection, self.get_clock().now().nanoseconds, data)
+            flushed = self._writer.write(entry.connection, self.get_clock().now().nanoseconds,
+                                         data)
         except Exception as exc:  # noqa: BLE001 - count, log, keep recording the rest
             self._write_errors += 1
             self.get_logger().error(f'writing {entry.name} failed: {exc}',
                                     throttle_duration_sec=1.0)
             return
         entry.written += 1
-        self.last_write = time.monotonic()
-        if entry.name == PROGRESS_SOURCE and self._progress_pub is not None:
+        now = self.last_write = time.monotonic()
+        if self._pending_since is None:
+            self._pending_since = now
+        if entry.name == PROGRESS_SOURCE:
             self._states_written += 1
-            if self._states_written % self._progress_every == 0:
-                self._report_progress(data)
+            self._pending_states += 1
+            self._pending_state = data
+        if flushed:  # an MCAP chunk filled up and went to disk with this message
+            self._flushed()
+        elif (self._pending_states >= self._progress_every
+              or now - self._pending_since >= self.flush_period / 2):
+            self.flush()
+
+    def _flush_if_due(self) -> None:
+        if (self._pending_since is not None
+                and time.monotonic() - self._pending_since >= self.flush_period / 2):
+            self.flush()
+
+    def flush(self) -> None:
+        """Put every message written so far on disk, then report progress."""
+        if self._writer is None or self._pending_since is None:
+            return
+        try:
+            self._writer.flush()
+        except Exception as exc:  # noqa: BLE001 - count, log, keep recording the rest
+            self._write_errors += 1
+            self.get_logger().error(f'flushing the bag failed: {exc}', throttle_duration_sec=1.0)
+            return
+        self._flushed()
+
+    def _flushed(self) -> None:
+        """Bookkeeping after a flush: progress = the latest /joint_states now on disk."""
+        self._flushes += 1
+        self._pending_since = None
+        state, self._pending_state = self._pending_state, None
+        self._pending_states = 0
+        if state is not None and self._progress_pub is not None:
+            self._report_progress(state)
 
     def _report_progress(self, data: bytes) -> None:
         """Publish the stamp of a written ``/joint_states`` message (CDR) on progress_topic."""
@@ -386,17 +458,25 @@ class RecorderNode(Node):
         """Messages written per topic."""
         return {t.name: t.written for t in self._topics.values()}
 
+    def flushed(self) -> int:
+        """Messages on disk (as of the last flush), all topics."""
+        return 0 if self._writer is None else sum(self._writer.flushed_counts.values())
+
     def publish_counters(self) -> None:
-        """Publish ``~/counters``: ``written`` (total), ``written:<topic>``, ``write_errors``,
-        ``skipped_topics`` and ``matched:<topic>`` (publishers the subscription is matched with)."""
+        """Publish ``~/counters``.
+
+        ``written`` (total handed to the writer), ``flushed`` (on disk), ``flushes``,
+        ``written:<topic>``, ``write_errors``, ``skipped_topics`` and ``matched:<topic>``
+        (publishers the subscription is matched with).
+        """
         if self._closed:
             return
         counts = self.counts()
         matched = self.matched()
-        names = ['written', *[f'written:{t}' for t in counts], 'write_errors', 'skipped_topics',
-                 *[f'matched:{t}' for t in matched]]
-        values = [sum(counts.values()), *counts.values(), self._write_errors, len(self._skipped),
-                  *matched.values()]
+        names = ['written', 'flushed', 'flushes', *[f'written:{t}' for t in counts],
+                 'write_errors', 'skipped_topics', *[f'matched:{t}' for t in matched]]
+        values = [sum(counts.values()), self.flushed(), self._flushes, *counts.values(),
+                  self._write_errors, len(self._skipped), *matched.values()]
         msg = self._msg_class('fost_msgs/msg/NodeCounters')(
             node=self.get_fully_qualified_name(), names=names, values=values,
             last_rejection='; '.join(f'{k}: {v}' for k, v in self._skipped.items()))

@@ -10,8 +10,8 @@ What the other suites do not already cover:
 * garbage on the real (raw CDR) subscriptions of the plant in realtime mode and of the
   disturbance and noise nodes, in a private rclpy Context: rejected, counted in ``~/counters``,
   nothing forwarded or applied, the node still working afterwards;
-* a recorder SIGKILLed mid-recording: how much the mcap stream reader recovers, and that
-  ``scripts/analyze`` calls the bag truncated.
+* a recorder SIGKILLed mid-recording: ``scripts/analyze`` calls the bag truncated and
+  ``scripts/analyze --salvage`` recovers every message the recorder had reported on disk.
 
 Each test names the fault it injects and what the user must see.
 """
@@ -531,9 +531,12 @@ def test_realtime_plant_rejects_future_tag(harness: Harness) -> None:
 # ------------------------------------------------------------------------------ (g) recorder kill
 def test_recorder_sigkill_bag_detected_truncated(tmp_path: Path,
                                                  capsys: pytest.CaptureFixture[str]) -> None:
-    """A SIGKILLed recorder leaves a bag analyze calls truncated (exit 2); mcap salvages some."""
+    """SIGKILLed recorder: analyze says truncated (exit 2); --salvage recovers all 2000 on disk."""
+    from builtin_interfaces.msg import Time
     from fost_study.analysis.cli import main as analyze_main
     from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rosbags.highlevel import AnyReader
 
     bag = tmp_path / 'bag'
     env = dict(os.environ)
@@ -548,6 +551,12 @@ def test_recorder_sigkill_bag_detected_truncated(tmp_path: Path,
     ctx = Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node('fault_rec_pub', context=ctx)
+    progress: list[int] = []
+    node.create_subscription(Time, '/recorder/progress',
+                             lambda m: progress.append(m.sec * 10**9 + m.nanosec), RELIABLE)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    n = 2000
     sent = 0
     try:
         pub = node.create_publisher(JointState, '/joint_states',
@@ -559,37 +568,38 @@ def test_recorder_sigkill_bag_detected_truncated(tmp_path: Path,
             time.sleep(0.05)
         assert pub.get_subscription_count() > 0, 'recorder never subscribed'
         time.sleep(0.5)
-        for k in range(2000):
+        for k in range(n):
             pub.publish(js(k * H_NS, [k * 1e-3, 0.0, 0.0]))
             sent += 1
             if k % 100 == 0:
                 time.sleep(0.005)
-        time.sleep(1.0)  # let it receive (and buffer) them
+        deadline = time.monotonic() + 30  # until the recorder reports the last one on disk
+        while (not progress or progress[-1] < (n - 1) * H_NS) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=10)
+        executor.remove_node(node)
         node.destroy_node()
         rclpy.shutdown(context=ctx)
-    files = sorted(bag.rglob('*.mcap')) if bag.exists() else []
-    recovered = 0
-    if files:
-        from mcap.records import Message
-        from mcap.stream_reader import StreamReader
-
-        with open(files[0], 'rb') as f:
-            try:
-                for rec in StreamReader(f, skip_magic=False).records:
-                    if isinstance(rec, Message):
-                        recovered += 1
-            except Exception as exc:  # noqa: BLE001 - a truncated stream ends in an error
-                print(f'mcap stream reader stopped: {type(exc).__name__}: {exc}',
-                      file=sys.stderr)
+    assert progress and progress[-1] == (n - 1) * H_NS, 'the recorder never reported it all'
     code = analyze_main([str(bag), '--out', str(tmp_path / 'out'), '--no-figures'])
     err = capsys.readouterr().err
-    with capsys.disabled():
-        print(f'\nrecorder SIGKILL: sent {sent} joint states, mcap stream reader recovered '
-              f'{recovered} messages from {[p.name for p in files]}; analyze: {err.strip()}')
     assert code == 2 and 'truncated' in err and str(bag) in err and 'Traceback' not in err, err
+    assert '--salvage' in err
+    fixed = tmp_path / 'fixed'
+    assert analyze_main(['--salvage', str(bag), '--out', str(fixed)]) == 0
+    out = capsys.readouterr().out
+    with AnyReader([fixed]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/joint_states']
+        heads = [reader.deserialize(raw, c.msgtype).header.stamp
+                 for c, _t, raw in reader.messages(connections=conns)]
+    stamps = [h.sec * 10**9 + h.nanosec for h in heads]
+    with capsys.disabled():
+        print(f'\nrecorder SIGKILL: sent {sent} joint states, salvaged {len(stamps)}; '
+              f'analyze: {err.strip()}\n{out.strip()}')
+    assert stamps == [k * H_NS for k in range(n)]
+    assert f'/joint_states (sensor_msgs/msg/JointState): {n} ' in out

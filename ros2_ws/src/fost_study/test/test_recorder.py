@@ -282,8 +282,8 @@ def test_bad_progress_every_refused(tmp_path: Path) -> None:
 def test_replayed_offline_episode_reads_back_exactly(tmp_path: Path) -> None:
     """An offline episode published with the graph's topics and stamps is read back bit-exact."""
     import numpy as np
-    from fost_study import simulator as sim
     from fost_msgs.msg import ControllerState, JointControllerState, RunStatus
+    from fost_study import simulator as sim
     from fost_study.analysis import read_bag
     from fost_study.analysis.run import run_from_episode
     from rosgraph_msgs.msg import Clock
@@ -369,3 +369,117 @@ def test_replayed_offline_episode_reads_back_exactly(tmp_path: Path) -> None:
     for name in ('e', 'de', 'E', 'DE', 'U', 'alpha', 'integral'):
         np.testing.assert_array_equal(run.internals[name], off.internals[name], err_msg=name)
     assert float(run.metrics().obf) == res.obf
+
+
+# ------------------------------------------------------------------------------ crash safety
+class Listener:
+    """Listens (spinning in a thread) to the recorder's ``~/counters`` and progress topic."""
+
+    def __init__(self, ctx: Context) -> None:
+        from builtin_interfaces.msg import Time
+        from fost_msgs.msg import NodeCounters
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.node = rclpy.create_node('recorder_test_listener', context=ctx)
+        #: (wall time of the counters' stamp in ns, messages handed to the writer)
+        self.written: list[tuple[int, int]] = []
+        #: progress stamps (ns) received
+        self.progress: list[int] = []
+        self.lock = threading.Lock()
+        self.node.create_subscription(
+            NodeCounters, '/recorder/counters', self._on_counters,
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.node.create_subscription(Time, '/recorder/progress', self._on_progress,
+                                      QoSProfile(depth=100,
+                                                 reliability=ReliabilityPolicy.RELIABLE))
+        self.executor = SingleThreadedExecutor(context=ctx)
+        self.executor.add_node(self.node)
+        self.running = True
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while self.running:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def _on_counters(self, msg) -> None:
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        with self.lock:
+            self.written.append((stamp, int(msg.values[list(msg.names).index('written')])))
+
+    def _on_progress(self, msg) -> None:
+        with self.lock:
+            self.progress.append(msg.sec * 10**9 + msg.nanosec)
+
+    def close(self) -> None:
+        """Stop spinning and destroy the node."""
+        self.running = False
+        self.thread.join()
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+
+
+@pytest.mark.parametrize('storage,flush_period,kill_after', [
+    ('mcap', 0.1, 0.25), ('sqlite3', 0.1, 0.25), ('mcap', 0.5, 1.6), ('sqlite3', 0.5, 1.6)])
+def test_sigkill_loses_at_most_flush_period(tmp_path: Path, storage: str, flush_period: float,
+                                            kill_after: float) -> None:
+    """SIGKILL: the salvage holds all received flush_period before it, gap-free, and progress."""
+    from fost_study.analysis.bag import BagError, resolve_bag
+    from fost_study.salvage import salvage_bag
+
+    bag = tmp_path / 'bag'
+    # progress_every out of reach: only the flush period puts data on disk
+    proc = start_recorder(bag, '-p', f'storage:={storage}', '-p', f'flush_period:={flush_period}',
+                          '-p', 'progress_every:=1000000', '-p', 'counters_period:=0.02')
+    pub = Publisher()
+    listener = Listener(pub.ctx)
+    stop_pub = threading.Event()
+
+    def run() -> None:
+        k = 0
+        while not stop_pub.is_set():
+            pub.publish_step(k)
+            k += 1
+            time.sleep(0.002)
+
+    th = threading.Thread(target=run)
+    try:
+        pub.wait_matched(proc)
+        t_first = time.time()
+        th.start()
+        time.sleep(kill_after)
+        proc.send_signal(signal.SIGKILL)
+        t_kill = time.time()
+        proc.wait(timeout=10)
+        stop_pub.set()
+        th.join()
+        time.sleep(0.1)
+    finally:
+        stop_pub.set()
+        listener.close()
+        pub.close()
+        if proc.poll() is None:
+            proc.kill()
+    assert t_kill - t_first < kill_after + 0.05
+    with pytest.raises(BagError, match='truncated'):
+        resolve_bag(bag)
+    report = salvage_bag(bag, tmp_path / 'fixed')
+    msgs = read_rosbags(tmp_path / 'fixed')  # a complete bag again
+    ks = [m.header.stamp.nanosec // 1_000_000 + 1000 * m.header.stamp.sec
+          for m in msgs.get('/joint_states', [])]
+    assert ks == list(range(len(ks))), 'the recovered joint states are not a gap-free prefix'
+    assert report.counts()['/joint_states'] == len(ks)
+    assert len(msgs.get('/fost_controller/state', [])) in (len(ks) - 1, len(ks), len(ks) + 1)
+    recovered = report.total  # all topics (the recorder's own counters too), as 'written'
+    # the bound: what the recorder had handed to its writer flush_period before the kill
+    cutoff = int((t_kill - flush_period) * 1e9)
+    due = max([w for t, w in listener.written if t <= cutoff], default=0)
+    assert recovered >= due, (recovered, due, report.text())
+    assert len(ks) <= pub.sent
+    if listener.progress:  # progress promises data on disk
+        assert max(listener.progress) <= ks[-1] * 1_000_000
+    assert report.flush_period == flush_period and report.missing
+    print(f'\n{storage} killed {t_kill - t_first:.3f} s after the first message '
+          f'(flush_period {flush_period} s): sent {pub.sent} steps, recovered {len(ks)} '
+          f'({recovered} messages; due >= {due})\n{report.text()}')

@@ -18,7 +18,9 @@ publish the state after it, ``tau_{N-1} = clip(c_{N-1}, +-effort_limit)`` from
 complete steps found.
 
 A bag killed with SIGKILL has no ``metadata.yaml`` (and its MCAP file no summary section):
-:class:`BagError` says so rather than guessing at its content.
+:class:`BagError` says so rather than guessing at its content, and points to
+``scripts/analyze --salvage`` (:mod:`fost_study.salvage`), which copies what the recorder had
+flushed into a complete bag.
 """
 
 from __future__ import annotations
@@ -81,12 +83,10 @@ def resolve_bag(path: str | Path) -> Path:
         storage = sorted(p.glob('*.mcap')) + sorted(p.glob('*.db3'))
         if storage:
             sizes = ', '.join(f'{s.name} {s.stat().st_size} B' for s in storage)
-            hint = (' The messages of its completed chunks can be read with '
-                    'mcap.stream_reader.StreamReader.' if any(s.suffix == '.mcap' for s in storage)
-                    else '')
             raise BagError(
                 f'{p}: truncated bag: no metadata.yaml beside {sizes} (the recorder did not '
-                f'close it: killed, or still running?).{hint}'
+                'close it: killed, or still running?). Recover what it flushed with '
+                f'scripts/analyze --salvage {p} --out FIXED.'
             )
         raise BagError(f'{p}: not a rosbag2 bag (no metadata.yaml, no .mcap/.db3 file)')
     return p

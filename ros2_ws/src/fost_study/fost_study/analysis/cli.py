@@ -65,11 +65,19 @@ def analyze_runs(runs: Sequence[RunData], out: Path, *, title: str = 'Results',
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line entry point; returns the exit status."""
     ap = argparse.ArgumentParser(prog='analyze', description=__doc__.split('\n\n')[0])
-    ap.add_argument('bags', nargs='+', metavar='BAG', help='bag directories (or dirs of bags)')
+    ap.add_argument('bags', nargs='*', metavar='BAG', help='bag directories (or dirs of bags)')
+    ap.add_argument('--salvage', metavar='BAG', type=Path,
+                    help='recover the flushed messages of a killed recording into the bag --out')
     ap.add_argument('--out', required=True, type=Path, help='output directory')
     ap.add_argument('--no-figures', action='store_true', help='tables only')
     ap.add_argument('--title', default='Recorded runs vs. the paper')
     args = ap.parse_args(argv)
+    if args.salvage is not None:
+        from fost_study.salvage import salvage_main
+
+        return salvage_main(args.salvage, args.out)
+    if not args.bags:
+        ap.error('the following arguments are required: BAG (or --salvage BAG)')
     errors: list[str] = []
     runs: list[RunData] = []
     try:
