@@ -3,7 +3,7 @@
 <package format="3">
   <name>arm_sim</name>
   <version>0.1.0</version>
-  <description>Three-link planar manipulator of the FOSTFPID paper: RK4 plant node at 1 kHz, disturbance injector, sensor noise and reference source.</description>
+  <description>Three-link planar manipulator of the FOSTFPID paper: RK4 plant node at 1 kHz, disturbance injector, sensor noise, reference source and state publisher (URDF, link frames).</description>
   <maintainer email="maintainers@fost-robotics.dev">FOST maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -15,6 +15,9 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>fost_msgs</exec_depend>
   <exec_depend>fost_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- /tf; optional here: no ros-jazzy-tf2-msgs wheel (then the recorder derives /tf) -->
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

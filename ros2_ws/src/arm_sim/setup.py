@@ -15,12 +15,15 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='FOST maintainers',
     maintainer_email='maintainers@fost-robotics.dev',
-    description='Three-link planar manipulator of the FOSTFPID paper: RK4 plant node at 1 kHz, disturbance injector, sensor noise and reference source.',
+    description=('Three-link planar manipulator of the FOSTFPID paper: '
+                 'RK4 plant node at 1 kHz, disturbance injector, sensor noise, reference source '
+                 'and state publisher (URDF, link frames).'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
@@ -28,6 +31,7 @@ setup(
             'disturbance_node = arm_sim.disturbance_node:main',
             'noise_node = arm_sim.noise_node:main',
             'reference_node = arm_sim.reference_node:main',
+            'state_publisher_node = arm_sim.state_publisher_node:main',
         ],
     },
 )

@@ -242,6 +242,17 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
         ctrl.params_files.append(str(Path(opts.gains_file).resolve()))
     specs.append(ctrl)
 
+    if opts.record:  # the URDF and link frames, for viewers of the bag (Foxglove)
+        from arm_sim.state_publisher_node import tf_available
+
+        outputs = {'description_out': '/robot_description'}
+        if tf_available():  # else the recorder derives /tf (fost_study.derived_tf)
+            outputs['tf_out'] = '/tf'
+        specs.append(NodeSpec(
+            'state_publisher', 'arm_sim', 'state_publisher_node',
+            'arm_sim.state_publisher_node', 'StatePublisherNode', {'use_sim_time': ust},
+            inputs={'joint_states': '/joint_states'}, outputs=outputs))
+
     commands = '/fost_controller/commands/disturbed' if s_in else '/fost_controller/commands'
     plant_params: dict[str, Any] = {
         'mode': opts.mode, 'duration': float(opts.duration), 'h': h, 'commands_topic': commands,

@@ -100,6 +100,7 @@ from __future__ import annotations
 
 import fnmatch
 import importlib
+import importlib.util
 import json
 import signal
 import sys
@@ -123,6 +124,7 @@ from rosbags.typesys import get_types_from_msg
 
 from fost_study.analysis.typestore import project_typestore
 from fost_study.bag_writer import DurableWriter
+from fost_study.derived_tf import DerivedTf
 from fost_study.salvage import RECORDER_INFO
 
 __all__ = ['DEFAULT_TOPICS', 'KNOWN_TYPES', 'RecorderNode', 'main']
@@ -139,6 +141,8 @@ KNOWN_TYPES: dict[str, str] = {
     '/fost_controller/state': 'fost_msgs/msg/ControllerState',
     '/plant/status': 'fost_msgs/msg/RunStatus',
     '/parameter_events': 'rcl_interfaces/msg/ParameterEvent',
+    '/robot_description': 'std_msgs/msg/String',
+    '/tf': 'tf2_msgs/msg/TFMessage',
 }
 
 #: Every topic of ``docs/design.md``; ``/*/counters`` are the nodes' ``fost_msgs/NodeCounters``.
@@ -148,7 +152,10 @@ DEFAULT_TOPICS: list[str] = [*KNOWN_TYPES, '/*/counters']
 PROGRESS_SOURCE = '/joint_states'
 
 #: Topics whose subscription is transient local.
-LATCHED_TOPICS = frozenset({'/plant/status'})
+LATCHED_TOPICS = frozenset({'/plant/status', '/robot_description'})
+
+#: Written by the recorder itself when ``tf2_msgs`` is missing (:mod:`fost_study.derived_tf`).
+TF_TOPIC = '/tf'
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
@@ -266,6 +273,9 @@ class RecorderNode(Node):
         self._pending_state: bytes | None = None  # latest /joint_states not yet flushed
         self._pending_states = 0
         self._flushes = 0
+        self._derived_tf: DerivedTf | None = None  # /tf written here (no tf2_msgs installed)
+        self._tf_conn: Any = None
+        self._tf_written = 0
         self._typestore = project_typestore()
         self._writer = DurableWriter(self.output, storage_plugin=STORAGES[storage], fsync=fsync)
         if compression == 'zstd':
@@ -291,6 +301,10 @@ class RecorderNode(Node):
                 self._progress_pub = self.create_publisher(
                     self._time_cls, str(progress_topic),
                     QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+            if self._wanted_match(TF_TOPIC) and importlib.util.find_spec('tf2_msgs') is None:
+                self._derived_tf = DerivedTf()
+                self._tf_conn = self._writer.add_connection(
+                    TF_TOPIC, KNOWN_TYPES[TF_TOPIC], typestore=self._typestore)
             for name in self._wanted:
                 if not _is_pattern(name) and name in KNOWN_TYPES:
                     self._subscribe(name, KNOWN_TYPES[name])
@@ -330,7 +344,8 @@ class RecorderNode(Node):
 
     def _subscribe(self, topic: str, msgtype: str,
                    reliability: ReliabilityPolicy = ReliabilityPolicy.RELIABLE) -> None:
-        if topic in self._topics or topic in self._skipped:
+        if topic in self._topics or topic in self._skipped or (
+                topic == TF_TOPIC and self._derived_tf is not None):
             return
         try:
             cls = self._msg_class(msgtype)
@@ -366,7 +381,8 @@ class RecorderNode(Node):
             self._last_matched = matched
             self.publish_counters()
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._skipped or not self._wanted_match(topic):
+            if (topic in self._skipped or not self._wanted_match(topic)
+                    or (topic == TF_TOPIC and self._derived_tf is not None)):
                 continue
             entry = self._topics.get(topic)
             if entry is None:
@@ -398,8 +414,8 @@ class RecorderNode(Node):
         if self._writer is None:
             return
         try:
-            flushed = self._writer.write(entry.connection, self.get_clock().now().nanoseconds,
-                                         data)
+            t_ns = self.get_clock().now().nanoseconds
+            flushed = self._writer.write(entry.connection, t_ns, data)
         except Exception as exc:  # noqa: BLE001 - count, log, keep recording the rest
             self._write_errors += 1
             self.get_logger().error(f'writing {entry.name} failed: {exc}',
@@ -409,6 +425,8 @@ class RecorderNode(Node):
         now = self.last_write = time.monotonic()
         if self._pending_since is None:
             self._pending_since = now
+        if self._derived_tf is not None:
+            self._derive_tf(entry.name, t_ns, data)
         if entry.name == PROGRESS_SOURCE:
             self._states_written += 1
             self._pending_states += 1
@@ -418,6 +436,16 @@ class RecorderNode(Node):
         elif (self._pending_states >= self._progress_every
               or now - self._pending_since >= self.flush_period / 2):
             self.flush()
+
+    def _derive_tf(self, topic: str, t_ns: int, data: bytes) -> None:
+        assert self._derived_tf is not None and self._writer is not None
+        if topic == '/robot_description':
+            self._derived_tf.on_description(data)
+        elif topic == PROGRESS_SOURCE:
+            tf = self._derived_tf.tf_cdr(data)
+            if tf is not None:
+                self._writer.write(self._tf_conn, t_ns, tf)
+                self._tf_written += 1
 
     def _flush_if_due(self) -> None:
         if (self._pending_since is not None
@@ -439,7 +467,9 @@ class RecorderNode(Node):
     def _flushed(self) -> None:
         """Bookkeeping after a flush: progress = the latest /joint_states now on disk."""
         self._flushes += 1
-        self._pending_since = None
+        # a derived /tf written after a chunk closed with its joint state is still pending
+        pending = self._writer is not None and self._writer.unflushed() > 0
+        self._pending_since = time.monotonic() if pending else None
         state, self._pending_state = self._pending_state, None
         self._pending_states = 0
         if state is not None and self._progress_pub is not None:
@@ -455,8 +485,11 @@ class RecorderNode(Node):
         self._progress_pub.publish(self._time_cls(sec=sec, nanosec=nsec))
 
     def counts(self) -> dict[str, int]:
-        """Messages written per topic."""
-        return {t.name: t.written for t in self._topics.values()}
+        """Messages written per topic (a derived ``/tf`` included)."""
+        counts = {t.name: t.written for t in self._topics.values()}
+        if self._derived_tf is not None:
+            counts[TF_TOPIC] = self._tf_written
+        return counts
 
     def flushed(self) -> int:
         """Messages on disk (as of the last flush), all topics."""

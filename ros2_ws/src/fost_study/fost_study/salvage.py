@@ -35,6 +35,7 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import breakup_chunk
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
+from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
 
 __all__ = ['RECORDER_INFO', 'SalvageError', 'SalvageReport', 'TopicSalvage', 'salvage_bag',
            'salvage_main']
@@ -245,13 +246,10 @@ def _read_sqlite(path: Path, tmp: Path) -> tuple[dict[int, _Conn],
 
 
 def _decompress(data: bytes) -> bytes:
+    """Undo the recorder's message-level zstd (SQLite3 ``compression: zstd``)."""
     if data[:4] != _ZSTD_MAGIC:
         return data
-    try:
-        from compression import zstd  # type: ignore[import-not-found]
-    except ImportError:
-        from backports import zstd  # type: ignore[no-redef]
-    return zstd.decompress(data)
+    return DECOMPRESSORS['zstd'](data, 0)
 
 
 def _json(path: Path) -> dict[str, Any]:

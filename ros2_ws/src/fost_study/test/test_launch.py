@@ -117,6 +117,7 @@ def declared_parameters() -> dict[str, set[str]]:
     from arm_sim.noise_node import NoiseNode
     from arm_sim.plant_node import PlantNode
     from arm_sim.reference_node import ReferenceNode
+    from arm_sim.state_publisher_node import StatePublisherNode
     from fost_controller.controller_node import ControllerNode
     from fost_study.recorder_node import RecorderNode
 
@@ -128,6 +129,7 @@ def declared_parameters() -> dict[str, set[str]]:
             ('plant_node', PlantNode, {}), ('reference_node', ReferenceNode, {}),
             ('disturbance_node', DisturbanceNode, {}), ('noise_node', NoiseNode, {}),
             ('controller_node', ControllerNode, {}),
+            ('state_publisher_node', StatePublisherNode, {}),
         ):
             node = cls(context=context, **kw)
             out[name] = set(node.list_parameters([], 0).names) - {

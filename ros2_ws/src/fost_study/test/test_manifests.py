@@ -32,7 +32,7 @@ ROS_PACKAGES = {
     'rclpy', 'std_msgs', 'std_srvs', 'sensor_msgs', 'rosgraph_msgs', 'rcl_interfaces',
     'builtin_interfaces', 'fost_msgs', 'fost_ros', 'arm_sim', 'fost_controller', 'fost_study',
     'ament_index_python',
-    'diagnostic_msgs', 'launch', 'launch_ros',
+    'diagnostic_msgs', 'launch', 'launch_ros', 'tf2_msgs',
 }
 
 

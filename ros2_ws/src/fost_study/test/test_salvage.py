@@ -135,3 +135,23 @@ def test_complete_bag_salvages_to_the_same_messages(tmp_path: Path) -> None:
     assert report.was_complete and report.total == 10 and not report.missing
     with pytest.raises(SalvageError, match='exists already'):
         salvage_bag(tmp_path / 'bag', tmp_path / 'fixed')
+
+
+def test_message_compressed_sqlite_is_salvaged_uncompressed(tmp_path: Path) -> None:
+    """SQLite3 with zstd per message (the recorder's compression:=zstd): plain CDR comes back."""
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+
+    w = DurableWriter(tmp_path / 'bag', storage_plugin=StoragePlugin.SQLITE3)
+    w.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
+    w.open()
+    c = w.add_connection('/note', 'std_msgs/msg/String', typestore=TS)
+    for k in range(5):
+        w.write(c, k, _text(f'm{k}'))
+    w.flush()
+    killed = tmp_path / 'killed'
+    killed.mkdir()
+    for f in (tmp_path / 'bag').iterdir():
+        shutil.copyfile(f, killed / f.name)
+    w.close()
+    salvage_bag(killed, tmp_path / 'fixed')
+    assert [m.data for m in read_back(tmp_path / 'fixed')['/note']] == [f'm{k}' for k in range(5)]
