@@ -15,6 +15,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
         ('share/' + package_name + '/data', ['data/paper_tables.csv']),
+        ('share/' + package_name + '/config', glob('config/*.json')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -31,6 +32,7 @@ setup(
             'run_study = fost_study.run_study:main',
             'tune = fost_study.tune:main',
             'analyze = fost_study.analysis.cli:main',
+            'viz_node = fost_study.viz_node:main',
         ],
     },
 )

@@ -41,7 +41,10 @@ from rosbags.rosbag2.storage_mcap import (
 )
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 
-__all__ = ['CommittingSqlite3Storage', 'DurableWriter', 'FlushingMcapStorage']
+__all__ = ['RECORDER_INFO', 'CommittingSqlite3Storage', 'DurableWriter', 'FlushingMcapStorage']
+
+#: File the recorder writes beside the storage when it opens a bag (flush period, storage).
+RECORDER_INFO = 'recorder.json'
 
 
 class FlushingMcapStorage(McapWriter):

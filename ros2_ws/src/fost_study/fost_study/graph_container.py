@@ -242,7 +242,9 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
         ctrl.params_files.append(str(Path(opts.gains_file).resolve()))
     specs.append(ctrl)
 
-    if opts.record:  # the URDF and link frames, for viewers of the bag (Foxglove)
+    # the URDF and link frames for viewers of the bag (Foxglove); a container is told of the
+    # recorder of another process by its recorder_window
+    if opts.record or opts.recorder_window:
         from arm_sim.state_publisher_node import tf_available
 
         outputs = {'description_out': '/robot_description'}

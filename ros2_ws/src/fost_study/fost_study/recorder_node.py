@@ -123,9 +123,8 @@ from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import get_types_from_msg
 
 from fost_study.analysis.typestore import project_typestore
-from fost_study.bag_writer import DurableWriter
+from fost_study.bag_writer import RECORDER_INFO, DurableWriter
 from fost_study.derived_tf import DerivedTf
-from fost_study.salvage import RECORDER_INFO
 
 __all__ = ['DEFAULT_TOPICS', 'KNOWN_TYPES', 'RecorderNode', 'main']
 

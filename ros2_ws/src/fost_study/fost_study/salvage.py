@@ -37,11 +37,11 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
 
+from fost_study.bag_writer import RECORDER_INFO
+
 __all__ = ['RECORDER_INFO', 'SalvageError', 'SalvageReport', 'TopicSalvage', 'salvage_bag',
            'salvage_main']
 
-#: File the recorder writes beside the storage when it opens a bag (flush period, storage).
-RECORDER_INFO = 'recorder.json'
 
 _MAGIC = b'\x89MCAP0\r\n'
 _ZSTD_MAGIC = b'\x28\xb5\x2f\xfd'

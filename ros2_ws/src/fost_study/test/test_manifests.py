@@ -24,10 +24,11 @@ ROSDEP_KEYS = {
     'yaml': 'python3-yaml',
     'matplotlib': 'python3-matplotlib',
     'psutil': 'python3-psutil',
+    'PIL': 'python3-pil',
 }
 #: pip-only packages (no rosdep key): installed by scripts/setup and docker/Dockerfile from
 #: requirements/python.txt; each is imported behind a fallback or only by offline tooling.
-PIP_ONLY = {'numba', 'rosbags', 'mcap', 'mcap_ros2'}
+PIP_ONLY = {'numba', 'rosbags', 'mcap', 'mcap_ros2', 'foxglove'}
 ROS_PACKAGES = {
     'rclpy', 'std_msgs', 'std_srvs', 'sensor_msgs', 'rosgraph_msgs', 'rcl_interfaces',
     'builtin_interfaces', 'fost_msgs', 'fost_ros', 'arm_sim', 'fost_controller', 'fost_study',

@@ -46,7 +46,8 @@ def expand_bags(paths: Sequence[str | Path]) -> list[Path]:
 
 def analyze_runs(runs: Sequence[RunData], out: Path, *, title: str = 'Results',
                  figures: bool | Sequence[str] = True, preamble: str = '',
-                 extra: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+                 extra: dict[str, Any] | None = None,
+                 animate: bool = False) -> list[dict[str, Any]]:
     """Write ``summary.csv``, ``summary.md``, ``summary.json`` and ``figures/`` for ``runs``."""
     out.mkdir(parents=True, exist_ok=True)
     rows = sort_rows(run_row(r) for r in runs)
@@ -54,7 +55,7 @@ def analyze_runs(runs: Sequence[RunData], out: Path, *, title: str = 'Results',
     if figures is not False:
         from .figures import write_figures
 
-        files = write_figures(runs, rows, out / 'figures', per_case=figures)
+        files = write_figures(runs, rows, out / 'figures', per_case=figures, animate=animate)
     write_csv(rows, out / 'summary.csv')
     write_markdown(rows, out / 'summary.md', title=title, figures=files, preamble=preamble)
     write_json(rows, out / 'summary.json', figures=[str(f.relative_to(out)) for f in files],
@@ -71,6 +72,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument('--out', required=True, type=Path, help='output directory')
     ap.add_argument('--no-figures', action='store_true', help='tables only')
     ap.add_argument('--title', default='Recorded runs vs. the paper')
+    ap.add_argument('--animate', action='store_true',
+                    help='also figures/arm_<case>.gif, an animation of the arm')
     args = ap.parse_args(argv)
     if args.salvage is not None:
         from fost_study.salvage import salvage_main
@@ -95,7 +98,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f'analyze: error: {e}', file=sys.stderr)
         return 2
     rows = analyze_runs(runs, args.out, title=args.title, figures=not args.no_figures,
-                        extra={'bags': [str(b) for b in bags]})
+                        extra={'bags': [str(b) for b in bags]}, animate=args.animate)
     print(print_table(rows))
     print(f'analyze: wrote {args.out}/summary.csv, summary.md, summary.json'
           + ('' if args.no_figures else ', figures/'), file=sys.stderr)

@@ -214,11 +214,13 @@ def study_figures(rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
 
 
 def write_figures(runs: Sequence[RunData], rows: Sequence[dict[str, Any]], out: Path,
-                  *, per_case: bool | Sequence[str] = True) -> list[Path]:
+                  *, per_case: bool | Sequence[str] = True, animate: bool = False) -> list[Path]:
     """All figures for ``runs`` into ``out`` (created).
 
     ``per_case`` is True (every case), False (none: only the study plots), or a list of case
     names to draw (a full study has 10-20 cases; the per-case figures of all would be many).
+    ``animate``: also ``arm_<case>.gif`` for the cases drawn
+    (:func:`fost_study.analysis.animation.write_animations`, about 10 s each).
     """
     out.mkdir(parents=True, exist_ok=True)
     groups: dict[str, list[RunData]] = defaultdict(list)
@@ -228,5 +230,9 @@ def write_figures(runs: Sequence[RunData], rows: Sequence[dict[str, Any]], out: 
     for name, group in groups.items():
         if per_case is True or (per_case and name in per_case):
             files += case_figures(group, out)
+            if animate:
+                from .animation import write_animations
+
+                files += write_animations(group, out)
     files += study_figures(rows, out)
     return files

@@ -1,0 +1,171 @@
+"""The viz node serves decimated joint states and link frames over Foxglove's WebSocket protocol.
+
+The node runs in a private rclpy Context (:class:`fost_ros.testing.NodeHarness`) with its
+server on a free port; a ``websockets`` client (no Foxglove code) connects with the
+``foxglove.sdk.v1`` subprotocol, reads the advertised channels, subscribes to ``/tf``,
+``/joint_states`` and ``/robot_description``, and decodes the binary message frames (opcode 1,
+subscription id, log time, payload) with the rosbags typestore from the advertised schema names.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+pytest.importorskip('foxglove')
+websockets_sync = pytest.importorskip('websockets.sync.client')
+
+from arm_sim.dynamics import ArmParams, link_tip_positions  # noqa: E402
+from fost_ros.testing import NodeHarness  # noqa: E402
+from fost_study.viz_node import VizNode  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rosbags.typesys import Stores, get_typestore  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+URDF = Path(__file__).resolve().parents[2] / 'arm_sim' / 'urdf' / 'three_link_arm.urdf'
+TS = get_typestore(Stores.ROS2_JAZZY)
+
+
+class Client:
+    """A Foxglove WebSocket client in a thread: channels, then decoded messages by topic."""
+
+    def __init__(self, port: int, topics: list[str]) -> None:
+        self.url = f'ws://127.0.0.1:{port}'
+        self.stop = threading.Event()
+        self.channels: dict[int, dict] = {}
+        self.received: dict[str, list] = {}
+        self.subscribed = threading.Event()
+        self.topics = topics
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        with websockets_sync.connect(self.url, subprotocols=['foxglove.sdk.v1'],
+                                     open_timeout=10) as ws:
+            self._read(ws)
+
+    def _read(self, ws) -> None:
+        subs: dict[int, dict] = {}
+        try:
+            while not self.stop.is_set():
+                try:
+                    frame = ws.recv(timeout=0.2)
+                except TimeoutError:
+                    continue
+                if isinstance(frame, str):
+                    msg = json.loads(frame)
+                    if msg['op'] == 'advertise':
+                        for ch in msg['channels']:
+                            self.channels[ch['id']] = ch
+                        wanted = [c for c in self.channels.values() if c['topic'] in self.topics]
+                        if len(wanted) == len(self.topics) and not subs:
+                            subs = {i + 1: c for i, c in enumerate(wanted)}
+                            ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+                                {'id': i, 'channelId': c['id']} for i, c in subs.items()]}))
+                            self.subscribed.set()
+                    continue
+                if frame[0] != 1:
+                    continue
+                sub_id, log_time = struct.unpack_from('<IQ', frame, 1)
+                ch = subs[sub_id]
+                decoded = TS.deserialize_cdr(frame[13:], ch['schemaName'])
+                self.received.setdefault(ch['topic'], []).append((log_time, ch, decoded))
+        except Exception:  # noqa: BLE001 - closed by the test or timed out: stop reading
+            return
+
+    def close(self) -> None:
+        """Close the connection and join the reader thread."""
+        self.stop.set()
+        self.thread.join(timeout=5)
+
+
+def test_client_receives_decimated_states_and_matching_frames() -> None:
+    """300 states at ~200 Hz, rate_hz = 20: <= 20 per s forwarded, each /tf at the link tips."""
+    h = NodeHarness()
+    client = None
+    try:
+        node = h.add(VizNode, {'port': 0, 'rate_hz': 20.0})
+        pub = h.helper.create_publisher(JointState, '/joint_states',
+                                        QoSProfile(depth=100,
+                                                   reliability=ReliabilityPolicy.RELIABLE))
+        client = Client(node.port, ['/tf', '/joint_states', '/robot_description'])
+        assert h.spin_until(client.subscribed.is_set, 10.0), 'no advertise/subscribe'
+        h.spin_until(lambda: pub.get_subscription_count() > 0, 5.0)
+        h.spin_for(0.3)
+        sent = 0
+        t0 = time.monotonic()
+        for k in range(300):
+            m = JointState(name=['joint1', 'joint2', 'joint3'],
+                           position=[0.01 * k, 1.0 - 0.02 * k, 0.5 * np.sin(0.1 * k)])
+            m.header.stamp.sec, m.header.stamp.nanosec = divmod(k * 1_000_000, 10**9)
+            pub.publish(m)
+            sent += 1
+            h.spin_for(0.005)
+        elapsed = time.monotonic() - t0
+        h.spin_for(0.5)
+        counters = node.counters
+    finally:
+        if client is not None:
+            client.close()
+        h.close()
+    states = client.received.get('/joint_states', [])
+    tfs = client.received.get('/tf', [])
+    assert 0.5 * 20 * elapsed <= len(states) <= 20 * elapsed + 2, (len(states), elapsed)
+    assert counters['forwarded'] >= len(states) and counters['decimated'] >= sent - len(states) - 5
+    assert [d.data for _t, _c, d in client.received['/robot_description']][:1] == [
+        URDF.read_text()]
+    by_stamp = {t: np.asarray(d.position) for t, _c, d in states}
+    assert len(tfs) == len(states) and {t for t, _c, _d in tfs} == set(by_stamp)
+    for t, ch, msg in tfs:
+        assert ch['schemaName'] == 'tf2_msgs/msg/TFMessage' and ch['encoding'] == 'cdr'
+        xy, ang = np.zeros(2), 0.0
+        origins = {}
+        for tr in msg.transforms:
+            v, q = tr.transform.translation, tr.transform.rotation
+            c, s = np.cos(ang), np.sin(ang)
+            xy = xy + np.array([c * v.x - s * v.y, s * v.x + c * v.y])
+            ang += 2 * np.arctan2(q.z, q.w)
+            origins[tr.child_frame_id] = xy
+        tips = link_tip_positions(by_stamp[t], ArmParams())
+        np.testing.assert_allclose([origins['link2'], origins['link3'], origins['tool0']], tips,
+                                   rtol=0, atol=1e-12)
+
+
+def test_unknown_topic_refused() -> None:
+    """A topic the node cannot type is a configuration error naming it."""
+    h = NodeHarness()
+    try:
+        with pytest.raises(ValueError, match='/nope'):
+            h.add(VizNode, {'port': 0, 'topics': ['/joint_states', '/nope']})
+    finally:
+        h.close()
+
+
+def test_layout_names_panels_and_served_topics() -> None:
+    """The Foxglove layout's tree uses only configured panels and topics the node serves."""
+    from fost_study.recorder_node import KNOWN_TYPES
+    from fost_study.viz_node import DEFAULT_VIZ_TOPICS
+
+    path = Path(__file__).resolve().parents[1] / 'config' / 'foxglove_layout.json'
+    layout = json.loads(path.read_text())
+    configs = layout['configById']
+
+    def leaves(node) -> list[str]:
+        return [node] if isinstance(node, str) else leaves(node['first']) + leaves(
+            node['second'])
+
+    assert sorted(leaves(layout['layout'])) == sorted(configs)
+    topics = {p['value'].split('.')[0] for c in configs.values() for p in c.get('paths', [])}
+    topics |= {c['topicPath'] for c in configs.values() if 'topicPath' in c}
+    urdf = configs['3D!arm']['layers']['urdf']
+    topics.add(urdf['topic'])
+    served = set(DEFAULT_VIZ_TOPICS) | {'/tf'}
+    assert topics <= served and topics <= set(KNOWN_TYPES), topics - served
+    assert urdf['layerId'] == 'foxglove.Urdf' and configs['3D!arm']['followTf'] == 'base_link'
