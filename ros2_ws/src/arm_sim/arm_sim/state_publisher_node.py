@@ -9,9 +9,10 @@
   fixed ``tool0`` joint rides along in each message (there is no ``/tf_static``). The message
   is CDR encoded by :func:`arm_sim.kinematics.encode_tf_message` and published as bytes.
   ``tf2_msgs`` has no ``ros-jazzy-*`` wheel: where its Python package is not installed, the
-  node cannot create the ``/tf`` publisher and publishes ``/robot_description`` only
-  (``tf_available`` = 0 in ``~/counters``); ``recorder_node`` then writes the same ``/tf``
-  messages into its bags itself, from ``/robot_description`` and ``/joint_states``.
+  node cannot create the ``/tf`` publisher, does not subscribe to ``/joint_states`` and
+  publishes ``/robot_description`` only (``tf_available`` = 0 in ``~/counters``);
+  ``recorder_node`` then writes the same ``/tf`` messages into its bags itself, from
+  ``/robot_description`` and ``/joint_states``.
 
 Parameters: ``robot_description_file`` (read-only), ``decimation`` (>= 1, read-only).
 Counters: ``states``, ``tf_published``, ``tf_available``, ``rejected_encoding``,
@@ -99,7 +100,7 @@ class StatePublisherNode(GraphNode):
         else:
             self.get_logger().warning('tf2_msgs is not installed: /tf is not published '
                                       '(recorder_node derives it for its bags)')
-        if 'joint_states' not in self.wired:
+        if self.tf_out is not None and 'joint_states' not in self.wired:
             self.create_subscription(JointState, '/joint_states', self.on_joint_state, QOS_DATA,
                                      raw=True)
         self.start_counters(extra=lambda: {'tf_available': int(self.tf_out is not None)})

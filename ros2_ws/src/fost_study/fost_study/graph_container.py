@@ -247,13 +247,13 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
     if opts.record or opts.recorder_window:
         from arm_sim.state_publisher_node import tf_available
 
-        outputs = {'description_out': '/robot_description'}
+        sp = NodeSpec('state_publisher', 'arm_sim', 'state_publisher_node',
+                      'arm_sim.state_publisher_node', 'StatePublisherNode', {'use_sim_time': ust},
+                      outputs={'description_out': '/robot_description'})
         if tf_available():  # else the recorder derives /tf (fost_study.derived_tf)
-            outputs['tf_out'] = '/tf'
-        specs.append(NodeSpec(
-            'state_publisher', 'arm_sim', 'state_publisher_node',
-            'arm_sim.state_publisher_node', 'StatePublisherNode', {'use_sim_time': ust},
-            inputs={'joint_states': '/joint_states'}, outputs=outputs))
+            sp.inputs['joint_states'] = '/joint_states'
+            sp.outputs['tf_out'] = '/tf'
+        specs.append(sp)
 
     commands = '/fost_controller/commands/disturbed' if s_in else '/fost_controller/commands'
     plant_params: dict[str, Any] = {

@@ -571,8 +571,11 @@ def test_recorder_sigkill_bag_detected_truncated(tmp_path: Path,
         for k in range(n):
             pub.publish(js(k * H_NS, [k * 1e-3, 0.0, 0.0]))
             sent += 1
-            if k % 100 == 0:
-                time.sleep(0.005)
+            if k % 100 == 99:  # flow control as a lockstep plant's: stay 500 ahead at most
+                deadline = time.monotonic() + 30
+                while ((not progress or progress[-1] < (k - 500) * H_NS)
+                       and time.monotonic() < deadline):
+                    executor.spin_once(timeout_sec=0.01)
         deadline = time.monotonic() + 30  # until the recorder reports the last one on disk
         while (not progress or progress[-1] < (n - 1) * H_NS) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
