@@ -63,6 +63,14 @@ executor : str
     out of the publishers' history (1000 samples on the data path), and the analysis refuses
     such a bag ("messages lost").
 
+``/tf``
+-------
+Where the ``tf2_msgs`` Python package is missing (no ``ros-jazzy-*`` wheel), no node can
+publish ``/tf``; the recorder then writes it itself (:mod:`fost_study.derived_tf`): for every
+recorded ``/joint_states``, once a ``/robot_description`` (the state publisher's URDF) has been
+recorded, the ``tf2_msgs/msg/TFMessage`` of the URDF's joint chain at those positions, with the
+joint state's stamp and receive time (counted ``written:/tf``).
+
 Message time
 ------------
 The bag timestamp of a message is its **receive time on the node's clock**, the semantics of
