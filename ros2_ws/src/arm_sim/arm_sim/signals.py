@@ -19,6 +19,7 @@ import numpy as np
 from arm_sim._jit import first_order_lag
 
 __all__ = [
+    'NOISE_LAWS',
     'InputDisturbance',
     'InputDisturbanceConfig',
     'OutputDisturbance',
@@ -27,6 +28,7 @@ __all__ = [
     'ReferenceConfig',
     'SensorNoise',
     'SensorNoiseConfig',
+    'hold_steps',
     'reference',
 ]
 
@@ -372,6 +374,30 @@ class OutputDisturbance:
 # ---------------------------------------------------------------------------------------------
 
 
+#: Laws of the sensor noise's ``rand`` (:class:`SensorNoiseConfig`): ``'uniform_pm1'`` is
+#: uniform on [-1, 1) (``rng.uniform(-1, 1, 3)``), ``'uniform_01'`` uniform on [0, 1)
+#: (``rng.uniform(0, 1, 3)``, MATLAB's ``rand``).
+NOISE_LAWS = ('uniform_pm1', 'uniform_01')
+_LAW_BOUNDS = {'uniform_pm1': (-1.0, 1.0), 'uniform_01': (0.0, 1.0)}
+
+
+def hold_steps(hold: float, h: float) -> int:
+    """Return ``hold / h`` as an integer >= 1, or raise ValueError unless a multiple of ``h``.
+
+    ``hold`` and ``h`` (s) must be finite > 0; the ratio must be within ``1e-9`` (relative) of an
+    integer >= 1 (``hold = 0.1``, ``h = 1e-3`` gives 100).
+    """
+    hh = _positive('h', h)
+    hd = _positive('hold', hold)
+    n = round(hd / hh)
+    if n < 1 or abs(n * hh - hd) > 1e-9 * max(hh, hd):
+        raise ValueError(
+            f'hold = {hold!r} is out of range; valid range: a positive integer multiple of '
+            f'h = {h!r} s'
+        )
+    return int(n)
+
+
 @dataclass(frozen=True)
 class SensorNoiseConfig:
     """Reference-proportional sensor noise of eq. 50.
@@ -384,11 +410,23 @@ class SensorNoiseConfig:
     seed : int or None
         Seed for ``numpy.random.default_rng``, an integer >= 0 (None: fresh entropy, not
         reproducible).
+    hold : float
+        Sample-and-hold time of ``rand`` (s), a positive integer multiple of ``h``: a new draw
+        every ``hold / h`` steps, held in between. Default 1e-3 (a new draw every step at the
+        paper's h; Simulink's random blocks default to 0.1 s).
+    h : float
+        Step (s) at which :meth:`SensorNoise.sample` is called, finite > 0; default 1e-3.
+    law : {'uniform_pm1', 'uniform_01'}
+        Distribution of ``rand`` (:data:`NOISE_LAWS`): uniform on [-1, 1) (default) or on
+        [0, 1) (MATLAB's ``rand``).
 
     """
 
     per: float = 0.0
     seed: int | None = 0
+    hold: float = 1e-3
+    h: float = 1e-3
+    law: str = 'uniform_pm1'
 
     def __post_init__(self) -> None:
         _nonneg('per', self.per)
@@ -396,13 +434,28 @@ class SensorNoiseConfig:
         bad = isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0
         if s is not None and bad:
             raise ValueError(f'seed = {s!r} is out of range; valid range: integer >= 0 or None')
+        hold_steps(self.hold, self.h)
+        if self.law not in NOISE_LAWS:
+            raise ValueError(f'law = {self.law!r} is not one of {NOISE_LAWS}')
+
+    @property
+    def hold_steps(self) -> int:
+        """Steps per draw, ``hold / h`` (1: a new draw every step)."""
+        return hold_steps(self.hold, self.h)
 
 
 class SensorNoise:
-    """Sensor noise of eq. 50: ``theta_s = theta + theta_r * per * rand``, rand ~ U[-1, 1].
+    """Sensor noise of eq. 50: ``theta_s = theta + theta_r * per * rand``, held ``hold`` s.
 
-    Each :meth:`sample` draws exactly three uniforms, ``rng.uniform(-1, 1, 3)``, one per joint,
-    whatever ``per`` is, so the random stream does not depend on the noise level.
+    The object counts its :meth:`sample` calls (steps ``k = 0, 1, ...`` since construction or
+    :meth:`reset`). At every step with ``k % n_hold == 0`` (``n_hold = hold / h``) it draws
+    exactly three uniforms, ``rng.uniform(lo, hi, 3)`` with ``(lo, hi) = (-1, 1)`` for
+    ``'uniform_pm1'`` or ``(0, 1)`` for ``'uniform_01'``, one per joint, and holds them until the
+    next such step; every step returns ``theta_r(k) * per * rand`` with the *current* reference
+    and the held ``rand``. So the ``i``-th draw of the generator is the ``rand`` of hold interval
+    ``i``, whatever ``per`` (drawn even for ``per = 0``) and the reference are: the stream
+    depends on the seed (and the hold) only, and ``hold = h`` is one draw per step (the
+    behaviour without a hold).
 
     Parameters
     ----------
@@ -412,32 +465,65 @@ class SensorNoise:
         Seed for ``numpy.random.default_rng``; ignored if ``rng`` is given.
     rng : numpy.random.Generator, optional
         Injected generator. :meth:`reset` restores the state it had at construction.
+    hold, h : float
+        Hold time and step (s), see :class:`SensorNoiseConfig`; default 1e-3 both.
+    law : {'uniform_pm1', 'uniform_01'}
+        Distribution of ``rand``, see :data:`NOISE_LAWS`.
 
     """
 
     def __init__(
-        self, per: float = 0.0, seed: int | None = 0, rng: np.random.Generator | None = None
+        self,
+        per: float = 0.0,
+        seed: int | None = 0,
+        rng: np.random.Generator | None = None,
+        *,
+        hold: float = 1e-3,
+        h: float = 1e-3,
+        law: str = 'uniform_pm1',
     ) -> None:
-        self.config = SensorNoiseConfig(per, seed)
+        self.config = SensorNoiseConfig(per, seed, hold, h, law)
         if rng is not None and not isinstance(rng, np.random.Generator):
             raise ValueError(f'rng = {rng!r} must be a numpy.random.Generator')
         self._rng = np.random.default_rng(seed) if rng is None else rng
         self._initial_state = self._rng.bit_generator.state
         self._per = float(per)
+        self._n_hold = self.config.hold_steps
+        self._lo, self._hi = _LAW_BOUNDS[law]
+        self._k = 0
+        self._held = np.zeros(3)
 
     @classmethod
     def from_config(
         cls, config: SensorNoiseConfig, rng: np.random.Generator | None = None
     ) -> SensorNoise:
         """Build from a config dataclass."""
-        return cls(config.per, config.seed, rng)
+        c = config
+        return cls(c.per, c.seed, rng, hold=c.hold, h=c.h, law=c.law)
+
+    @property
+    def step(self) -> int:
+        """Number of :meth:`sample` calls (steps) since construction or :meth:`reset`."""
+        return self._k
 
     def reset(self) -> None:
-        """Re-seed: restore the generator to its state at construction."""
+        """Re-seed: restore the generator to its state at construction and restart at step 0."""
         self._rng.bit_generator.state = self._initial_state
+        self._k = 0
+        self._held = np.zeros(3)
+
+    def set_per(self, per: float) -> None:
+        """Change the noise level; the generator, the step count and the held draw are kept."""
+        self.config = SensorNoiseConfig(
+            per, self.config.seed, self.config.hold, self.config.h, self.config.law
+        )
+        self._per = float(per)
 
     def sample(self, theta_r: object) -> np.ndarray:
-        """Noise (rad) to add to the measured angles, ``theta_r * per * U[-1, 1]``, shape (3,).
+        """Noise (rad) to add to the measured angles, ``theta_r * per * rand``, shape (3,).
+
+        Draws ``rand`` (3 uniforms) at steps ``k % n_hold == 0`` only, else reuses the held one,
+        then advances the step count.
 
         Parameters
         ----------
@@ -453,5 +539,29 @@ class SensorNoise:
             ) from None
         if r.shape != (3,) or not np.all(np.isfinite(r)):
             raise ValueError(f'theta_r must be a finite array of shape (3,), got {theta_r!r}')
-        u = self._rng.uniform(-1.0, 1.0, 3)
-        return r * self._per * u
+        if self._k % self._n_hold == 0:
+            self._held = self._rng.uniform(self._lo, self._hi, 3)
+        self._k += 1
+        return r * self._per * self._held
+
+    def trajectory(self, theta_r: object) -> np.ndarray:
+        """Noise (rad) of the next ``n`` steps for references ``theta_r`` (n, 3), shape (n, 3).
+
+        Equal bit for bit to ``n`` successive :meth:`sample` calls, and leaves the generator, the
+        step count and the held draw where they would leave them: the ``m`` draws of the range
+        are one ``rng.uniform(lo, hi, (m, 3))`` call (the same stream as ``m`` calls of
+        ``uniform(lo, hi, 3)``), and ``theta_r * per * rand`` is the same elementwise product.
+        """
+        r = np.array(theta_r, dtype=np.float64)
+        if r.ndim != 2 or r.shape[1] != 3 or not np.all(np.isfinite(r)):
+            raise ValueError(f'theta_r must be a finite array of shape (n, 3), got {r.shape}')
+        n = r.shape[0]
+        k = self._k + np.arange(n)
+        starts = k % self._n_hold == 0
+        m = int(np.count_nonzero(starts))
+        rand = np.concatenate([self._held[None, :], self._rng.uniform(self._lo, self._hi, (m, 3))])
+        held = rand[np.cumsum(starts)]
+        if n:
+            self._held = held[-1].copy()
+        self._k += n
+        return r * self._per * held

@@ -36,7 +36,12 @@ followed by ``out``:
 ====== ============ ======= =================================================================
 name   shape        dtype   meaning
 ====== ============ ======= =================================================================
-kind   scalar       int     0 = FOSTFPID, 1 = FOFPID (alpha = 1, layer II skipped), 2 = IOSTFPID
+kind   scalar       int     controller code | option flags: bits 0-1 (``kind & KIND_MASK``)
+                            0 = FOSTFPID, 1 = FOFPID (alpha = 1, layer II skipped),
+                            2 = IOSTFPID; flag :data:`FLAG_ALPHA_INSIDE` (4): alpha inside the
+                            integral, ``u = alpha kupd U + kupi I^lam[alpha U]`` (``ubuf``
+                            then holds ``alpha U``); without it ``u = alpha (kupd U + kupi
+                            I^lam[U])`` (eq. 41 as printed, the default)
 gains  (N, 6)       float64 columns kp, kd, kupd, kupi, mu, lam (*effective* orders: 1, 1 for
                             IOSTFPID whatever the user's JointGains said)
 wd     (N, L)       float64 GL weights of order +mu (differentiator), ``gl_weights(mu, L)``
@@ -135,9 +140,11 @@ _HOT = _no_nrt_option()
 
 __all__ = [
     'HAVE_NUMBA',
+    'FLAG_ALPHA_INSIDE',
     'KIND_FOFPID',
     'KIND_FOSTFPID',
     'KIND_IOSTFPID',
+    'KIND_MASK',
     'N_OUT',
     'OUT_ALPHA',
     'OUT_DE',
@@ -213,10 +220,14 @@ if HAVE_NUMBA and not _NB_DISABLE_JIT:
     _stack_f64 = _make_stack_intrinsic(_nb_types.float64)  # noqa: F811
 
 
-# Controller kinds (the ``kind`` argument of the kernels).
+# Controller kinds (the ``kind`` argument of the kernels: ``kind & KIND_MASK``).
 KIND_FOSTFPID = 0
 KIND_FOFPID = 1
 KIND_IOSTFPID = 2
+#: Bits of ``kind`` that hold the controller kind; the higher bits are option flags.
+KIND_MASK = 3
+#: Flag of ``kind``: alpha acts inside the integral, ``u = alpha kupd U + kupi I^lam[alpha U]``.
+FLAG_ALPHA_INSIDE = 4
 
 # Rows of the (8, N) output buffer.
 OUT_E = 0  # e = r - y
@@ -225,8 +236,8 @@ OUT_E_SAT = 2  # E = sat(kp e)
 OUT_DE_SAT = 3  # DE = sat(kd de)
 OUT_U_FUZZY = 4  # U = FLC_I(E, DE)
 OUT_ALPHA = 5  # alpha = FLC_II(E, DE) (1 for FOFPID)
-OUT_INTEGRAL = 6  # I = I^lam[U]
-OUT_U = 7  # u = alpha (kupd U + kupi I)
+OUT_INTEGRAL = 6  # I = I^lam[U] (I^lam[alpha U] with FLAG_ALPHA_INSIDE)
+OUT_U = 7  # u = alpha (kupd U + kupi I) (alpha (kupd U) + kupi I with FLAG_ALPHA_INSIDE)
 N_OUT = 8
 
 # Return codes of controller_step_all.
@@ -707,8 +718,10 @@ def controller_step(
     """One sample of SISO loop ``i``: advance its state and write ``out[:, i]``; return ``u``.
 
     e = r - y; de = h^-mu sum w_d e (eq. 20); E = sat(kp e); DE = sat(kd de);
-    U = FLC_I(E, DE); alpha = FLC_II(E, DE) (1 if ``kind`` is FOFPID);
-    I = h^lam sum w_i U (GL order -lam, eq. 20); u = alpha (kupd U + kupi I) (eq. 41).
+    U = FLC_I(E, DE); alpha = FLC_II(E, DE) (1 if ``kind & KIND_MASK`` is FOFPID);
+    I = h^lam sum w_i U (GL order -lam, eq. 20); u = alpha (kupd U + kupi I) (eq. 41). With
+    :data:`FLAG_ALPHA_INSIDE` set in ``kind``: I = h^lam sum w_i (alpha U) (``ubuf`` holds
+    ``alpha U``) and u = alpha (kupd U) + kupi I. For FOFPID (alpha = 1) both give the same bits.
 
     ``r`` and ``y`` (rad) must be finite: this kernel does not check (see
     :func:`controller_step_all`). ``u`` is the unsaturated controller output (N·m).
@@ -731,11 +744,17 @@ def controller_step(
     x_e = sat(gains[i, 0] * e, lo, up)
     x_de = sat(gains[i, 1] * de, lo, up)
     u_f, alpha = _fuzzy_pair(
-        x_e, x_de, kind != KIND_FOFPID, fz_cin, fz_kin, fz_grd, fz_mf, fz_rul, fz_mid
+        x_e, x_de, (kind & KIND_MASK) != KIND_FOFPID, fz_cin, fz_kin, fz_grd, fz_mf, fz_rul,
+        fz_mid,
     )
-    ubuf[i, p] = u_f
-    integral = hi[i] * gl_dot(wi, ubuf, i, p)
-    u = alpha * (gains[i, 2] * u_f + gains[i, 3] * integral)
+    if kind & FLAG_ALPHA_INSIDE:
+        ubuf[i, p] = alpha * u_f
+        integral = hi[i] * gl_dot(wi, ubuf, i, p)
+        u = alpha * (gains[i, 2] * u_f) + gains[i, 3] * integral
+    else:
+        ubuf[i, p] = u_f
+        integral = hi[i] * gl_dot(wi, ubuf, i, p)
+        u = alpha * (gains[i, 2] * u_f + gains[i, 3] * integral)
     p += 1
     if p >= n_mem:
         p = 0
@@ -832,11 +851,12 @@ def set_loop_gains(
 ) -> None:
     """Write one loop's gains into the packed arrays and recompute its GL weights and scales.
 
-    For ``kind == KIND_IOSTFPID`` the orders are forced to ``mu = lam = 1``. No validation:
+    For ``kind & KIND_MASK == KIND_IOSTFPID`` the orders are forced to ``mu = lam = 1`` (the
+    option flags of ``kind`` are ignored here). No validation:
     the caller guarantees finite gains in range (see :class:`~.controllers.JointGains`) and
     ``h > 0``. The loop's history (``ebuf``, ``ubuf``, ``pos``) is not touched.
     """
-    if kind == KIND_IOSTFPID:
+    if (kind & KIND_MASK) == KIND_IOSTFPID:
         mu = 1.0
         lam = 1.0
     gains[i, 0] = kp

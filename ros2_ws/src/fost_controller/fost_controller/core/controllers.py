@@ -8,6 +8,10 @@ Per SISO loop (one per joint), with ``e = theta_r - theta_measured`` (rad):
 * ``I = I^lam[U]`` (GL of order ``-lam`` on the history of ``U``);
 * ``u = alpha (kupd U + kupi I)`` (eq. 41), the unsaturated torque (N·m).
 
+Eq. 41 is garbled in the paper about where ``alpha`` acts on the integral path;
+:attr:`ControllerConfig.alpha_integral` chooses: ``'outside'`` (above, the default) or
+``'inside'``: ``I = I^lam[alpha U]`` and ``u = alpha kupd U + kupi I``.
+
 FOFPID is the same law with ``alpha = 1`` (no layer II, eq. 36). IOSTFPID is FOSTFPID with
 ``mu = lam = 1`` (eq. 42): its orders are **forced** to 1 whatever the :class:`JointGains`
 say (the ``mu``/``lam`` fields of its gains are accepted and ignored, so one gain record type
@@ -34,6 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._jit import (
+    FLAG_ALPHA_INSIDE,
     KIND_FOFPID,
     KIND_FOSTFPID,
     KIND_IOSTFPID,
@@ -57,6 +62,7 @@ from .fuzzy import (
 from .gl import GLOperator, gl_weights, validate_h, validate_memory
 
 __all__ = [
+    'ALPHA_INTEGRAL',
     'BACKENDS',
     'GAIN_MAX',
     'STEP_FIELDS',
@@ -79,6 +85,9 @@ GAIN_MAX = 1e6
 
 #: Backends of :class:`FostController`.
 BACKENDS = ('kernel', 'numpy')
+
+#: Places of ``alpha`` on the integral path (:attr:`ControllerConfig.alpha_integral`).
+ALPHA_INTEGRAL = ('outside', 'inside')
 
 #: Names of the rows of the step output, in order (see :class:`StepResult`).
 STEP_FIELDS = ('e', 'de', 'E', 'DE', 'U', 'alpha', 'integral', 'u')
@@ -168,6 +177,12 @@ class ControllerConfig:
     layer1, layer2 : MamdaniConfig
         Fuzzy layers I (output [-1, 1]) and II (output [0, 1]). They must share
         ``universe_in``, ``n_terms`` and ``n_points`` (the kernel stacks their tables).
+    alpha_integral : {'outside', 'inside'}
+        Where the self-tuning factor acts on the integral path of eq. 41: ``'outside'``
+        (default) ``u = alpha (kupd U + kupi I^lam[U])``; ``'inside'``
+        ``u = alpha kupd U + kupi I^lam[alpha U]`` (the integrator's history holds
+        ``alpha U``, and the ``integral`` output is ``I^lam[alpha U]``). Both are the same for
+        FOFPID (alpha = 1).
 
     """
 
@@ -176,6 +191,7 @@ class ControllerConfig:
     memory: int = 100
     layer1: MamdaniConfig = field(default=LAYER1_CONFIG)
     layer2: MamdaniConfig = field(default=LAYER2_CONFIG)
+    alpha_integral: str = 'outside'
 
     def __post_init__(self) -> None:
         try:
@@ -203,6 +219,18 @@ class ControllerConfig:
             raise ValueError(
                 f'layer n_terms must be 7 (the rule tables are 7x7), got {self.layer1.n_terms}'
             )
+        if self.alpha_integral not in ALPHA_INTEGRAL:
+            raise ValueError(
+                f'alpha_integral must be one of {ALPHA_INTEGRAL}, got {self.alpha_integral!r}'
+            )
+
+    @property
+    def kind_code(self) -> int:
+        """``kind`` argument of the kernels: the controller's kind with the option flags."""
+        code = self.controller_type.kind
+        if self.alpha_integral == 'inside':
+            code |= FLAG_ALPHA_INSIDE
+        return code
 
 
 class Packed(NamedTuple):
@@ -212,7 +240,8 @@ class Packed(NamedTuple):
     ``controller_step_all(r, y, *packed, out)``; ``out`` is float64 (8, N), rows
     :data:`STEP_FIELDS`. Shapes (T = 7 terms, M = 101 grid points, L = memory):
 
-    * ``kind`` int: 0 FOSTFPID, 1 FOFPID, 2 IOSTFPID;
+    * ``kind`` int: 0 FOSTFPID, 1 FOFPID, 2 IOSTFPID, with the option flags of
+      :attr:`ControllerConfig.kind_code` (``FLAG_ALPHA_INSIDE``);
     * ``gains`` (N, 6): kp, kd, kupd, kupi, mu, lam (effective orders);
     * ``wd``, ``wi`` (N, L): GL weights of order +mu and -lam; ``hd`` = h^-mu, ``hi`` = h^lam
       (N,);
@@ -302,12 +331,12 @@ class StepResult:
 
     @property
     def integral(self) -> NDArray[np.float64]:
-        """GL integral ``I^lam[U]``."""
+        """GL integral ``I^lam[U]`` (``I^lam[alpha U]`` with ``alpha_integral = 'inside'``)."""
         return self._data[6]
 
     @property
     def u(self) -> NDArray[np.float64]:
-        """Controller output ``alpha (kupd U + kupi I)`` (N·m), before saturation."""
+        """Unsaturated torque (N·m): ``alpha (kupd U + kupi I)``, or ``alpha kupd U + kupi I``."""
         return self._data[7]
 
     def as_dict(self) -> dict[str, NDArray[np.float64]]:
@@ -366,6 +395,8 @@ class FostController:
         self._config = config
         self._backend = backend
         self._kind = config.controller_type.kind
+        self._code = config.kind_code
+        self._inside = config.alpha_integral == 'inside'
         self._n = len(gains_t)
         self._layer1 = make_layer1(config.layer1)
         self._layer2 = make_layer2(config.layer2)
@@ -376,7 +407,7 @@ class FostController:
         if backend == 'kernel':
             t = config.layer1.n_terms
             self._packed: Packed | None = Packed(
-                self._kind,
+                self._code,
                 self._gain_arr,
                 np.zeros((n, mem)),
                 np.zeros((n, mem)),
@@ -518,7 +549,7 @@ class FostController:
         ra = self._as_input(r, 'r')
         ya = self._as_input(y, 'y')
         if self._packed is not None:
-            status = controller_step_all(ra, ya, self._kind, *self._packed_tail)
+            status = controller_step_all(ra, ya, self._code, *self._packed_tail)
             if status:
                 self._raise_bad(status, ra, ya)
             return StepResult(self._out.copy() if copy else self._out)
@@ -552,8 +583,12 @@ class FostController:
             alpha = np.ones(self._n)
         else:
             alpha = np.asarray(self._layer2.evaluate(x_e, x_de))
-        integral = self._gl_i.update(u_f)
-        u = alpha * (g[:, 2] * u_f + g[:, 3] * integral)
+        if self._inside:
+            integral = self._gl_i.update(alpha * u_f)
+            u = alpha * (g[:, 2] * u_f) + g[:, 3] * integral
+        else:
+            integral = self._gl_i.update(u_f)
+            u = alpha * (g[:, 2] * u_f + g[:, 3] * integral)
         return np.stack([e, de, x_e, x_de, u_f, alpha, integral, u])
 
     def reset(self) -> None:
@@ -611,7 +646,7 @@ def pack(controller: FostController) -> Packed:
     wd = np.stack([gl_weights(g[i, 4], mem) for i in range(n)])
     wi = np.stack([gl_weights(-g[i, 5], mem) for i in range(n)])
     return Packed(
-        c._kind,
+        c._code,
         g,
         wd,
         wi,

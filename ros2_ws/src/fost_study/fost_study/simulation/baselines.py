@@ -29,11 +29,11 @@ from fost_controller.core.pid import PidConfig, PidController
 from numpy.typing import NDArray
 
 from .cases import StudyCase
-from .config import SimulationConfig, initial_state
-from .kernels import N_LOG, BatchState, EpisodeState, PlantArgs, run_split
+from .config import SimulationConfig, case_signals, initial_state, metric_position, plant_args
+from .kernels import N_LOG, BatchState, EpisodeState, run_split
 from .kernels_baselines import ct_batch, ct_episode, pid_batch, pid_episode
 from .results import BatchResult, EpisodeResult, divergence_message, metrics_from_sums
-from .signals import reference_velocity, signals_of
+from .signals import reference_velocity
 
 __all__ = [
     'baseline_batch',
@@ -90,12 +90,6 @@ def computed_torque_config(
     )
 
 
-def _plant_args(case: StudyCase, cfg: SimulationConfig) -> PlantArgs:
-    return PlantArgs(
-        case.h, cfg.effort_limit, cfg.max_velocity, case.arm_params(cfg.arm).as_array()
-    )
-
-
 def baseline_classes(
     g: NDArray[np.float64], case: StudyCase, cfg: SimulationConfig
 ) -> EpisodeResult:
@@ -108,16 +102,18 @@ def baseline_classes(
     ct = None if is_pid else ComputedTorqueController(computed_torque_config(cfg, g))
     ref = Reference(cfg.reference)
     od = case.output_disturbance()
-    noise = case.sensor_noise()
+    noise = case.sensor_noise(cfg.noise_hold, cfg.noise_law)
     ind = case.input_disturbance()
     logs = {name: np.empty((n, 3)) for name in EpisodeResult.SIGNALS}
     for name in ('E', 'DE', 'U', 'alpha'):
         logs[name][:] = np.nan
+    od_log = np.empty((n, 3))
     for k in range(n):
         theta = plant.q  # 1
         thetadot = plant.qd
         r = ref.at_step(k, h)  # 2
-        yp = theta + od.sample(k)  # 3
+        od_log[k] = od.sample(k)
+        yp = theta + od_log[k]  # 3
         y = yp + noise.sample(r)  # 4
         if pid is not None:  # 5
             u = pid.step(r, y)
@@ -140,7 +136,8 @@ def baseline_classes(
         logs['y'][k] = y
         logs['u'][k] = u
         logs['tau'][k] = tau
-    metrics = compute_metrics(logs['r'], logs['theta'], logs['tau'], h)
+    pm = metric_position(cfg, logs['theta'], od_log)
+    metrics = compute_metrics(logs['r'], pm, logs['tau'], h)
     return EpisodeResult(case, cfg, g, 'classes', metrics, t=np.arange(n) * h, **logs)
 
 
@@ -149,7 +146,7 @@ def baseline_kernel(
 ) -> EpisodeResult:
     """One episode of baseline ``cfg.baseline`` with the fused kernel."""
     n, h = case.n_steps, case.h
-    sig = signals_of(case, cfg.reference)
+    sig = case_signals(case, cfg)
     st = EpisodeState(
         initial_state(cfg, case),
         np.zeros(6),
@@ -157,7 +154,7 @@ def baseline_kernel(
         np.zeros(9),
         np.empty((N_LOG, n, 3)) if record else np.empty((N_LOG, 1, 3)),
     )
-    plant = _plant_args(case, cfg)
+    plant = plant_args(case, cfg)
     if cfg.baseline == 'pid':
         done = pid_episode(0, sig, plant, pack_pid(pid_config(cfg, g)), st, record)
     else:
@@ -176,7 +173,8 @@ def baseline_kernel(
         logs[name] = log[m]
     for m, name in enumerate(_CTRL_ROWS):
         logs[name] = log[5 + m]
-    metrics = compute_metrics(logs['r'], logs['theta'], logs['tau'], h)
+    pm = metric_position(cfg, logs['theta'], sig.od)
+    metrics = compute_metrics(logs['r'], pm, logs['tau'], h)
     return EpisodeResult(case, cfg, g, 'kernel', metrics, t=np.arange(n) * h, **logs)
 
 
@@ -185,7 +183,7 @@ def baseline_batch(
 ) -> BatchResult:
     """Metrics of the episodes of baseline ``cfg.baseline`` for gains ``G`` (P, 3, F)."""
     P = G.shape[0]
-    sig = signals_of(case, cfg.reference)
+    sig = case_signals(case, cfg)
     x0 = initial_state(cfg, case)
     bst = BatchState(
         np.zeros((P, 6)),
@@ -195,7 +193,7 @@ def baseline_batch(
         np.empty((N_LOG, 1, 3)),
         np.zeros(P, dtype=np.int64),
     )
-    plant = _plant_args(case, cfg)
+    plant = plant_args(case, cfg)
     if cfg.baseline == 'pid':
         kernel = pid_batch
         args: tuple = (x0, sig, plant, pack_pid([pid_config(cfg, g) for g in G]), bst)

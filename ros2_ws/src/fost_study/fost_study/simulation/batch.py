@@ -26,11 +26,10 @@ from numpy.typing import ArrayLike
 
 from .baselines import baseline_batch
 from .cases import StudyCase
-from .config import SimulationConfig, initial_state, resolve_config
+from .config import SimulationConfig, case_signals, initial_state, plant_args, resolve_config
 from .gains import check_gain_array
-from .kernels import N_LOG, BatchState, PlantArgs, fuzzy_batch, run_split
+from .kernels import N_LOG, BatchState, fuzzy_batch, run_split
 from .results import BatchResult, metrics_from_sums
-from .signals import signals_of
 
 __all__ = ['check_n_threads', 'simulate_batch']
 
@@ -97,7 +96,7 @@ def simulate_batch(
     n_loops = 3 * P
     ctrl = cfg.controller
     mem = ctrl.memory
-    kind = ctrl.controller_type.kind
+    kind = ctrl.kind_code
     fz = _fuzzy_template(ctrl)
     pk = Packed(
         kind,
@@ -113,7 +112,7 @@ def simulate_batch(
         *fz,
     )
     out = np.zeros((N_OUT, n_loops))
-    sig = signals_of(case, cfg.reference)
+    sig = case_signals(case, cfg)
     x0 = initial_state(cfg, case)
     bst = BatchState(
         np.zeros((P, 6)),
@@ -123,9 +122,7 @@ def simulate_batch(
         np.empty((N_LOG, 1, 3)),
         np.zeros(P, dtype=np.int64),
     )
-    plant = PlantArgs(
-        case.h, cfg.effort_limit, cfg.max_velocity, case.arm_params(cfg.arm).as_array()
-    )
+    plant = plant_args(case, cfg)
     args = (G, x0, ctrl.h, sig, plant, pk, out, bst)
     run_split(fuzzy_batch, P, n_threads, args)
     steps, ACC = bst.steps, bst.ACC

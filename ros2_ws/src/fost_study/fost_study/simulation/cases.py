@@ -185,10 +185,15 @@ class StudyCase:
         a = self.magnitude if self.study == 'output_disturbance' else 0.0
         return OutputDisturbance(a, h=self.h)
 
-    def sensor_noise(self) -> SensorNoise:
-        """Eq. 50 generator: ``per = magnitude`` in the noise study, else 0; seeded ``seed``."""
+    def sensor_noise(self, hold: float | None = None, law: str = 'uniform_pm1') -> SensorNoise:
+        """Eq. 50 generator: ``per = magnitude`` in the noise study, else 0; seeded ``seed``.
+
+        ``hold`` (s, default ``h``: a new draw every step) and ``law`` as
+        :class:`~arm_sim.signals.SensorNoise` (step ``h`` of the case).
+        """
         per = self.magnitude if self.study == 'noise' else 0.0
-        return SensorNoise(per, self.seed)
+        return SensorNoise(per, self.seed, hold=self.h if hold is None else hold, h=self.h,
+                           law=law)
 
     def arm_params(self, nominal: ArmParams | None = None) -> ArmParams:
         """Return the plant of this case: ``nominal`` (paper values), ``m3`` replaced in 'mass'."""

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from arm_sim.dynamics import ArmParams
-from arm_sim.signals import Reference, ReferenceConfig
+from arm_sim.signals import NOISE_LAWS, Reference, ReferenceConfig, hold_steps
 from fost_controller.core.arm_model import ArmModel
 from fost_controller.core.computed_torque import RDD_SOURCES
 from fost_controller.core.controllers import ControllerConfig, ControllerType
@@ -20,13 +20,20 @@ from fost_controller.core.pid import ANTIWINDUP
 from numpy.typing import NDArray
 
 from .cases import StudyCase, check_real
+from .kernels import PlantArgs
+from .signals import Signals, signals_of
 
 __all__ = [
     'ENGINES',
     'INITIAL_STATES',
+    'NOISE_LAWS',
+    'OUTPUT_METRICS',
     'SimulationConfig',
     'controller_name',
+    'case_signals',
     'initial_state',
+    'metric_position',
+    'plant_args',
     'resolve_config',
 ]
 
@@ -34,6 +41,8 @@ __all__ = [
 INITIAL_STATES = ('reference', 'zero')
 #: Engines of :func:`simulate`.
 ENGINES = ('kernel', 'classes')
+#: Signals the IAE can be taken on (:attr:`SimulationConfig.output_metric`).
+OUTPUT_METRICS = ('true', 'plant_output')
 
 
 @dataclass(frozen=True)
@@ -73,6 +82,23 @@ class SimulationConfig:
     rdd_source : str
         Computed torque's acceleration feedforward: ``'finite_difference'`` (default, the
         backward difference of the reference velocity, 0 at step 0) or ``'zero'``.
+    output_metric : {'true', 'plant_output'}
+        Position the IAE is taken on: ``'true'`` (default) ``IAE_i = h sum |r_i - theta_i|``;
+        ``'plant_output'`` ``h sum |r_i - (theta_i + od_i)|``, the plant output with the output
+        disturbance ``od`` of eq. 49 (what an output disturbance changes; it is zero outside
+        the output-disturbance study, so there both give the same IAE). The sensor noise is
+        never part of it (noise is a sensor artefact, not a plant output). IACCO and the
+        logs are the same either way.
+    noise_hold : float or None
+        Sample-and-hold time of the sensor noise's ``rand`` (s), a positive integer multiple
+        of ``controller.h``: a new draw every ``noise_hold / h`` steps (see
+        :class:`~arm_sim.signals.SensorNoise`). None (default): ``h``, a new draw every step.
+    noise_law : {'uniform_pm1', 'uniform_01'}
+        Law of ``rand``: uniform on [-1, 1) (default) or on [0, 1) (MATLAB's ``rand``).
+    full_memory : bool
+        True: both GL operators keep every sample since t = 0, i.e. the episode runs with
+        ``controller.memory`` replaced by the case's number of steps (:func:`resolve_config`;
+        the result's ``config`` shows it). False (default): ``controller.memory`` as given.
 
     """
 
@@ -86,6 +112,10 @@ class SimulationConfig:
     antiwindup: str = 'conditional'
     tt: float | None = None
     rdd_source: str = 'finite_difference'
+    output_metric: str = 'true'
+    noise_hold: float | None = None
+    noise_law: str = 'uniform_pm1'
+    full_memory: bool = False
 
     def __post_init__(self) -> None:
         for name, cls in (
@@ -111,6 +141,24 @@ class SimulationConfig:
         if self.rdd_source not in RDD_SOURCES:
             raise ValueError(f'rdd_source = {self.rdd_source!r} is not one of {RDD_SOURCES}')
         h = self.controller.h
+        if self.output_metric not in OUTPUT_METRICS:
+            raise ValueError(
+                f'output_metric = {self.output_metric!r} is not one of {OUTPUT_METRICS}'
+            )
+        if self.noise_law not in NOISE_LAWS:
+            raise ValueError(f'noise_law = {self.noise_law!r} is not one of {NOISE_LAWS}')
+        if self.noise_hold is not None:
+            valid = f'None or a positive integer multiple of h = {h:g} s'
+            hold = check_real('noise_hold', self.noise_hold, valid, lambda x: x > 0.0)
+            try:
+                hold_steps(hold, h)
+            except ValueError:
+                raise ValueError(
+                    f'noise_hold = {self.noise_hold!r} is out of range; valid range: {valid}'
+                ) from None
+            object.__setattr__(self, 'noise_hold', hold)
+        if not isinstance(self.full_memory, bool):
+            raise ValueError(f'full_memory = {self.full_memory!r} must be True or False')
         if self.tt is not None:
             tt = check_real('tt', self.tt, f'finite >= h = {h:g} s', lambda x: x >= h)
             object.__setattr__(self, 'tt', tt)
@@ -164,9 +212,10 @@ def resolve_config(
 ) -> SimulationConfig:
     """Return the effective configuration of a run of ``case``.
 
-    ``config`` (default ``SimulationConfig()``) with ``controller_type`` applied if given.
-    Raises ``ValueError`` for a non-:class:`StudyCase`, a non-:class:`SimulationConfig` or a
-    controller sample time different from ``case.h``.
+    ``config`` (default ``SimulationConfig()``) with ``controller_type`` applied if given, and
+    with ``full_memory``: ``controller.memory = case.n_steps``. Raises ``ValueError`` for a
+    non-:class:`StudyCase`, a non-:class:`SimulationConfig` or a controller sample time
+    different from ``case.h``.
     """
     if not isinstance(case, StudyCase):
         raise ValueError(f'case must be a StudyCase, got {type(case).__name__}')
@@ -180,7 +229,11 @@ def resolve_config(
             f'controller sample time config.controller.h = {cfg.controller.h!r} s must equal '
             f'the case step h = {case.h!r} s'
         )
+    if cfg.full_memory and cfg.controller.memory != case.n_steps:
+        ctrl = dataclasses.replace(cfg.controller, memory=case.n_steps)
+        cfg = dataclasses.replace(cfg, controller=ctrl)
     return cfg
+
 
 
 def initial_state(cfg: SimulationConfig, case: StudyCase) -> NDArray[np.float64]:
@@ -189,3 +242,26 @@ def initial_state(cfg: SimulationConfig, case: StudyCase) -> NDArray[np.float64]
     if cfg.initial_state == 'reference':
         x0[:3] = Reference(cfg.reference).at_step(0, case.h)
     return x0
+
+
+def case_signals(case: StudyCase, cfg: SimulationConfig) -> Signals:
+    """Precomputed signals of ``case`` under ``cfg`` (reference, noise hold and law; cached)."""
+    return signals_of(case, cfg.reference, cfg.noise_hold, cfg.noise_law)
+
+
+def plant_args(case: StudyCase, cfg: SimulationConfig) -> PlantArgs:
+    """Plant side of the kernels: step, limits, the case's true plant, the IAE signal."""
+    return PlantArgs(
+        case.h,
+        cfg.effort_limit,
+        cfg.max_velocity,
+        case.arm_params(cfg.arm).as_array(),
+        cfg.output_metric == 'plant_output',
+    )
+
+
+def metric_position(
+    cfg: SimulationConfig, theta: NDArray[np.float64], od: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Position the IAE is taken on: ``theta`` or, for ``'plant_output'``, ``theta + od``."""
+    return theta + od if cfg.output_metric == 'plant_output' else theta

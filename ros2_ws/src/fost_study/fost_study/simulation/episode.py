@@ -21,7 +21,15 @@ from numpy.typing import ArrayLike
 
 from .baselines import baseline_classes, baseline_kernel
 from .cases import StudyCase
-from .config import ENGINES, SimulationConfig, initial_state, resolve_config
+from .config import (
+    ENGINES,
+    SimulationConfig,
+    case_signals,
+    initial_state,
+    metric_position,
+    plant_args,
+    resolve_config,
+)
 from .gains import check_baseline_gains, check_gains3
 from .kernels import (
     LOG_CTRL0,
@@ -32,11 +40,9 @@ from .kernels import (
     LOG_Y,
     N_LOG,
     EpisodeState,
-    PlantArgs,
     fuzzy_episode,
 )
 from .results import EpisodeResult, divergence_message, metrics_from_sums
-from .signals import signals_of
 
 __all__ = ['simulate']
 
@@ -106,15 +112,17 @@ def _simulate_classes(
     ctrl = FostController(cfg.controller, g)
     ref = Reference(cfg.reference)
     od = case.output_disturbance()
-    noise = case.sensor_noise()
+    noise = case.sensor_noise(cfg.noise_hold, cfg.noise_law)
     ind = case.input_disturbance()
     logs = {name: np.empty((n, 3)) for name in EpisodeResult.SIGNALS}
+    od_log = np.empty((n, 3))
     ctrl_rows = ('e', 'de', 'E', 'DE', 'U', 'alpha', 'integral')
     for k in range(n):
         theta = plant.q  # 1
         thetadot = plant.qd
         r = ref.at_step(k, h)  # 2
-        yp = theta + od.sample(k)  # 3
+        od_log[k] = od.sample(k)
+        yp = theta + od_log[k]  # 3
         y = yp + noise.sample(r)  # 4
         res = ctrl.step(r, y)  # 5
         u = np.clip(res.u, -lim, lim)
@@ -128,7 +136,8 @@ def _simulate_classes(
         logs['tau'][k] = tau
         for m, name in enumerate(ctrl_rows):
             logs[name][k] = res.array[m]
-    metrics = compute_metrics(logs['r'], logs['theta'], logs['tau'], h)
+    pm = metric_position(cfg, logs['theta'], od_log)
+    metrics = compute_metrics(logs['r'], pm, logs['tau'], h)
     return EpisodeResult(case, cfg, g, 'classes', metrics, t=np.arange(n) * h, **logs)
 
 
@@ -136,7 +145,7 @@ def _simulate_kernel(
     g: tuple[JointGains, ...], case: StudyCase, cfg: SimulationConfig, record: bool
 ) -> EpisodeResult:
     n, h = case.n_steps, case.h
-    sig = signals_of(case, cfg.reference)
+    sig = case_signals(case, cfg)
     ctrl = FostController(cfg.controller, g)
     pk = pack(ctrl)
     out = np.zeros((N_OUT, 3))
@@ -148,7 +157,7 @@ def _simulate_kernel(
         np.zeros(9),
         np.empty((N_LOG, n, 3)) if record else np.empty((N_LOG, 1, 3)),
     )
-    plant = PlantArgs(h, cfg.effort_limit, cfg.max_velocity, case.arm_params(cfg.arm).as_array())
+    plant = plant_args(case, cfg)
     done = fuzzy_episode(0, sig, plant, pk, out, st, record)
     xn, tau, acc, log = st.xn, st.tau, st.acc, st.log
     if done < n:
@@ -166,5 +175,6 @@ def _simulate_kernel(
     }
     for m, name in enumerate(('e', 'de', 'E', 'DE', 'U', 'alpha', 'integral')):
         logs[name] = log[LOG_CTRL0 + m]
-    metrics = compute_metrics(logs['r'], logs['theta'], logs['tau'], h)
+    pm = metric_position(cfg, logs['theta'], sig.od)
+    metrics = compute_metrics(logs['r'], pm, logs['tau'], h)
     return EpisodeResult(case, cfg, g, 'kernel', metrics, t=np.arange(n) * h, **logs)

@@ -63,6 +63,9 @@ class PlantArgs(NamedTuple):
     vmax: float
     #: ``[m1, m2, m3, l1, l2, l3, g]`` of the true plant (``ArmParams.as_array``).
     prm: NDArray[np.float64]
+    #: IAE on the plant output ``theta + od`` (``output_metric = 'plant_output'``), else on
+    #: the true position ``theta``.
+    iae_output: bool = False
 
 
 class EpisodeState(NamedTuple):
@@ -99,11 +102,12 @@ class BatchState(NamedTuple):
 
 @njit(cache=True, nogil=True, inline='always')
 def apply_torque(k: int, j: int, u: float, sig: Signals, limit: float, th: float,
-                 tau: np.ndarray, acc: np.ndarray) -> float:
+                 tau: np.ndarray, acc: np.ndarray, iae_output: bool) -> float:
     """Apply steps 5-7 to joint ``j``'s command: clip ``u``, add ``d``, clip; add the metrics.
 
     Returns the clipped command ``u``; writes the applied torque to ``tau[j]`` and adds
-    ``|r - theta|`` and ``|tau_k - tau_k-1|`` to ``acc``.
+    ``|r - theta|`` (``iae_output``: ``|r - (theta + od)|``) and ``|tau_k - tau_k-1|`` to
+    ``acc``.
     """
     if u < -limit:
         u = -limit
@@ -116,7 +120,8 @@ def apply_torque(k: int, j: int, u: float, sig: Signals, limit: float, th: float
     elif ta > limit:
         ta = limit
     tau[j] = ta
-    acc[j] += abs(sig.r[k, j] - th)
+    pm = th + sig.od[k, j] if iae_output else th
+    acc[j] += abs(sig.r[k, j] - pm)
     acc[3 + j] += abs(ta - acc[6 + j])
     acc[6 + j] = ta
     return u
@@ -173,6 +178,7 @@ def fuzzy_episode(
     acc = st.acc
     log = st.log
     limit = plant.limit
+    iae_output = plant.iae_output
     n = R.shape[0]
     for k in range(n):
         for j in range(3):
@@ -183,7 +189,7 @@ def fuzzy_episode(
                 i0 + j, R[k, j], y, kind, gains, wd, wi, hd, hi, ebuf, ubuf, pos, work,
                 fz_uin, fz_cin, fz_kin, fz_grd, fz_mf, fz_rul, fz_mid, out,
             )
-            u = apply_torque(k, j, u, sig, limit, th, tau, acc)
+            u = apply_torque(k, j, u, sig, limit, th, tau, acc, iae_output)
             if record:
                 log[0, k, j] = th
                 log[1, k, j] = x[3 + j]

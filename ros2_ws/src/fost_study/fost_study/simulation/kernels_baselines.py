@@ -78,6 +78,7 @@ def pid_episode(
     acc = st.acc
     log = st.log
     limit = plant.limit
+    iae_output = plant.iae_output
     out = pk.out
     n = R.shape[0]
     for k in range(n):
@@ -86,7 +87,7 @@ def pid_episode(
             yp = th + OD[k, j]  # step 3
             y = yp + NZ[k, j]  # step 4
             u = pid_step(i0 + j, R[k, j], y, pk)  # step 5
-            u = apply_torque(k, j, u, sig, limit, th, tau, acc)
+            u = apply_torque(k, j, u, sig, limit, th, tau, acc, iae_output)
             if record:
                 _log_plant(log, k, j, th, x[3 + j], y, u, tau[j])
                 log[_LOG_E, k, j] = out[PID_OUT_E, i0 + j]
@@ -122,6 +123,7 @@ def ct_episode(
     acc = st.acc
     log = st.log
     limit = plant.limit
+    iae_output = plant.iae_output
     out = pk.out
     n = R.shape[0]
     qd = x[3:6]
@@ -131,7 +133,7 @@ def ct_episode(
         ct_step(a, R[k], RD[k], ym, qd, pk)  # step 5
         for j in range(3):
             th = x[j]
-            u = apply_torque(k, j, out[CT_OUT_U, a, j], sig, limit, th, tau, acc)
+            u = apply_torque(k, j, out[CT_OUT_U, a, j], sig, limit, th, tau, acc, iae_output)
             if record:
                 _log_plant(log, k, j, th, x[3 + j], ym[j], u, tau[j])
                 log[_LOG_E, k, j] = out[CT_OUT_E, a, j]

@@ -2,10 +2,10 @@
 
 The reference (eqs. 43-45) and its velocity, the output disturbance (eq. 49), the additive
 sensor noise (eq. 50) and the input disturbance (eq. 48) do not depend on the controller, so
-they are computed once per case with the node classes' vectorised methods (bit-equal to their
-per-step ones) and cached. The noise draws are the generator's stream
-``default_rng(seed).uniform(-1, 1, (N, 3))``, which equals ``N`` successive
-``uniform(-1, 1, 3)`` calls of :class:`~arm_sim.signals.SensorNoise`.
+they are computed once per case (and noise hold and law) with the node classes' vectorised
+methods (bit-equal to their per-step ones) and cached. The noise is
+:meth:`arm_sim.signals.SensorNoise.trajectory`, equal to ``N`` successive ``sample`` calls of
+the noise node's generator (one draw of 3 uniforms per hold interval, held in between).
 """
 
 from __future__ import annotations
@@ -57,18 +57,25 @@ def reference_velocity(config: ReferenceConfig, k: int | np.ndarray, h: float) -
 
 
 @lru_cache(maxsize=64)
-def signals_of(case: StudyCase, reference: ReferenceConfig) -> Signals:
-    """Signals of ``case`` with reference ``reference`` (cached; the arrays are read-only)."""
+def signals_of(
+    case: StudyCase,
+    reference: ReferenceConfig,
+    noise_hold: float | None = None,
+    noise_law: str = 'uniform_pm1',
+) -> Signals:
+    """Signals of ``case`` with reference ``reference`` (cached; the arrays are read-only).
+
+    ``noise_hold`` (s, None: ``case.h``) and ``noise_law``: the sensor noise's hold time and law
+    (:class:`~arm_sim.signals.SensorNoise`).
+    """
     n, h = case.n_steps, case.h
     k = np.arange(n)
     r = np.ascontiguousarray(Reference(reference).at_step(k, h), dtype=np.float64)
     od1 = case.output_disturbance().trajectory(n)  # bit-equal to sample(k), same on all joints
     od = np.ascontiguousarray(np.repeat(od1[:, None], 3, axis=1))
-    noise_cfg = case.sensor_noise().config
-    # SensorNoise.sample draws rng.uniform(-1, 1, 3) once per step: the same stream as one
-    # (N, 3) draw, and r * per * u is the same elementwise arithmetic.
-    draws = np.random.default_rng(noise_cfg.seed).uniform(-1.0, 1.0, (n, 3))
-    nz = np.ascontiguousarray(r * float(noise_cfg.per) * draws)
+    # trajectory() equals n successive sample() calls bit for bit (the same draws, the same
+    # elementwise r * per * rand).
+    nz = np.ascontiguousarray(case.sensor_noise(noise_hold, noise_law).trajectory(r))
     d = np.ascontiguousarray(case.input_disturbance().at_step(k, h), dtype=np.float64)
     rd = np.ascontiguousarray(reference_velocity(reference, k, h), dtype=np.float64)
     for a in (r, od, nz, d, rd):
@@ -82,9 +89,16 @@ def clear_signal_cache() -> None:
 
 
 def precompute_signals(
-    case: StudyCase, reference: ReferenceConfig | None = None
+    case: StudyCase,
+    reference: ReferenceConfig | None = None,
+    *,
+    noise_hold: float | None = None,
+    noise_law: str = 'uniform_pm1',
 ) -> dict[str, NDArray[np.float64]]:
     """Per-step exogenous signals of ``case`` (read-only, cached), each (N, 3).
+
+    ``noise_hold``, ``noise_law``: as :class:`~.config.SimulationConfig` (default: a new
+    ``U[-1, 1]`` draw every step).
 
     Keys: ``'r'`` reference (rad), ``'od'`` output disturbance (rad), ``'noise'`` the additive
     sensor noise ``r per rand`` (rad), ``'d'`` the input disturbance (N·m) and ``'rd'`` the
@@ -93,5 +107,5 @@ def precompute_signals(
     if not isinstance(case, StudyCase):
         raise ValueError(f'case must be a StudyCase, got {type(case).__name__}')
     ref = ReferenceConfig() if reference is None else reference
-    s = signals_of(case, ref)
+    s = signals_of(case, ref, noise_hold, noise_law)
     return {'r': s.r, 'od': s.od, 'noise': s.noise, 'd': s.d, 'rd': s.rd}
