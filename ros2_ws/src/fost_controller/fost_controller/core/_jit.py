@@ -41,7 +41,8 @@ kind   scalar       int     controller code | option flags: bits 0-1 (``kind & K
                             2 = IOSTFPID; flag :data:`FLAG_ALPHA_INSIDE` (4): alpha inside the
                             integral, ``u = alpha kupd U + kupi I^lam[alpha U]`` (``ubuf``
                             then holds ``alpha U``); without it ``u = alpha (kupd U + kupi
-                            I^lam[U])`` (eq. 41 as printed, the default)
+                            I^lam[U])`` (eq. 41 as printed, the default); flag
+                            :data:`FLAG_GL_BLOCKED` (8): both GL sums by :func:`gl_blocked`
 gains  (N, 6)       float64 columns kp, kd, kupd, kupi, mu, lam (*effective* orders: 1, 1 for
                             IOSTFPID whatever the user's JointGains said)
 wd     (N, L)       float64 GL weights of order +mu (differentiator), ``gl_weights(mu, L)``
@@ -54,7 +55,9 @@ pos    (N,)         int64   state: ring index the *next* sample is written to, 0
 work   (N, 3 T)     float64 scratch of :func:`mamdani_eval` (per loop, so loops may run on
                             different threads): [0:T] mu of E, [T:2T] mu of DE, [2T:3T]
                             output-term strengths; :func:`controller_step` leaves it untouched
-                            (its scratch is on the stack)
+                            (its scratch is on the stack). With :data:`FLAG_GL_BLOCKED`:
+                            (N, 3 T + 2 B), B = :data:`GL_BLOCK`, and [3T:3T+B], [3T+B:3T+2B]
+                            hold the tails of the current block of D^mu and I^lam (state)
 fz_uin (2,)         float64 input universe (lo, hi) of E and DE, both layers
 fz_cin (2, T)       float64 input MF centres, row 0 = layer I, row 1 = layer II
 fz_kin (2,)         float64 1 / (2 sigma_in^2) of the Gaussian input MFs, per layer
@@ -141,6 +144,8 @@ _HOT = _no_nrt_option()
 __all__ = [
     'HAVE_NUMBA',
     'FLAG_ALPHA_INSIDE',
+    'FLAG_GL_BLOCKED',
+    'GL_BLOCK',
     'KIND_FOFPID',
     'KIND_FOSTFPID',
     'KIND_IOSTFPID',
@@ -160,6 +165,8 @@ __all__ = [
     'controller_step',
     'controller_step_all',
     'exp_fast',
+    'gl_blocked',
+    'gl_block_refresh',
     'gl_dot',
     'gl_weights_row',
     'mamdani_eval',
@@ -168,6 +175,7 @@ __all__ = [
     'reset_loop',
     'sat',
     'set_loop_gains',
+    'WORK_TAIL0',
 ]
 
 
@@ -228,6 +236,13 @@ KIND_IOSTFPID = 2
 KIND_MASK = 3
 #: Flag of ``kind``: alpha acts inside the integral, ``u = alpha kupd U + kupi I^lam[alpha U]``.
 FLAG_ALPHA_INSIDE = 4
+#: Flag of ``kind``: both GL sums by the blocked scheme :func:`gl_blocked` (long memories).
+FLAG_GL_BLOCKED = 8
+#: Head length ``B`` (samples) of :func:`gl_blocked`: the newest ``B`` terms are summed every
+#: step, the older ones once per block of ``B`` steps.
+GL_BLOCK = 64
+#: First column of the GL tails in ``work`` (after the 3 T = 21 columns of mamdani_eval).
+WORK_TAIL0 = 21
 
 # Rows of the (8, N) output buffer.
 OUT_E = 0  # e = r - y
@@ -473,6 +488,91 @@ def gl_dot(w: np.ndarray, buf: np.ndarray, i: int, p: int) -> float:
         acc += w[i, _u(j)] * buf[i, _u(k)]
         j += 1
     return acc
+
+
+@njit(cache=True, nogil=True, inline='always')
+def _gl_tail(
+    w: np.ndarray, buf: np.ndarray, work: np.ndarray, i: int, t0: int, t1: int, s: int, col: int
+) -> None:
+    """Tails ``T_t = sum_{B <= j < L} w[i, j] x_{t-j}`` of ring positions ``t0 <= t < t1``.
+
+    Written to ``work[i, col + t - s]`` (``s`` the block's first position). Each ``T_t`` is one
+    sequential sum in ``j`` order from 0.0 (the order of :func:`gl_dot`'s tail); the loop runs
+    ``j`` outside and ``t`` inside, a contiguous multiply-add over the block that LLVM
+    vectorises (no reassociation: every ``T_t`` is its own chain).
+    """
+    n = buf.shape[1]
+    b = GL_BLOCK if GL_BLOCK < n else n
+    c0 = col - s
+    for t in range(t0, t1):
+        work[i, _u(c0 + t)] = 0.0
+    for j in range(b, n):
+        wj = w[i, _u(j)]
+        q = t0 - j
+        if q < 0:
+            q += n
+        # positions t0 .. t1-1 read ring slots q .. q + (t1 - t0) - 1, wrapping at n
+        m = n - q if n - q < t1 - t0 else t1 - t0
+        d = c0 + t0 - q
+        for k in range(q, q + m):
+            work[i, _u(d + k)] += wj * buf[i, _u(k)]
+        d2 = c0 + t0 + m
+        for k in range(0, t1 - t0 - m):
+            work[i, _u(d2 + k)] += wj * buf[i, _u(k)]
+
+
+@njit(cache=True, nogil=True, inline='always')
+def gl_blocked(
+    w: np.ndarray, buf: np.ndarray, work: np.ndarray, i: int, p: int, col: int
+) -> float:
+    """Unscaled GL sum of row ``i`` by blocks: the same terms as :func:`gl_dot`, to rounding.
+
+    ``p`` is the ring index of the newest sample (already written). The ring positions are cut
+    into blocks ``[0, B), [B, 2B), ...`` (the last one shorter if ``B`` does not divide ``L``;
+    ``B = min(GL_BLOCK, L)``). The sum is ``head + T_p``: ``head = sum_{j<B} w_j x_{k-j}``
+    (sequential, every step) and the tail ``T_p = sum_{B<=j<L} w_j x_{k-j}``, which only needs
+    samples older than the block: at the block's first position the tails of all its positions
+    are computed at once (:func:`_gl_tail`) into ``work[i, col : col + B]``. The same ``L``
+    products as :func:`gl_dot`; only the grouping ``head + (tail)`` differs from its single
+    chain, so the results agree to rounding (bitwise for ``L <= B``, where the tail is empty).
+    Per step ~``B`` dependent and ``L`` vectorised multiply-adds instead of ``L`` dependent ones.
+    """
+    n = buf.shape[1]
+    b = GL_BLOCK if GL_BLOCK < n else n
+    r = p % b
+    s = p - r
+    if r == 0:
+        t1 = s + b if s + b < n else n
+        _gl_tail(w, buf, work, i, s, t1, s, col)
+    acc = 0.0
+    j = 0
+    k0 = p - b + 1 if p - b + 1 > 0 else 0
+    for k in range(p, k0 - 1, -1):
+        acc += w[i, _u(j)] * buf[i, _u(k)]
+        j += 1
+    for k in range(n - 1, n - 1 - (b - j), -1):
+        acc += w[i, _u(j)] * buf[i, _u(k)]
+        j += 1
+    return acc + work[i, _u(col + r)]
+
+
+@njit(cache=True, nogil=True)
+def gl_block_refresh(w: np.ndarray, buf: np.ndarray, work: np.ndarray, i: int, p: int,
+                     col: int) -> None:
+    """Recompute the tails of positions ``p ..`` end of ``p``'s block (after new weights).
+
+    ``p`` is the ring index the *next* sample goes to. At a block start there is nothing to do
+    (the next :func:`gl_blocked` call computes the block). The tails then equal what the new
+    weights give on the kept history, as :func:`gl_dot` would.
+    """
+    n = buf.shape[1]
+    b = GL_BLOCK if GL_BLOCK < n else n
+    r = p % b
+    if r == 0:
+        return
+    s = p - r
+    t1 = s + b if s + b < n else n
+    _gl_tail(w, buf, work, i, p, t1, s, col)
 
 
 @njit(cache=True, nogil=True, inline='always')
@@ -729,7 +829,9 @@ def controller_step(
     Both GL sums use :func:`gl_dot`; both fuzzy layers are evaluated together by
     :func:`_fuzzy_pair` (bit-identical to :func:`mamdani_eval` per layer). ``work`` is not
     used (the scratch is on the stack); it stays in the signature for the :class:`Packed`
-    layout. Compiled with ``error_model='numpy'`` (every division is guarded, so the
+    layout, except for :data:`FLAG_GL_BLOCKED`, whose GL tails live in ``work[:, 21:]``
+    (``ValueError`` if it is narrower than ``21 + 2 GL_BLOCK``). Compiled with
+    ``error_model='numpy'`` (every division is guarded, so the
     ``ZeroDivisionError`` checks are dead code) and without the numba runtime (:data:`_HOT`:
     no reference counting; an allocation here would fail to compile). Raises ``ValueError``
     for fuzzy tables that are not 7-term.
@@ -737,8 +839,14 @@ def controller_step(
     n_mem = ebuf.shape[1]
     p = pos[i]
     e = r - y
+    blocked = (kind & FLAG_GL_BLOCKED) != 0
+    if blocked and work.shape[1] < WORK_TAIL0 + 2 * GL_BLOCK:
+        raise ValueError('controller_step: FLAG_GL_BLOCKED needs work of 21 + 2 GL_BLOCK columns')
     ebuf[i, p] = e
-    de = hd[i] * gl_dot(wd, ebuf, i, p)
+    if blocked:
+        de = hd[i] * gl_blocked(wd, ebuf, work, i, p, WORK_TAIL0)
+    else:
+        de = hd[i] * gl_dot(wd, ebuf, i, p)
     lo = fz_uin[0]
     up = fz_uin[1]
     x_e = sat(gains[i, 0] * e, lo, up)
@@ -747,13 +855,15 @@ def controller_step(
         x_e, x_de, (kind & KIND_MASK) != KIND_FOFPID, fz_cin, fz_kin, fz_grd, fz_mf, fz_rul,
         fz_mid,
     )
-    if kind & FLAG_ALPHA_INSIDE:
-        ubuf[i, p] = alpha * u_f
+    inside = (kind & FLAG_ALPHA_INSIDE) != 0
+    ubuf[i, p] = alpha * u_f if inside else u_f
+    if blocked:
+        integral = hi[i] * gl_blocked(wi, ubuf, work, i, p, WORK_TAIL0 + GL_BLOCK)
+    else:
         integral = hi[i] * gl_dot(wi, ubuf, i, p)
+    if inside:
         u = alpha * (gains[i, 2] * u_f) + gains[i, 3] * integral
     else:
-        ubuf[i, p] = u_f
-        integral = hi[i] * gl_dot(wi, ubuf, i, p)
         u = alpha * (gains[i, 2] * u_f + gains[i, 3] * integral)
     p += 1
     if p >= n_mem:

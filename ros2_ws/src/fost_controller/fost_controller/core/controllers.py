@@ -39,14 +39,18 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._jit import (
     FLAG_ALPHA_INSIDE,
+    FLAG_GL_BLOCKED,
+    GL_BLOCK,
     KIND_FOFPID,
     KIND_FOSTFPID,
     KIND_IOSTFPID,
     N_OUT,
     STATUS_BAD_R,
     STATUS_BAD_Y,
+    WORK_TAIL0,
     controller_step,
     controller_step_all,
+    gl_block_refresh,
     reset_loop,
     set_loop_gains,
 )
@@ -64,6 +68,7 @@ from .gl import GLOperator, gl_weights, validate_h, validate_memory
 __all__ = [
     'ALPHA_INTEGRAL',
     'BACKENDS',
+    'GL_SCHEMES',
     'GAIN_MAX',
     'STEP_FIELDS',
     'ControllerConfig',
@@ -88,6 +93,9 @@ BACKENDS = ('kernel', 'numpy')
 
 #: Places of ``alpha`` on the integral path (:attr:`ControllerConfig.alpha_integral`).
 ALPHA_INTEGRAL = ('outside', 'inside')
+
+#: Evaluation schemes of the GL sums of the kernel backend (:attr:`ControllerConfig.gl_scheme`).
+GL_SCHEMES = ('direct', 'blocked')
 
 #: Names of the rows of the step output, in order (see :class:`StepResult`).
 STEP_FIELDS = ('e', 'de', 'E', 'DE', 'U', 'alpha', 'integral', 'u')
@@ -183,6 +191,14 @@ class ControllerConfig:
         ``u = alpha kupd U + kupi I^lam[alpha U]`` (the integrator's history holds
         ``alpha U``, and the ``integral`` output is ``I^lam[alpha U]``). Both are the same for
         FOFPID (alpha = 1).
+    gl_scheme : {'direct', 'blocked'}
+        How the kernel backend evaluates the two GL sums of eq. 20 (the numpy backend always
+        sums directly). ``'direct'`` (default): one sequential sum of the ``L`` terms per step
+        (:func:`~._jit.gl_dot`), ``L`` dependent multiply-adds. ``'blocked'``: the same ``L``
+        products, the newest :data:`~._jit.GL_BLOCK` summed every step and the older ones once
+        per block of that many steps, vectorised (:func:`~._jit.gl_blocked`); equal to the
+        direct sum to rounding (bit-equal for ``memory <= GL_BLOCK``), ~10x faster at
+        ``memory = 10_000``. Use it for long memories (full memory of an episode).
 
     """
 
@@ -192,6 +208,7 @@ class ControllerConfig:
     layer1: MamdaniConfig = field(default=LAYER1_CONFIG)
     layer2: MamdaniConfig = field(default=LAYER2_CONFIG)
     alpha_integral: str = 'outside'
+    gl_scheme: str = 'direct'
 
     def __post_init__(self) -> None:
         try:
@@ -223,6 +240,8 @@ class ControllerConfig:
             raise ValueError(
                 f'alpha_integral must be one of {ALPHA_INTEGRAL}, got {self.alpha_integral!r}'
             )
+        if self.gl_scheme not in GL_SCHEMES:
+            raise ValueError(f'gl_scheme must be one of {GL_SCHEMES}, got {self.gl_scheme!r}')
 
     @property
     def kind_code(self) -> int:
@@ -230,7 +249,15 @@ class ControllerConfig:
         code = self.controller_type.kind
         if self.alpha_integral == 'inside':
             code |= FLAG_ALPHA_INSIDE
+        if self.gl_scheme == 'blocked':
+            code |= FLAG_GL_BLOCKED
         return code
+
+    @property
+    def work_columns(self) -> int:
+        """Columns of the kernels' ``work`` array: 3 T, plus 2 GL_BLOCK tails if blocked."""
+        extra = 2 * GL_BLOCK if self.gl_scheme == 'blocked' else 0
+        return 3 * self.layer1.n_terms + extra
 
 
 class Packed(NamedTuple):
@@ -246,7 +273,8 @@ class Packed(NamedTuple):
     * ``wd``, ``wi`` (N, L): GL weights of order +mu and -lam; ``hd`` = h^-mu, ``hi`` = h^lam
       (N,);
     * state: ``ebuf``, ``ubuf`` (N, L) ring buffers of e and U, ``pos`` (N,) int64 next write
-      index; ``work`` (N, 3T) scratch;
+      index; ``work`` (N, 3T) scratch (``(N, 3T + 2 GL_BLOCK)`` for ``gl_scheme =
+      'blocked'``: the GL tails of the current block, state);
     * fuzzy tables (row 0 = layer I, row 1 = layer II): ``fz_uin`` (2,) input universe lo, hi;
       ``fz_cin`` (2, T) input centres; ``fz_kin`` (2,) 1/(2 sigma_in^2); ``fz_grd`` (2, M)
       output grid; ``fz_mf`` (2, T, M) output MFs; ``fz_rul`` (2, T, T) int64
@@ -405,7 +433,6 @@ class FostController:
         self._gain_arr = np.zeros((n, 6), dtype=np.float64)
         self._out = np.zeros((N_OUT, n), dtype=np.float64)
         if backend == 'kernel':
-            t = config.layer1.n_terms
             self._packed: Packed | None = Packed(
                 self._code,
                 self._gain_arr,
@@ -416,7 +443,7 @@ class FostController:
                 np.zeros((n, mem)),
                 np.zeros((n, mem)),
                 np.zeros(n, dtype=np.int64),
-                np.zeros((n, 3 * t)),
+                np.zeros((n, config.work_columns)),
                 *_fuzzy_tables(self._layer1, self._layer2),
             )
             self._packed_tail = tuple(self._packed[1:]) + (self._out,)
@@ -476,6 +503,8 @@ class FostController:
                 p.hd,
                 p.hi,
             )
+            if self._config.gl_scheme == 'blocked':
+                _refresh_tails(p, i)
         else:
             self._gain_arr[i] = (g.kp, g.kd, g.kupd, g.kupi, mu, lam)
             if sync:
@@ -645,7 +674,7 @@ def pack(controller: FostController) -> Packed:
     g = c._gain_arr.copy()
     wd = np.stack([gl_weights(g[i, 4], mem) for i in range(n)])
     wi = np.stack([gl_weights(-g[i, 5], mem) for i in range(n)])
-    return Packed(
+    snap = Packed(
         c._code,
         g,
         wd,
@@ -655,6 +684,17 @@ def pack(controller: FostController) -> Packed:
         c._gl_d.history,
         c._gl_i.history,
         np.full(n, c._gl_d.position, dtype=np.int64),
-        np.zeros((n, 3 * c.config.layer1.n_terms)),
+        np.zeros((n, c.config.work_columns)),
         *_fuzzy_tables(c._layer1, c._layer2),
     )
+    if c.config.gl_scheme == 'blocked':
+        for i in range(n):
+            _refresh_tails(snap, i)
+    return snap
+
+
+def _refresh_tails(p: Packed, i: int) -> None:
+    """Recompute loop ``i``'s GL tails of the current block (blocked scheme) from its history."""
+    q = int(p.pos[i])
+    gl_block_refresh(p.wd, p.ebuf, p.work, i, q, WORK_TAIL0)
+    gl_block_refresh(p.wi, p.ubuf, p.work, i, q, WORK_TAIL0 + GL_BLOCK)

@@ -108,7 +108,7 @@ def simulate_batch(
         np.zeros((n_loops, mem)),  # ebuf
         np.zeros((n_loops, mem)),  # ubuf
         np.zeros(n_loops, dtype=np.int64),  # pos
-        np.zeros((n_loops, 3 * ctrl.layer1.n_terms)),  # work
+        np.zeros((n_loops, ctrl.work_columns)),  # work (+ GL tails if blocked)
         *fz,
     )
     out = np.zeros((N_OUT, n_loops))
