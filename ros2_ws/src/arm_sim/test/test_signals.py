@@ -254,3 +254,86 @@ def test_sensor_noise_rejects_bad_reference():
     for bad in ([0.0, math.nan, 0.0], [1.0, 2.0]):
         with pytest.raises(ValueError, match='theta_r'):
             noise.sample(bad)
+
+
+def _held_rand(seed: int, n: int, n_hold: int, lo: float, hi: float) -> np.ndarray:
+    """Independent reconstruction: one rng.uniform(lo, hi, 3) per hold interval, repeated."""
+    rng = np.random.default_rng(seed)
+    out = np.empty((n, 3))
+    for k in range(n):
+        if k % n_hold == 0:
+            cur = rng.uniform(lo, hi, 3)
+        out[k] = cur
+    return out
+
+
+@pytest.mark.parametrize(('hold', 'law', 'lo'), [
+    (0.001, 'uniform_pm1', -1.0), (0.005, 'uniform_pm1', -1.0), (0.1, 'uniform_01', 0.0),
+    (0.003, 'uniform_01', 0.0),
+])
+def test_sensor_noise_hold_and_law(hold, law, lo):
+    """A draw of 3 uniforms of the law every hold/h steps, held; noise = current r * per * rand."""
+    n, per = 700, 0.004
+    refs = reference(np.arange(n) * H)
+    noise = SensorNoise(per, 11, hold=hold, h=H, law=law)
+    got = np.array([noise.sample(r) for r in refs])
+    rand = _held_rand(11, n, round(hold / H), lo, 1.0)
+    np.testing.assert_array_equal(got, refs * per * rand)
+    assert noise.step == n
+    if law == 'uniform_01':
+        assert np.all(got * refs >= 0.0)  # rand >= 0: the noise has the sign of the reference
+
+
+def test_sensor_noise_stream_independent_of_per():
+    """The held rand (noise / (r per)) is the same for every per with one seed and hold."""
+    refs = reference(np.arange(400) * H) + 2.0  # away from 0 so that the ratio is defined
+    rands = []
+    for per in (0.001, 0.01):
+        noise = SensorNoise(per, 5, hold=0.01, h=H)
+        rands.append(np.array([noise.sample(r) for r in refs]) / (refs * per))
+    np.testing.assert_allclose(rands[0], rands[1], rtol=1e-14)
+    np.testing.assert_allclose(rands[0][:10], np.repeat(rands[0][:1], 10, axis=0), rtol=1e-14)
+    assert np.all(np.abs(rands[0][10] - rands[0][9]) > 1e-6)  # a new draw after 10 steps
+
+
+@pytest.mark.parametrize('start', [0, 3, 7])
+def test_sensor_noise_trajectory_equals_sample_calls(start):
+    """trajectory(r) equals successive sample(r) bitwise (also mid-interval) and keeps state."""
+    refs = reference(np.arange(200) * H)
+    a = SensorNoise(0.01, 2, hold=0.007, h=H)
+    b = SensorNoise(0.01, 2, hold=0.007, h=H)
+    for r in refs[:start]:
+        a.sample(r)
+        b.sample(r)
+    traj = a.trajectory(refs[start:150])
+    np.testing.assert_array_equal(traj, [b.sample(r) for r in refs[start:150]])
+    np.testing.assert_array_equal(a.sample(refs[150]), b.sample(refs[150]))
+
+
+def test_sensor_noise_set_per_keeps_stream_and_reset_restarts():
+    """set_per changes the level only (hold phase and draws kept); reset restarts at step 0."""
+    refs = reference(np.arange(60) * H)
+    a = SensorNoise(0.01, 4, hold=0.02, h=H)
+    b = SensorNoise(0.01, 4, hold=0.02, h=H)
+    for r in refs[:25]:
+        a.sample(r)
+        b.sample(r)
+    a.set_per(0.03)
+    np.testing.assert_allclose([a.sample(r) for r in refs[25:]],
+                               [3.0 * b.sample(r) for r in refs[25:]], rtol=1e-15)
+    first = SensorNoise(0.01, 4, hold=0.02, h=H).sample(refs[0])
+    a.reset()
+    a.set_per(0.01)
+    np.testing.assert_array_equal(a.sample(refs[0]), first)
+
+
+@pytest.mark.parametrize(('kwargs', 'name'), [
+    ({'hold': 0.0015}, 'hold'), ({'hold': 0.0}, 'hold'), ({'hold': math.inf}, 'hold'),
+    ({'law': 'gauss'}, 'law'), ({'h': -1.0}, 'h'),
+])
+def test_sensor_noise_rejects_bad_hold_or_law(kwargs, name):
+    """A hold that is not a positive multiple of h, or an unknown law, is rejected by name."""
+    with pytest.raises(ValueError, match=name):
+        SensorNoiseConfig(0.01, 0, **kwargs)
+    with pytest.raises(ValueError, match=name):
+        SensorNoise(0.01, 0, **kwargs)
