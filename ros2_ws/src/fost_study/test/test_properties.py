@@ -18,6 +18,7 @@ to the repository); each test sets a small ``max_examples`` (the file takes ~15 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -98,7 +99,7 @@ R_MAX = 1e3
 
 @st.composite
 def signals(draw: st.DrawFn, steps: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Reference and measurement sequences ``(steps, n)`` with ``|r|, |y| <= R_MAX``.
+    """Draw reference and measurement sequences ``(steps, n)`` with ``|r|, |y| <= R_MAX``.
 
     Either arrays drawn element-wise by hypothesis (constants, repeats and extreme jumps) or a
     seeded sinusoid plus noise of random scale with occasional steps (typical closed loop).
@@ -149,7 +150,7 @@ def _u_bound(ctrl: FostController) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _gl_run(orders: np.ndarray, memory: int, h: float, x: np.ndarray) -> np.ndarray:
-    """Outputs of a fresh GLOperator fed ``x`` (steps, N) row by row, shape (steps, N)."""
+    """Return the outputs of a fresh GLOperator fed ``x`` (steps, N) row by row, (steps, N)."""
     op = GLOperator(orders, memory, h)
     return np.stack([op.update(x[k]) for k in range(x.shape[0])])
 
@@ -310,11 +311,19 @@ _ILL_CONDITIONED = (
 )
 
 
+#: (alpha_integral, gl_scheme) of the controller property tests.
+_OPTIONS = [('outside', 'direct'), ('inside', 'direct'), ('outside', 'blocked'),
+            ('inside', 'blocked')]
+
+
 @settings(_BASE, max_examples=25)
-@given(controller_cases(max_steps=200))
-@example(_ILL_CONDITIONED)
-def test_controller_kernel_equals_numpy(case: tuple) -> None:
+@given(controller_cases(max_steps=200), st.sampled_from(_OPTIONS))
+@example(_ILL_CONDITIONED, ('outside', 'direct'))
+def test_controller_kernel_equals_numpy(case: tuple, options: tuple[str, str]) -> None:
     """The kernel backend equals the numpy backend to 1e-10 of each field's reachable magnitude.
+
+    For every ``alpha_integral`` (the integral of ``alpha U`` and ``u = alpha kupd U + kupi I``
+    inside) and both GL schemes of the kernel.
 
     Scales per loop (at least 1): ``max |e|``; for ``de`` the GL condition
     :func:`_de_condition`; 1 for ``E``, ``DE``, ``U``, ``alpha``; ``I_max`` for the integral;
@@ -331,6 +340,8 @@ def test_controller_kernel_equals_numpy(case: tuple) -> None:
     ``mu = 0.999999``, constant ``e``, :data:`_ILL_CONDITIONED`): rounding, not a bug.
     """
     cfg, gains, r, y = case
+    inside = options[0] == 'inside'
+    cfg = dataclasses.replace(cfg, alpha_integral=options[0], gl_scheme=options[1])
     kernel = FostController(cfg, gains, backend='kernel')
     a = _run(kernel, r, y)
     b = _run(FostController(cfg, gains, backend='numpy'), r, y)
@@ -349,9 +360,12 @@ def test_controller_kernel_equals_numpy(case: tuple) -> None:
         np.testing.assert_allclose(f['alpha'], alpha, rtol=0, atol=1e-12)
     _, lam = kernel.orders
     i_max, k_max = _u_bound(kernel)
-    integral = _gl_run(-lam, mem, h, f['U'])
+    integral = _gl_run(-lam, mem, h, f['alpha'] * f['U'] if inside else f['U'])
     assert np.all(np.abs(f['integral'] - integral) <= 1e-10 * np.maximum(1.0, i_max))
-    u = f['alpha'] * (g[:, 2] * f['U'] + g[:, 3] * f['integral'])
+    if inside:
+        u = f['alpha'] * (g[:, 2] * f['U']) + g[:, 3] * f['integral']
+    else:
+        u = f['alpha'] * (g[:, 2] * f['U'] + g[:, 3] * f['integral'])
     np.testing.assert_array_equal(f['u'], u)
     de_err = g[:, 1] * (mem + 2) * EPS * cond  # bound on |DE_kernel - DE_numpy| before sat
     if np.any((de_err > 1e-13) & (np.abs(g[:, 1] * f['de']) < 1.0 + de_err)):

@@ -183,6 +183,35 @@ def test_kernel_equals_classes_other_controllers(ctype: ControllerType) -> None:
     assert a.config.controller.controller_type is ctype
 
 
+_OPTION_RUNS = {
+    'alpha_inside': (StudyCase('input_disturbance', 3.0, duration=2.0),
+                     SimulationConfig(controller=ControllerConfig(alpha_integral='inside'))),
+    'plant_output': (StudyCase('output_disturbance', 0.4, duration=2.0),
+                     SimulationConfig(output_metric='plant_output')),
+    'noise_hold_01': (StudyCase('noise', 0.01, seed=4, duration=2.0),
+                      SimulationConfig(noise_hold=0.1, noise_law='uniform_01')),
+    'full_memory_blocked': (StudyCase('tracking', duration=1.5), SimulationConfig(
+        controller=ControllerConfig(gl_scheme='blocked', alpha_integral='inside'),
+        full_memory=True)),
+    'zero_start_memory_1000': (StudyCase('mass', 0.11, duration=1.5), SimulationConfig(
+        controller=ControllerConfig(memory=1000), initial_state='zero')),
+}
+
+
+@pytest.mark.parametrize('name', sorted(_OPTION_RUNS))
+@pytest.mark.parametrize('ctype', CTYPES)
+def test_kernel_equals_classes_with_reading_options(name: str, ctype: ControllerType) -> None:
+    """Kernel == classes (<= 1e-12 rad) and batch == episode under every reading option."""
+    case, cfg = _OPTION_RUNS[name]
+    a = simulate(DEFAULT_GAINS, case, cfg, controller_type=ctype)
+    b = simulate(DEFAULT_GAINS, case, cfg, engine='classes', controller_type=ctype)
+    diff = _max_log_diff(a, b)
+    assert diff['theta'] <= 1e-12 and max(diff.values()) <= 1e-9, diff
+    assert np.isclose(a.obf, b.obf, rtol=1e-12, atol=0.0)
+    batch = simulate_batch(ctype, _garray(DEFAULT_GAINS), case, cfg)
+    np.testing.assert_allclose(batch.obf[0], a.obf, rtol=1e-13, atol=0)
+
+
 def test_initial_state_options() -> None:
     """'reference' starts at r(0) at rest; 'zero' starts at the origin."""
     case = StudyCase('tracking', duration=0.01)
