@@ -35,8 +35,8 @@ class EpisodeResult:
         The fuzzy gains, or a baseline's (read-only) per-joint gain rows.
     engine : str
     metrics : Metrics
-        ``compute_metrics(r, theta, tau, h)`` (IAE on the true position, IACCO on the applied
-        torque).
+        ``compute_metrics(r, theta, tau, h)`` (IAE on the true position, or on ``theta + od``
+        with ``config.output_metric = 'plant_output'``; IACCO on the applied torque).
     t : (N,) time ``k h`` (s).
     r, theta, thetadot, y : reference, true position, true velocity, measured position
         (rad, rad/s) at step ``k`` (before the step's RK4).
