@@ -14,7 +14,9 @@ from fost_controller.core._jit import (
     FLAG_ALPHA_INSIDE,
     FLAG_GL_BLOCKED,
     GL_BLOCK,
+    N_OUT,
     WORK_TAIL0,
+    controller_step,
     gl_blocked,
     gl_dot,
 )
@@ -23,6 +25,7 @@ from fost_controller.core.controllers import (
     ControllerType,
     FostController,
     JointGains,
+    pack,
 )
 from fost_controller.core.gl import gl_weights
 
@@ -160,3 +163,11 @@ def test_alpha_outside_default_and_fofpid_inside_bitwise() -> None:
     np.testing.assert_array_equal(fo_in, fo_out)
     with pytest.raises(ValueError, match='alpha_integral'):
         ControllerConfig(alpha_integral='middle')
+
+
+def test_blocked_flag_with_narrow_work_raises() -> None:
+    """controller_step refuses FLAG_GL_BLOCKED when work has no room for the GL tails."""
+    p = list(pack(FostController(ControllerConfig(memory=300), GAINS[:1])))
+    p[0] = p[0] | FLAG_GL_BLOCKED  # the flag on a direct controller's 21-column work
+    with pytest.raises(ValueError, match='GL_BLOCK'):
+        controller_step(0, 0.1, 0.0, *p, np.zeros((N_OUT, 1)))
