@@ -8,6 +8,10 @@ Per SISO loop (one per joint), with ``e = theta_r - theta_measured`` (rad):
 * ``I = I^lam[U]`` (GL of order ``-lam`` on the history of ``U``);
 * ``u = alpha (kupd U + kupi I)`` (eq. 41), the unsaturated torque (N·m).
 
+Eq. 41 is garbled in the paper about where ``alpha`` acts on the integral path;
+:attr:`ControllerConfig.alpha_integral` chooses: ``'outside'`` (above, the default) or
+``'inside'``: ``I = I^lam[alpha U]`` and ``u = alpha kupd U + kupi I``.
+
 FOFPID is the same law with ``alpha = 1`` (no layer II, eq. 36). IOSTFPID is FOSTFPID with
 ``mu = lam = 1`` (eq. 42): its orders are **forced** to 1 whatever the :class:`JointGains`
 say (the ``mu``/``lam`` fields of its gains are accepted and ignored, so one gain record type
@@ -34,14 +38,19 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._jit import (
+    FLAG_ALPHA_INSIDE,
+    FLAG_GL_BLOCKED,
+    GL_BLOCK,
     KIND_FOFPID,
     KIND_FOSTFPID,
     KIND_IOSTFPID,
     N_OUT,
     STATUS_BAD_R,
     STATUS_BAD_Y,
+    WORK_TAIL0,
     controller_step,
     controller_step_all,
+    gl_block_refresh,
     reset_loop,
     set_loop_gains,
 )
@@ -57,7 +66,9 @@ from .fuzzy import (
 from .gl import GLOperator, gl_weights, validate_h, validate_memory
 
 __all__ = [
+    'ALPHA_INTEGRAL',
     'BACKENDS',
+    'GL_SCHEMES',
     'GAIN_MAX',
     'STEP_FIELDS',
     'ControllerConfig',
@@ -79,6 +90,12 @@ GAIN_MAX = 1e6
 
 #: Backends of :class:`FostController`.
 BACKENDS = ('kernel', 'numpy')
+
+#: Places of ``alpha`` on the integral path (:attr:`ControllerConfig.alpha_integral`).
+ALPHA_INTEGRAL = ('outside', 'inside')
+
+#: Evaluation schemes of the GL sums of the kernel backend (:attr:`ControllerConfig.gl_scheme`).
+GL_SCHEMES = ('direct', 'blocked')
 
 #: Names of the rows of the step output, in order (see :class:`StepResult`).
 STEP_FIELDS = ('e', 'de', 'E', 'DE', 'U', 'alpha', 'integral', 'u')
@@ -168,6 +185,20 @@ class ControllerConfig:
     layer1, layer2 : MamdaniConfig
         Fuzzy layers I (output [-1, 1]) and II (output [0, 1]). They must share
         ``universe_in``, ``n_terms`` and ``n_points`` (the kernel stacks their tables).
+    alpha_integral : {'outside', 'inside'}
+        Where the self-tuning factor acts on the integral path of eq. 41: ``'outside'``
+        (default) ``u = alpha (kupd U + kupi I^lam[U])``; ``'inside'``
+        ``u = alpha kupd U + kupi I^lam[alpha U]`` (the integrator's history holds
+        ``alpha U``, and the ``integral`` output is ``I^lam[alpha U]``). Both are the same for
+        FOFPID (alpha = 1).
+    gl_scheme : {'direct', 'blocked'}
+        How the kernel backend evaluates the two GL sums of eq. 20 (the numpy backend always
+        sums directly). ``'direct'`` (default): one sequential sum of the ``L`` terms per step
+        (:func:`~._jit.gl_dot`), ``L`` dependent multiply-adds. ``'blocked'``: the same ``L``
+        products, the newest :data:`~._jit.GL_BLOCK` summed every step and the older ones once
+        per block of that many steps, vectorised (:func:`~._jit.gl_blocked`); equal to the
+        direct sum to rounding (bit-equal for ``memory <= GL_BLOCK``), ~10x faster at
+        ``memory = 10_000``. Use it for long memories (full memory of an episode).
 
     """
 
@@ -176,6 +207,8 @@ class ControllerConfig:
     memory: int = 100
     layer1: MamdaniConfig = field(default=LAYER1_CONFIG)
     layer2: MamdaniConfig = field(default=LAYER2_CONFIG)
+    alpha_integral: str = 'outside'
+    gl_scheme: str = 'direct'
 
     def __post_init__(self) -> None:
         try:
@@ -203,6 +236,28 @@ class ControllerConfig:
             raise ValueError(
                 f'layer n_terms must be 7 (the rule tables are 7x7), got {self.layer1.n_terms}'
             )
+        if self.alpha_integral not in ALPHA_INTEGRAL:
+            raise ValueError(
+                f'alpha_integral must be one of {ALPHA_INTEGRAL}, got {self.alpha_integral!r}'
+            )
+        if self.gl_scheme not in GL_SCHEMES:
+            raise ValueError(f'gl_scheme must be one of {GL_SCHEMES}, got {self.gl_scheme!r}')
+
+    @property
+    def kind_code(self) -> int:
+        """``kind`` argument of the kernels: the controller's kind with the option flags."""
+        code = self.controller_type.kind
+        if self.alpha_integral == 'inside':
+            code |= FLAG_ALPHA_INSIDE
+        if self.gl_scheme == 'blocked':
+            code |= FLAG_GL_BLOCKED
+        return code
+
+    @property
+    def work_columns(self) -> int:
+        """Columns of the kernels' ``work`` array: 3 T, plus 2 GL_BLOCK tails if blocked."""
+        extra = 2 * GL_BLOCK if self.gl_scheme == 'blocked' else 0
+        return 3 * self.layer1.n_terms + extra
 
 
 class Packed(NamedTuple):
@@ -212,12 +267,14 @@ class Packed(NamedTuple):
     ``controller_step_all(r, y, *packed, out)``; ``out`` is float64 (8, N), rows
     :data:`STEP_FIELDS`. Shapes (T = 7 terms, M = 101 grid points, L = memory):
 
-    * ``kind`` int: 0 FOSTFPID, 1 FOFPID, 2 IOSTFPID;
+    * ``kind`` int: 0 FOSTFPID, 1 FOFPID, 2 IOSTFPID, with the option flags of
+      :attr:`ControllerConfig.kind_code` (``FLAG_ALPHA_INSIDE``);
     * ``gains`` (N, 6): kp, kd, kupd, kupi, mu, lam (effective orders);
     * ``wd``, ``wi`` (N, L): GL weights of order +mu and -lam; ``hd`` = h^-mu, ``hi`` = h^lam
       (N,);
     * state: ``ebuf``, ``ubuf`` (N, L) ring buffers of e and U, ``pos`` (N,) int64 next write
-      index; ``work`` (N, 3T) scratch;
+      index; ``work`` (N, 3T) scratch (``(N, 3T + 2 GL_BLOCK)`` for ``gl_scheme =
+      'blocked'``: the GL tails of the current block, state);
     * fuzzy tables (row 0 = layer I, row 1 = layer II): ``fz_uin`` (2,) input universe lo, hi;
       ``fz_cin`` (2, T) input centres; ``fz_kin`` (2,) 1/(2 sigma_in^2); ``fz_grd`` (2, M)
       output grid; ``fz_mf`` (2, T, M) output MFs; ``fz_rul`` (2, T, T) int64
@@ -302,12 +359,12 @@ class StepResult:
 
     @property
     def integral(self) -> NDArray[np.float64]:
-        """GL integral ``I^lam[U]``."""
+        """GL integral ``I^lam[U]`` (``I^lam[alpha U]`` with ``alpha_integral = 'inside'``)."""
         return self._data[6]
 
     @property
     def u(self) -> NDArray[np.float64]:
-        """Controller output ``alpha (kupd U + kupi I)`` (N·m), before saturation."""
+        """Unsaturated torque (N·m): ``alpha (kupd U + kupi I)``, or ``alpha kupd U + kupi I``."""
         return self._data[7]
 
     def as_dict(self) -> dict[str, NDArray[np.float64]]:
@@ -366,6 +423,8 @@ class FostController:
         self._config = config
         self._backend = backend
         self._kind = config.controller_type.kind
+        self._code = config.kind_code
+        self._inside = config.alpha_integral == 'inside'
         self._n = len(gains_t)
         self._layer1 = make_layer1(config.layer1)
         self._layer2 = make_layer2(config.layer2)
@@ -374,9 +433,8 @@ class FostController:
         self._gain_arr = np.zeros((n, 6), dtype=np.float64)
         self._out = np.zeros((N_OUT, n), dtype=np.float64)
         if backend == 'kernel':
-            t = config.layer1.n_terms
             self._packed: Packed | None = Packed(
-                self._kind,
+                self._code,
                 self._gain_arr,
                 np.zeros((n, mem)),
                 np.zeros((n, mem)),
@@ -385,7 +443,7 @@ class FostController:
                 np.zeros((n, mem)),
                 np.zeros((n, mem)),
                 np.zeros(n, dtype=np.int64),
-                np.zeros((n, 3 * t)),
+                np.zeros((n, config.work_columns)),
                 *_fuzzy_tables(self._layer1, self._layer2),
             )
             self._packed_tail = tuple(self._packed[1:]) + (self._out,)
@@ -445,6 +503,8 @@ class FostController:
                 p.hd,
                 p.hi,
             )
+            if self._config.gl_scheme == 'blocked':
+                _refresh_tails(p, i)
         else:
             self._gain_arr[i] = (g.kp, g.kd, g.kupd, g.kupi, mu, lam)
             if sync:
@@ -518,7 +578,7 @@ class FostController:
         ra = self._as_input(r, 'r')
         ya = self._as_input(y, 'y')
         if self._packed is not None:
-            status = controller_step_all(ra, ya, self._kind, *self._packed_tail)
+            status = controller_step_all(ra, ya, self._code, *self._packed_tail)
             if status:
                 self._raise_bad(status, ra, ya)
             return StepResult(self._out.copy() if copy else self._out)
@@ -552,8 +612,12 @@ class FostController:
             alpha = np.ones(self._n)
         else:
             alpha = np.asarray(self._layer2.evaluate(x_e, x_de))
-        integral = self._gl_i.update(u_f)
-        u = alpha * (g[:, 2] * u_f + g[:, 3] * integral)
+        if self._inside:
+            integral = self._gl_i.update(alpha * u_f)
+            u = alpha * (g[:, 2] * u_f) + g[:, 3] * integral
+        else:
+            integral = self._gl_i.update(u_f)
+            u = alpha * (g[:, 2] * u_f + g[:, 3] * integral)
         return np.stack([e, de, x_e, x_de, u_f, alpha, integral, u])
 
     def reset(self) -> None:
@@ -610,8 +674,8 @@ def pack(controller: FostController) -> Packed:
     g = c._gain_arr.copy()
     wd = np.stack([gl_weights(g[i, 4], mem) for i in range(n)])
     wi = np.stack([gl_weights(-g[i, 5], mem) for i in range(n)])
-    return Packed(
-        c._kind,
+    snap = Packed(
+        c._code,
         g,
         wd,
         wi,
@@ -620,6 +684,17 @@ def pack(controller: FostController) -> Packed:
         c._gl_d.history,
         c._gl_i.history,
         np.full(n, c._gl_d.position, dtype=np.int64),
-        np.zeros((n, 3 * c.config.layer1.n_terms)),
+        np.zeros((n, c.config.work_columns)),
         *_fuzzy_tables(c._layer1, c._layer2),
     )
+    if c.config.gl_scheme == 'blocked':
+        for i in range(n):
+            _refresh_tails(snap, i)
+    return snap
+
+
+def _refresh_tails(p: Packed, i: int) -> None:
+    """Recompute loop ``i``'s GL tails of the current block (blocked scheme) from its history."""
+    q = int(p.pos[i])
+    gl_block_refresh(p.wd, p.ebuf, p.work, i, q, WORK_TAIL0)
+    gl_block_refresh(p.wi, p.ubuf, p.work, i, q, WORK_TAIL0 + GL_BLOCK)
