@@ -16,7 +16,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 __all__ = [
     'ALPHA_INTEGRAL',
@@ -26,8 +26,12 @@ __all__ = [
     'READING_HELP',
     'Reading',
     'ReadingError',
+    'SIMULATOR_OPTIONS',
     'add_reading_arguments',
     'reading_from_args',
+    'reading_label',
+    'simulation_config',
+    'unsupported',
 ]
 
 ALPHA_INTEGRAL = ('outside', 'inside')
@@ -208,4 +212,150 @@ def reading_from_args(args: argparse.Namespace) -> Reading:
     """Return the reading selected by :func:`add_reading_arguments`'s options."""
     base = load_reading(args.reading) if getattr(args, 'reading', None) else AS_PRINTED
     sets = _parse_sets(getattr(args, 'reading_set', []) or [])
-    return base.with_values(**sets) if sets else base
+    if not sets:
+        return base
+    out = base.with_values(**sets)
+    if 'name' not in sets and base.name == AS_PRINTED.name and out.changes_from(AS_PRINTED):
+        out = out.with_values(name=reading_label(out))
+    return out
+
+
+def reading_label(reading: Reading, base: Reading = AS_PRINTED) -> str:
+    """Return a name for ``reading`` from its changes to ``base``: ``gl_memory=1000+...``."""
+    changes = reading.changes_from(base)
+    if not changes:
+        return base.name
+    return '+'.join(f'{k}={v:g}' if isinstance(v, float) else f'{k}={v}'
+                    for k, v in changes.items())
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading -> simulator
+# ---------------------------------------------------------------------------------------------
+
+
+class SimulatorOption(NamedTuple):
+    """How one reading key reaches the simulator.
+
+    ``field`` is the name of the ``SimulationConfig`` or ``ControllerConfig`` field that
+    takes the key's value once the simulator has it; ``implicit`` is the value the simulator
+    computes while it has no such field (``None``: the key has a dedicated mapping), and
+    ``studies`` the studies in which the key changes the episode or its score (empty: all).
+    """
+
+    field: str
+    implicit: Any
+    studies: tuple[str, ...] = ()
+
+
+#: One line per reading key. A key whose field the simulator lacks is computable only at
+#: its ``implicit`` value (``noise_hold`` ``'step'``: one new draw per step of ``h``); once
+#: the simulator gains the field, the value is passed through and every value is accepted.
+SIMULATOR_OPTIONS: dict[str, SimulatorOption] = {
+    'gl_memory': SimulatorOption('memory', None),
+    'alpha_integral': SimulatorOption('alpha_integral', 'outside'),
+    'output_metric': SimulatorOption('output_metric', 'true', ('output_disturbance',)),
+    'noise_hold': SimulatorOption('noise_hold', 'step', ('noise',)),
+    'noise_law': SimulatorOption('noise_law', 'uniform_pm1', ('noise',)),
+    'initial_state': SimulatorOption('initial_state', None),
+}
+
+
+def _fields(cls: type) -> set[str]:
+    return {f.name for f in dataclasses.fields(cls)}
+
+
+def _config_classes() -> tuple[type, type]:
+    from fost_controller.core.controllers import ControllerConfig
+
+    from fost_study.simulator import SimulationConfig
+
+    return SimulationConfig, ControllerConfig
+
+
+def unsupported(reading: Reading, study: str | None = None, h: float = 1e-3) -> dict[str, str]:
+    """Return ``{key: reason}`` for the keys of ``reading`` this simulator cannot compute.
+
+    Parameters
+    ----------
+    reading : Reading
+        The reading to check.
+    study : str, optional
+        The study the episode belongs to (a key acting only in other studies is then
+        irrelevant, e.g. ``output_metric`` outside the output-disturbance study); ``None``
+        checks every study.
+    h : float
+        Step (s) of the episode (for ``noise_hold``).
+
+    """
+    sim_cls, ctrl_cls = _config_classes()
+    have = _fields(sim_cls) | _fields(ctrl_cls)
+    out: dict[str, str] = {}
+    for key, opt in SIMULATOR_OPTIONS.items():
+        if opt.implicit is None or opt.field in have:
+            continue
+        if study is not None and opt.studies and study not in opt.studies:
+            continue
+        value = getattr(reading, key)
+        if key == 'noise_hold':
+            ok = abs(value - h) <= 1e-12 * max(h, value)
+            implicit = f'{h!r} (one draw per step)'
+        else:
+            ok = value == opt.implicit
+            implicit = repr(opt.implicit)
+        if not ok:
+            out[key] = (f'{key} = {value!r} is not supported by this simulator yet (it computes '
+                        f'{key} = {implicit} only; no field {opt.field!r} in SimulationConfig '
+                        'or ControllerConfig)')
+    return out
+
+
+def simulation_config(reading: Reading, *, study: str | None = None, duration: float = 10.0,
+                      h: float = 1e-3, controller: str = 'fostfpid', base: Any = None) -> Any:
+    """Return the simulator's ``SimulationConfig`` of ``reading`` (never a different reading).
+
+    Parameters
+    ----------
+    reading : Reading
+        The reading to map.
+    study : str, optional
+        The episode's study (see :func:`unsupported`); ``None``: valid for every study.
+    duration, h : float
+        Episode length and step (s); ``gl_memory = 'full'`` keeps every sample of the episode,
+        ``L = duration / h`` (the Grünwald-Letnikov sum over all samples since t = 0).
+    controller : str
+        Controller type of ``ControllerConfig`` (the batch and objective calls replace it).
+    base : SimulationConfig, optional
+        Everything else (arm, effort limit, reference); default ``SimulationConfig()``.
+
+    Raises
+    ------
+    ReadingError
+        For a key whose value this simulator cannot compute (:func:`unsupported`).
+
+    """
+    if not isinstance(reading, Reading):
+        raise ReadingError(f'reading must be a Reading, got {type(reading).__name__}')
+    missing = unsupported(reading, study, h)
+    if missing:
+        where = 'any study' if study is None else f'study {study!r}'
+        raise ReadingError(f'reading {reading.name!r} in {where}: ' + '; '.join(missing.values()))
+    sim_cls, ctrl_cls = _config_classes()
+    cfg = sim_cls() if base is None else base
+    n_steps = int(round(duration / h))
+    ctrl_kw: dict[str, Any] = {'controller_type': controller, 'h': h,
+                               'memory': reading.memory_samples(n_steps)}
+    sim_kw: dict[str, Any] = {'initial_state': reading.initial_state}
+    ctrl_fields, sim_fields = _fields(ctrl_cls), _fields(sim_cls)
+    for key, opt in SIMULATOR_OPTIONS.items():
+        if opt.implicit is None:
+            continue
+        if opt.field in ctrl_fields:
+            ctrl_kw[opt.field] = getattr(reading, key)
+        elif opt.field in sim_fields:
+            sim_kw[opt.field] = getattr(reading, key)
+    try:
+        ctrl = dataclasses.replace(cfg.controller, **ctrl_kw)
+        return dataclasses.replace(cfg, controller=ctrl, **sim_kw)
+    except ValueError as exc:
+        raise ReadingError(f'reading {reading.name!r}: {exc}') from None

@@ -14,15 +14,31 @@ import sys
 import textwrap
 import time
 from collections.abc import Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
 from fost_controller.core.gains import FUZZY_CONTROLLERS
 from fost_controller.params_file import gains_block
 
+from fost_study.differential_evolution import STRATEGIES
+from fost_study.executors import add_executor_arguments, open_executor
 from fost_study.provenance import machine, revision
+from fost_study.readings import (
+    AS_PRINTED,
+    ReadingError,
+    add_reading_arguments,
+    reading_from_args,
+    simulation_config,
+)
 from fost_study.tuning.apply import apply_to_node
+from fost_study.tuning.converged import (
+    OPTIMIZERS,
+    OptimizerSpec,
+    SeedRun,
+    convergence,
+    parse_seeds,
+    run_optimizer,
+)
 from fost_study.tuning.errors import (
     EXIT_APPLY_FAILED,
     EXIT_INTERRUPTED,
@@ -93,7 +109,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help='params file to write (controller_node --ros-args --params-file)')
     p.add_argument('--record', type=Path, metavar='FILE.json',
                    help='tuning record (default: the --out path with suffix .json)')
-    p.add_argument('--seed', type=int, default=0, help='cuckoo-search seed (default 0)')
+    p.add_argument('--optimizer', choices=OPTIMIZERS, default='cuckoo',
+                   help="cuckoo (default): the paper's cuckoo search with the settings below; "
+                        "de: scipy's differential evolution (--popsize, --generations, ...)")
+    p.add_argument('--seed', type=int, default=0, help='optimizer seed (default 0)')
+    p.add_argument('--seeds', default=None, metavar='0,1,2',
+                   help='run several seeds (comma list or range 0-4; overrides --seed); the '
+                        'record gets a convergence block: converged when >= 3 seeds agree '
+                        'within 5 %% (max/min - 1); the YAML holds the best seed')
+    de = p.add_argument_group('differential evolution (--optimizer de)')
+    de.add_argument('--popsize', type=int, default=10,
+                    help='population per dimension (default 10; population popsize * D)')
+    de.add_argument('--generations', type=int, default=200, help='max generations (default 200)')
+    de.add_argument('--mutation', default='0.5:1.0', metavar='LO:HI',
+                    help='dithered differential weight range (default 0.5:1.0)')
+    de.add_argument('--recombination', type=float, default=0.7,
+                    help='crossover probability (default 0.7)')
+    de.add_argument('--de-tol', type=float, default=1e-6,
+                    help="scipy's relative population-spread tolerance (default 1e-6)")
+    de.add_argument('--strategy', choices=STRATEGIES, default='best1bin',
+                    help='DE strategy (default best1bin)')
     p.add_argument('--iterations', type=int, default=100, help='max iterations (default 100)')
     p.add_argument('--nests', type=int, default=25, help='number of nests (default 25)')
     p.add_argument('--pa', type=float, default=0.25, help='discovery probability (default 0.25)')
@@ -107,11 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help='override one bound (natural units); repeatable; after --bounds')
     p.add_argument('--gain-scale', choices=('log10', 'linear'), default='log10',
                    help='search kp, kd, kupd, kupi as log10 (default) or linearly')
-    p.add_argument('--workers', type=int, default=None,
-                   help='parallel workers (default os.cpu_count()); 1 = serial')
-    p.add_argument('--executor', choices=('thread', 'process'), default='thread',
-                   help='ThreadPoolExecutor (default; the kernel releases the GIL) or '
-                        'ProcessPoolExecutor')
+    add_executor_arguments(p, default='thread')
     p.add_argument('--checkpoint', type=Path, metavar='FILE.npz',
                    help='rewrite a resumable checkpoint after every iteration')
     p.add_argument('--resume', action='store_true', help='continue from --checkpoint')
@@ -137,6 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
                    metavar='K', help='random sign patterns of the 1e-12 gain perturbation '
                    f'of the sensitivity figure (default {SENSITIVITY_PATTERNS}; 0: skip)')
     p.add_argument('--quiet', action='store_true', help='no progress bar')
+    add_reading_arguments(p)
     return p
 
 
@@ -155,6 +187,41 @@ def _settings(args: argparse.Namespace) -> Any:
         raise TuneError(msg) from None
 
 
+def _de_settings(args: argparse.Namespace) -> Any:
+    from fost_study.differential_evolution import DESettings
+
+    lo, sep, hi = str(args.mutation).partition(':')
+    try:
+        mutation = (float(lo), float(hi)) if sep else (float(lo), float(lo))
+    except ValueError:
+        raise TuneError(f'--mutation {args.mutation!r}: expected LO:HI, e.g. 0.5:1.0') from None
+    try:
+        return DESettings(popsize=args.popsize, maxiter=args.generations, mutation=mutation,
+                          recombination=args.recombination, tol=args.de_tol,
+                          strategy=args.strategy)
+    except ValueError as exc:
+        msg = str(exc).replace('maxiter', '--generations').replace('popsize', '--popsize')
+        raise TuneError(msg.replace('tol =', '--de-tol =')) from None
+
+
+def optimizer_spec(args: argparse.Namespace) -> OptimizerSpec:
+    """Return the optimizer and settings selected on the command line."""
+    if args.optimizer == 'cuckoo':
+        return OptimizerSpec('cuckoo', _settings(args))
+    return OptimizerSpec('de', _de_settings(args))
+
+
+def _seeds(args: argparse.Namespace) -> tuple[int, ...]:
+    if args.seeds is None:
+        if args.seed < 0:
+            raise TuneError(f'--seed {args.seed}: must be >= 0')
+        return (int(args.seed),)
+    try:
+        return parse_seeds(args.seeds)
+    except ValueError as exc:
+        raise TuneError(f'--seeds: {exc}') from None
+
+
 def _case(args: argparse.Namespace) -> Any:
     from fost_study.simulator import StudyCase
 
@@ -162,12 +229,6 @@ def _case(args: argparse.Namespace) -> Any:
         return StudyCase(args.case, args.magnitude, args.case_seed, args.duration)
     except ValueError as exc:
         raise TuneError(f'--case/--magnitude/--duration: {exc}') from None
-
-
-def _executor(kind: str, workers: int) -> Executor | None:
-    if workers == 1:
-        return None
-    return ThreadPoolExecutor(workers) if kind == 'thread' else ProcessPoolExecutor(workers)
 
 
 def _check_meta(path: Path, meta: dict[str, Any], resume: bool) -> None:
@@ -190,8 +251,8 @@ def _check_meta(path: Path, meta: dict[str, Any], resume: bool) -> None:
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Tune, write the YAML and JSON, optionally apply; return the exit status."""
-    from fost_study.cuckoo_search import CheckpointMismatchError, CuckooSearch
-    from fost_study.simulator import SimulationConfig, make_objective
+    from fost_study.cuckoo_search import CheckpointMismatchError
+    from fost_study.simulator import make_objective
 
     if args.resume and args.checkpoint is None:
         raise TuneError('--resume needs --checkpoint FILE')
@@ -203,16 +264,27 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     workers = (os.cpu_count() or 1) if args.workers is None else args.workers
     if workers < 1:
         raise TuneError(f'--workers {workers}: must be >= 1')
+    if args.scheduler is not None and args.executor != 'dask':
+        raise TuneError(f'--scheduler {args.scheduler!r} needs --executor dask')
     if not (math.isfinite(args.chatter_weight) and args.chatter_weight >= 0.0):
         raise TuneError(f'--chatter-weight {args.chatter_weight!r}: must be finite >= 0')
     if args.sensitivity_patterns < 0:
         raise TuneError(f'--sensitivity-patterns {args.sensitivity_patterns}: must be >= 0')
+    seeds = _seeds(args)
+    if args.checkpoint is not None and (args.optimizer != 'cuckoo' or len(seeds) > 1):
+        raise TuneError('--checkpoint needs --optimizer cuckoo and a single seed')
     overrides = load_bounds_file(args.bounds) if args.bounds is not None else []
     overrides += [parse_bound(s) for s in args.bound]
     space = build_space(args.controller, overrides, args.gain_scale)
-    settings = _settings(args)
+    spec = optimizer_spec(args)
+    settings = spec.settings
     case = _case(args)
-    config = SimulationConfig()
+    try:
+        reading = reading_from_args(args)
+        config = simulation_config(reading, study=case.study, duration=case.duration, h=case.h,
+                                   controller=args.controller)
+    except ReadingError as exc:
+        raise TuneError(str(exc)) from None
     chatter = make_chatter_objective(args.controller, case, config, args.chatter_weight)
     inner = (make_objective(args.controller, case, config) if args.objective == 'paper'
              else chatter)
@@ -222,38 +294,55 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                             'gain_scale': args.gain_scale}
     if args.objective != 'paper':  # paper-objective sidecars stay as they were
         meta.update(objective=args.objective, chatter_weight=args.chatter_weight)
+    if reading.changes_from(AS_PRINTED):
+        meta.update(reading=reading.to_dict())
     if args.checkpoint is not None:
         _check_meta(args.checkpoint, meta, args.resume)
 
-    progress = Progress(args.controller, settings.max_iter, settings.n_nests, args.stop_after,
-                        quiet=args.quiet)
-    executor = _executor(args.executor, workers)
+    if spec.name == 'cuckoo':
+        n_first, per_iter, max_iter = settings.n_nests, 2 * settings.n_nests, settings.max_iter
+    else:
+        n_first = per_iter = settings.popsize * len(bounds.names)
+        max_iter = settings.maxiter
     load_start = machine()['load_average']
     t0 = time.perf_counter()
     c0 = time.process_time()
+    serial = args.executor == 'serial' or (workers == 1 and args.executor != 'dask')
+    runs: list[SeedRun] = []
+    progress: Progress | None = None
     try:
-        search = CuckooSearch(objective, bounds, settings, executor=executor,
-                              chunks=workers if executor is not None else None)
-        result = search.run(checkpoint=args.checkpoint, resume=args.resume, callback=progress)
+        with open_executor('serial' if serial else args.executor, workers,
+                           args.scheduler) as executor:
+            for seed in seeds:
+                label = args.controller if len(seeds) == 1 else f'{args.controller} s{seed}'
+                progress = Progress(label, max_iter, n_first, args.stop_after, quiet=args.quiet,
+                                    per_iteration=per_iter)
+                res = run_optimizer(spec, objective, bounds, seed,
+                                    executor=None if serial else executor, chunks=workers,
+                                    callback=progress, checkpoint=args.checkpoint,
+                                    resume=args.resume)
+                progress.close()
+                runs.append(SeedRun(seed, res, tuple(natural_vector(space, res.best_x))))
     except StopRequestedError as stop:
-        progress.close()
+        if progress is not None:
+            progress.close()
         print(f'[tune] stopped after iteration {stop.args[0]} (--stop-after); checkpoint '
               f'{args.checkpoint}; continue with --resume', file=sys.stderr)
         return EXIT_STOPPED
     except KeyboardInterrupt:
-        progress.close()
+        if progress is not None:
+            progress.close()
         hint = (f'; checkpoint {args.checkpoint}, continue with --resume' if args.checkpoint
                 else '')
         print(f'[tune] interrupted{hint}', file=sys.stderr)
         return EXIT_INTERRUPTED
     except (CheckpointMismatchError, FileNotFoundError) as exc:
         raise TuneError(str(exc)) from None
-    finally:
-        if executor is not None:
-            executor.shutdown(wait=True, cancel_futures=True)
-    progress.close()
     segment_s = time.perf_counter() - t0
     segment_cpu_s = time.process_time() - c0
+    conv = convergence([r.best_f for r in runs], [r.seed for r in runs])
+    best_run = min(runs, key=lambda r: r.best_f if math.isfinite(r.best_f) else math.inf)
+    result = best_run.result
 
     x18 = natural_vector(space, result.best_x)
     metrics = resimulate(args.controller, x18, case, config)
@@ -280,8 +369,15 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                         f'; deployable: OBF + {args.chatter_weight:g} * mean_i max(0, '
                         'TV_i / TV_ref,i - 1)'),
         'objective_kind': args.objective,
-        'seed': settings.seed,
+        'seed': best_run.seed,
+        'optimizer': spec.name,
         'settings': csa['settings'],
+        'reading': reading.to_dict(),
+        'convergence': conv,
+        'runs': [{'seed': r.seed, 'best_f': r.best_f if math.isfinite(r.best_f) else None,
+                  'iterations': r.result.iterations, 'evaluations': r.result.n_evaluations,
+                  'stopped_by': r.result.stopped_by, 'wall_time_s': r.result.wall_time_s,
+                  'best_vector': list(r.x18)} for r in runs],
         'gain_scale': args.gain_scale,
         'bounds': space.to_dict(),
         'bounds_rationale': {f: BOUNDS_RATIONALE[f] for f in FIELDS},
@@ -305,7 +401,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         'last_segment_s': segment_s,
         'last_segment_cpu_s': segment_cpu_s,
         'last_segment_parallelism': segment_cpu_s / segment_s if segment_s > 0 else None,
-        'executor': args.executor if executor is not None else 'serial',
+        'executor': 'serial' if serial else args.executor,
+        'scheduler': args.scheduler,
         'workers': workers,
         'machine': mach,
         'revision': revision(),
@@ -325,12 +422,19 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if chatter_fig is not None and args.objective != 'paper':
         obf_text += (f'; deployable objective {chatter_fig["deployable_obf"]:.6g} (chatter '
                      f'penalty {chatter_fig["penalty"]:.4g}, weight {args.chatter_weight:g})')
+    if spec.name == 'cuckoo':
+        how = (f'{settings.n_nests} nests, pa {settings.pa:g}, beta {settings.beta:g}, '
+               f'{result.iterations} iterations')
+        title = 'cuckoo search'
+    else:
+        how = (f'popsize {settings.popsize}, {settings.strategy}, {result.iterations} '
+               'generations')
+        title = 'differential evolution'
     header = [
-        f'Tuned gains of the {args.controller} controller (scripts/tune, cuckoo search), '
+        f'Tuned gains of the {args.controller} controller (scripts/tune, {title}), '
         f'case {case.case_id} ({case.duration:g} s):',
         f'{obf_text}.',
-        f'Seed {settings.seed}; {settings.n_nests} nests, pa {settings.pa:g}, beta '
-        f'{settings.beta:g}, {result.iterations} iterations, {result.n_evaluations} '
+        f'Seed {best_run.seed}; {how}, {result.n_evaluations} '
         f'evaluations, {result.wall_time_s:.0f} s on {mach["cpu_count"]} CPUs.',
         f'Bounds, history and per-link metrics: {rec_rel}',
         'Load: ros2 run fost_controller controller_node --ros-args --params-file <this file>',
@@ -340,6 +444,12 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     print(f'[tune] {args.controller}: {obf_text}; {result.n_evaluations} evaluations in '
           f'{result.wall_time_s:.1f} s ({data["evaluations_per_s"] or 0:.1f}/s); wrote '
           f'{args.out} and {record}', file=sys.stderr)
+    if len(runs) > 1:
+        verdict = 'converged' if conv['converged'] else 'NOT converged'
+        print(f'[tune] {args.controller}: seeds {list(seeds)} best '
+              f'{[round(v, 8) if v is not None else None for v in conv["best"]]}: spread '
+              f'{conv["spread"] if conv["spread"] is None else round(conv["spread"], 4)} -> '
+              f'{verdict} (rule: {conv["rule"]})', file=sys.stderr)
     if args.apply:
         if not apply_to_node(args.apply, args.controller, x18, args.apply_timeout):
             return EXIT_APPLY_FAILED

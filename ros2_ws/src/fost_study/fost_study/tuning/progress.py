@@ -28,8 +28,10 @@ class Progress:
     """
 
     def __init__(self, label: str, max_iter: int, n_nests: int, stop_after: int | None,
-                 quiet: bool = False) -> None:
+                 quiet: bool = False, per_iteration: int | None = None) -> None:
         self.label, self.max_iter, self.n_nests, self.quiet = label, max_iter, n_nests, quiet
+        #: Evaluations per iteration: two populations (cuckoo search) unless given (DE: one).
+        self.per_iteration = 2 * n_nests if per_iteration is None else per_iteration
         self.target = max_iter if stop_after is None else min(stop_after, max_iter)
         self.t0 = time.perf_counter()
         self.start_evals: int | None = None
@@ -37,7 +39,7 @@ class Progress:
 
     def evaluations(self, iteration: int) -> int:
         """Return the evaluations after ``iteration`` (initial population included)."""
-        return self.n_nests * (1 + 2 * iteration)
+        return self.n_nests + self.per_iteration * iteration
 
     def __call__(self, iteration: int, best_f: float, best_x: np.ndarray) -> None:
         """Report one iteration (the CSA callback); raise StopRequestedError at the stop."""
