@@ -31,6 +31,7 @@ setup(
             'run_graph = fost_study.run_graph:main',
             'run_study = fost_study.run_study:main',
             'tune = fost_study.tune:main',
+            'reproduce = fost_study.reproduce:main',
             'analyze = fost_study.analysis.cli:main',
         ],
     },

@@ -11,6 +11,12 @@ from collections.abc import Sequence
 
 from fost_study.tuning import cli
 from fost_study.tuning.apply import apply_to_node
+from fost_study.tuning.converged import (
+    ConvergedResult,
+    OptimizerSpec,
+    convergence,
+    tune_converged,
+)
 from fost_study.tuning.errors import (
     EXIT_APPLY_FAILED,
     EXIT_INTERRUPTED,
@@ -39,6 +45,8 @@ from fost_study.tuning.space import (
 
 __all__ = [
     'BOUNDS_RATIONALE',
+    'ConvergedResult',
+    'OptimizerSpec',
     'BOUND_UNITS',
     'DEFAULT_BOUNDS',
     'EXIT_APPLY_FAILED',
@@ -56,6 +64,7 @@ __all__ = [
     'apply_to_node',
     'build_parser',
     'build_space',
+    'convergence',
     'load_bounds_file',
     'main',
     'make_space_objective',
@@ -63,6 +72,7 @@ __all__ = [
     'param_names',
     'parse_bound',
     'resimulate',
+    'tune_converged',
     'vector_gains',
     'write_params_yaml',
 ]

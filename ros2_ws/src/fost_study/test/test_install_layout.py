@@ -27,7 +27,8 @@ def console_scripts(package: str) -> list[tuple[str, str]]:
 
 #: Command-line tools (not nodes) of the experiment package: executable -> module.
 TOOLS = {'run_graph': 'fost_study.run_graph', 'run_study': 'fost_study.run_study',
-         'tune': 'fost_study.tune', 'analyze': 'fost_study.analysis.cli'}
+         'tune': 'fost_study.tune', 'analyze': 'fost_study.analysis.cli',
+         'reproduce': 'fost_study.reproduce'}
 
 
 @pytest.mark.parametrize('package', ['arm_sim', 'fost_controller', 'fost_study'])

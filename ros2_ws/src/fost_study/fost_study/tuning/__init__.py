@@ -10,6 +10,22 @@ episode kernel is ``@njit(nogil=True)``, so threads run the episodes in parallel
 (``--executor process`` uses a ``ProcessPoolExecutor`` instead). The result does not depend on
 the executor or the worker count (the cost of a candidate does not depend on its batch).
 
+Optimizers, seeds and convergence
+---------------------------------
+``--optimizer cuckoo`` (default) is the paper's protocol above, unchanged. ``--optimizer de``
+is scipy's differential evolution (:mod:`fost_study.differential_evolution`; ``--popsize``,
+``--generations``, ``--mutation``, ``--recombination``, ``--de-tol``, ``--strategy``), one
+generation per batched population evaluation. ``--seeds 0,1,2`` runs one search per seed and
+writes the best seed's gains; the record's ``convergence`` block holds each seed's best value,
+their spread ``max/min - 1`` and ``converged`` (>= 3 seeds within 5 %,
+:mod:`.converged`), ``runs`` each seed's summary. Population blocks run through
+:func:`fost_study.executors.open_executor` (``--executor serial|thread|process|dask``,
+``--workers``, ``--scheduler ADDRESS``); the result does not depend on it. ``--reading
+FILE.yaml`` / ``--set KEY=VALUE`` select the reading of the paper
+(:func:`fost_study.readings.simulation_config`; a reading the simulator cannot compute is
+refused), recorded as ``reading``. :func:`.converged.tune_converged` is the same as a function
+(the reproduction campaign's entry).
+
 Search space
 ------------
 Decision variables are the 18 per-joint gains ``kp1, kd1, kupd1, kupi1, mu1, lam1, kp2, ...``
@@ -92,6 +108,7 @@ Modules
 * :mod:`.space`: default bounds, ``--bound``/``--bounds`` overrides, the CSA box;
 * :mod:`.objective`: the batched objectives on the CSA box (paper, deployable);
 * :mod:`.sensitivity`: the 1e-12 gain-perturbation figure;
+* :mod:`.converged`: several seeds, the convergence verdict, :func:`~.converged.tune_converged`;
 * :mod:`.progress`: the progress bar (the search's callback);
 * :mod:`.records`: the params YAML (through :mod:`fost_controller.params_file`), the JSON
   record, the re-simulation of the best gains;
