@@ -83,3 +83,38 @@ def test_help_lists_every_key() -> None:
     for key in READING_HELP:
         assert key in text
     assert set(READING_HELP) | {'name'} == set(AS_PRINTED.to_dict())
+
+
+def test_simulation_config_maps_memory_and_initial_state() -> None:
+    """gl_memory and initial_state reach ControllerConfig.memory and SimulationConfig."""
+    from fost_study.readings import simulation_config
+
+    c = simulation_config(AS_PRINTED.with_values(gl_memory=1000, initial_state='zero'),
+                          study='tracking', controller='fofpid')
+    assert (c.controller.memory, c.initial_state, c.controller.controller_type.value) == (
+        1000, 'zero', 'fofpid')
+    full = simulation_config(AS_PRINTED.with_values(gl_memory='full'), study='tracking',
+                             duration=0.25)
+    assert full.controller.memory == 250  # every sample of a 0.25 s episode at 1 ms
+
+
+def test_simulation_config_refuses_what_it_cannot_compute(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A key the simulator has no field for is refused unless at the value it computes."""
+    from fost_study import readings as rd
+
+    monkeypatch.setitem(rd.SIMULATOR_OPTIONS, 'noise_law',
+                        rd.SimulatorOption('no_such_field', 'uniform_pm1', ('noise',)))
+    other = AS_PRINTED.with_values(noise_law='uniform_01')
+    with pytest.raises(ReadingError, match='noise_law .* not supported by this simulator'):
+        rd.simulation_config(other, study='noise')
+    with pytest.raises(ReadingError, match='not supported'):
+        rd.simulation_config(other)  # every study
+    assert rd.simulation_config(other, study='tracking').initial_state == 'reference'
+    assert 'noise_law' not in rd.unsupported(AS_PRINTED, 'noise')
+
+
+def test_set_names_the_reading_by_its_changes() -> None:
+    """--set on the as-printed reading names it after the changed keys."""
+    assert _parse(['--set', 'gl_memory=1000', '--set', 'initial_state=zero']).name == \
+        'gl_memory=1000+initial_state=zero'
+    assert _parse([]).name == 'as_printed'

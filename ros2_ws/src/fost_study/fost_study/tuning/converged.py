@@ -101,7 +101,8 @@ def convergence(best: Sequence[float], seeds: Sequence[int], tol: float = CONVER
         'spread': spread,
         'tol': tol,
         'min_seeds': min_seeds,
-        'converged': bool(spread is not None and len(vals) >= min_seeds and spread <= tol),
+        # max <= (1 + tol) min: the spread test without the rounding of max / min - 1
+        'converged': bool(ok and len(vals) >= min_seeds and hi <= lo * (1.0 + tol)),
         'best_seed': int(seeds[int(np.argmin(vals))]),
         'rule': f'converged = at least {min_seeds} seeds, every best finite > 0, '
                 f'max/min - 1 <= {tol:g}',
