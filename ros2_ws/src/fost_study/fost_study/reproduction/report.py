@@ -40,7 +40,7 @@ def write_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
 
 FIGURES = {
     'median_abs_log10': ('fig_median_log_ratio.png', 'median |log10(ours / paper)| over cells',
-                         'median |log10 ratio| (0 = equal, 1 = 10x)'),
+                         'median |log10 ratio|'),
     'within_2x': ('fig_within_2x.png', 'share of table cells within 2x of the paper',
                   'share of cells'),
     'order_share': ('fig_order_match.png', "cases whose controllers' order matches the paper",
