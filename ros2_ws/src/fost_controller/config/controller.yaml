@@ -16,7 +16,13 @@ fost_controller:
   ros__parameters:
     # ---- structural (read-only: set at start-up only) ----
     # Controller law: fostfpid (self-tuned, eq. 41), fofpid (alpha = 1, eq. 36) or
-    # iostfpid (FOSTFPID with mu = lambda = 1, eq. 42; the mu/lambda below are then ignored).
+    # iostfpid (FOSTFPID with mu = lambda = 1, eq. 42; the mu/lambda below are then ignored),
+    # or a baseline: pid (per joint u = kp e + ki I[e] + kd D_f[e]; gain blocks
+    # <joint>: {kp (N*m/rad), ki (N*m/(rad*s)), kd (N*m*s/rad), tf (s)}, defaults 50, 5, 2,
+    # 0.002) or computed_torque (tau = M(q) (rdd + kp e + kd ed + ki I[e]) + b(q, qd) on the
+    # nominal model of robot_description, with the measured and reference velocities and rdd
+    # the backward difference of the reference velocity; <joint>: {kp (1/s^2), ki (1/s^3),
+    # kd (1/s)}, defaults 300, 1000, 30). The baselines' gains and effort_limit are read-only.
     controller_type: fostfpid
     # Joint names: order of the command vector and of ControllerState.joints; one SISO loop
     # and one block of gains (<joint>.kp ...) each. JointState names may arrive in any order.
@@ -29,18 +35,39 @@ fost_controller:
     # Topic of the reference (sensor_msgs/JointState, position = theta_r, rad), paired with
     # joint_states by identical header stamp.
     reference_topic: /reference
+    # URDF text of the arm (computed_torque only: its nominal model, ArmModel.from_urdf; the
+    # joint names must be the joints above). Empty: robot_description_file is read instead.
+    robot_description: ''
+    # Path of the arm's URDF file (computed_torque, when robot_description is empty), e.g.
+    # arm_sim's urdf/three_link_arm.urdf.
+    robot_description_file: ''
 
     # ---- run time (may be changed while running; applied at the next cycle boundary) ----
     # Command saturation |u| <= effort_limit (N*m); finite > 0 (paper: 200).
     effort_limit: 200.0
-    # Watchdog (s, wall time, in [0, 3600]): with no valid joint state for this long the node
-    # stops commanding (publishes nothing), counts a trip and resumes on the next state.
-    # 0 disables. Wall time because in lockstep simulated time stops when the loop stops.
-    state_timeout: 0.5
+    # Input-loss watchdog (s, wall time, in [0, 3600]); 0 disables. Armed by the first cycle.
+    # When no valid, fresh joint state or reference has arrived for this long, or (lockstep
+    # false) the joint states only repeat the last answered stamp (frozen), the node trips,
+    # counts watchdog_trips and applies timeout_policy until fresh input returns; it then
+    # resumes with the history kept. With lockstep a repeated stamp is the plant's start-up
+    # re-publish of state 0 (answered, not a loss), so keep this above the plant's
+    # republish_period (0.5 s). Wall time because in lockstep simulated time stops with the loop.
+    state_timeout: 1.0
+    # What to publish while the inputs are lost, untagged, at timeout_rate (each one counted in
+    # timeout_commands and reported on ~/state with header.frame_id naming policy and reason):
+    #   zero: zero torques (safe default; an effort interface keeps applying its last command)
+    #   hold: the last command sent, again
+    #   none: nothing (UNSAFE with such an interface: the arm keeps the last torque)
+    # SIGINT/SIGTERM always publish one final zero command before the node exits.
+    timeout_policy: zero
+    # Rate (Hz, wall time, in [0, 10000]) of those commands; 0 = the control rate 1/h (1 kHz).
+    timeout_rate: 0.0
     # Tag every command with the stamp of the state it answers
-    # (layout.dim[0].label = 'joints@<sec>.<nanosec>'); false: plain ros2_control commands.
+    # (layout.dim[0].label = 'joints@<sec>.<nanosec>'); false: plain ros2_control commands
+    # (and a repeated joint-state stamp counts as frozen, see state_timeout).
     lockstep: true
-    # Publish fost_msgs/ControllerState (per-joint e, D^mu e, E, DE, U, alpha, I, u) on ~/state.
+    # Publish fost_msgs/ControllerState (per-joint e, D^mu e, E, DE, U, alpha, I, u) on ~/state
+    # every cycle and for every command of timeout_policy.
     publish_state: true
     # use_sim_time (rclpy's own parameter) is set by the graph launcher; add it here to run on
     # /clock:  use_sim_time: true
