@@ -324,7 +324,7 @@ def simulation_config(reading: Reading, *, study: str | None = None, duration: f
         Episode length and step (s); ``gl_memory = 'full'`` keeps every sample of the episode,
         ``L = duration / h`` (the Grünwald-Letnikov sum over all samples since t = 0).
     controller : str
-        Controller type of ``ControllerConfig`` (the batch and objective calls replace it).
+        A fuzzy controller type or a baseline (``SimulationConfig.with_controller_type``).
     base : SimulationConfig, optional
         Everything else (arm, effort limit, reference); default ``SimulationConfig()``.
 
@@ -343,8 +343,7 @@ def simulation_config(reading: Reading, *, study: str | None = None, duration: f
     sim_cls, ctrl_cls = _config_classes()
     cfg = sim_cls() if base is None else base
     n_steps = int(round(duration / h))
-    ctrl_kw: dict[str, Any] = {'controller_type': controller, 'h': h,
-                               'memory': reading.memory_samples(n_steps)}
+    ctrl_kw: dict[str, Any] = {'h': h, 'memory': reading.memory_samples(n_steps)}
     sim_kw: dict[str, Any] = {'initial_state': reading.initial_state}
     ctrl_fields, sim_fields = _fields(ctrl_cls), _fields(sim_cls)
     for key, opt in SIMULATOR_OPTIONS.items():
@@ -356,6 +355,6 @@ def simulation_config(reading: Reading, *, study: str | None = None, duration: f
             sim_kw[opt.field] = getattr(reading, key)
     try:
         ctrl = dataclasses.replace(cfg.controller, **ctrl_kw)
-        return dataclasses.replace(cfg, controller=ctrl, **sim_kw)
+        return dataclasses.replace(cfg, controller=ctrl, **sim_kw).with_controller_type(controller)
     except ValueError as exc:
         raise ReadingError(f'reading {reading.name!r}: {exc}') from None

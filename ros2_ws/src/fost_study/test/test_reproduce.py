@@ -2,7 +2,9 @@
 
 The end-to-end run goes through the bash wrapper with the default readings (those the
 simulator can compute: as printed, GL memory 1000, true-position output metric, zero initial
-state) and must write a CSV of finite values for >= 4 readings x 5 studies x 3 controllers.
+state) and must write a CSV of finite values for >= 4 readings x 5 studies x the paper's 3
+controllers (the baselines, also in the campaign, may diverge under the tiny quick tuning and
+must then be flagged ``diverged``).
 A smaller campaign (one reading, two controllers, every study) is the reference for a run
 killed with SIGKILL and restarted, and for a run on a Dask LocalCluster: both must write the
 same CSV bytes. The comparison figures are checked against a table computed by hand, and a
@@ -74,8 +76,11 @@ def test_quick_writes_finite_csv_for_every_reading_study_controller(quick: Path)
             for c in ('fostfpid', 'fofpid', 'iostfpid'):
                 assert (reading, study, c) in combos, (reading, study, c)
     for r in rows:
-        for k in ('iae1', 'iae2', 'iae3', 'iacco', 'obf'):
-            assert math.isfinite(float(r[k])), (r['reading'], r['case'], r['controller'], k)
+        finite = all(math.isfinite(float(r[k])) for k in ('iae1', 'iae2', 'iae3', 'iacco', 'obf'))
+        if r['controller'] in ('fostfpid', 'fofpid', 'iostfpid'):
+            assert finite, (r['reading'], r['case'], r['controller'])
+        else:  # a baseline may diverge under the tiny quick tuning: then it says so
+            assert finite == (r['diverged'] == 'false'), (r['reading'], r['case'])
     needed = {'reading', 'study', 'case', 'controller', 'iae1', 'iae2', 'iae3', 'iacco', 'obf',
               'paper_iae1', 'paper_iae2', 'paper_iae3'}
     assert needed <= set(rows[0])
@@ -180,3 +185,15 @@ def test_case_selection_keeps_both_signs_and_the_ends() -> None:
     assert select_cases('noise', 2) == (0.001, 0.010)
     assert select_cases('tracking', 2) == (0.0,)
     assert len(select_cases('input_disturbance', None)) == 20
+
+
+def test_baselines_join_when_the_simulator_and_tuner_accept_them() -> None:
+    """probe_baselines refuses none today; their tuning ignores the fuzzy-only reading keys."""
+    from fost_study.readings import AS_PRINTED
+    from fost_study.reproduction.plan import probe_baselines, tuning_reading
+
+    assert probe_baselines() == {}
+    r = AS_PRINTED.with_values(gl_memory=1000, initial_state='zero')
+    assert tuning_reading(r, 'pid') == {'initial_state': 'zero'}
+    assert tuning_reading(r, 'fofpid') == {'gl_memory': 1000, 'alpha_integral': 'outside',
+                                           'initial_state': 'zero'}

@@ -5,7 +5,10 @@ as-printed reading, plus the best combination) the campaign tunes every controll
 tracking case to convergence (differential evolution, >= 3 seeds within 5 %,
 :mod:`fost_study.tuning.converged`), runs the five studies with those gains (tuned once, never
 re-tuned, as the paper) and compares per-link IAE and OBF with the paper's tables
-(:mod:`fost_study.analysis.paper`). Outputs: ``DIR/reproduction.csv``, ``DIR/summary.md``,
+(:mod:`fost_study.analysis.paper`). The controllers are the paper's three fuzzy ones plus the
+baselines (``pid``, ``computed_torque``) that the simulator's ``make_objective`` and the tuner's
+search space accept (probed at start; the paper has no numbers for them, so they enter the
+CSV but not the comparison figures). Outputs: ``DIR/reproduction.csv``, ``DIR/summary.md``,
 the comparison figures, ``DIR/campaign.json`` and one JSON per finished unit under
 ``DIR/units/`` (a killed campaign continues where it stopped).
 

@@ -44,7 +44,8 @@ def fmt_duration(s: float) -> str:
 
 def tune_spec(settings: CampaignSettings, reading: Reading, controller: str) -> dict[str, Any]:
     """Return the spec of the tune unit of ``controller`` under ``reading``."""
-    return {'kind': 'tune', 'controller': controller, 'reading': tuning_reading(reading),
+    return {'kind': 'tune', 'controller': controller,
+            'reading': tuning_reading(reading, controller),
             'duration': settings.duration, 'optimizer': settings.optimizer_dict(),
             'seeds': list(settings.seeds)}
 

@@ -93,11 +93,18 @@ def default_readings(studies: Sequence[str]) -> tuple[Reading, ...]:
     return tuple(out)
 
 
-def tuning_reading(reading: Reading) -> dict[str, Any]:
-    """Return the reading keys that act on the tracking episode (the tuning), as plain values."""
+#: Reading keys of the fuzzy controllers' structure (the baselines have no GL operators).
+FUZZY_KEYS: tuple[str, ...] = ('gl_memory', 'alpha_integral')
+
+
+def tuning_reading(reading: Reading, controller: str = 'fostfpid') -> dict[str, Any]:
+    """Return the reading keys that act on ``controller``'s tracking episode (its tuning)."""
+    from fost_controller.core.gains import BASELINES
+
     d = reading.to_dict()
     return {k: d[k] for k, opt in SIMULATOR_OPTIONS.items()
-            if not opt.studies or 'tracking' in opt.studies}
+            if (not opt.studies or 'tracking' in opt.studies)
+            and not (controller in BASELINES and k in FUZZY_KEYS)}
 
 
 def spec_hash(spec: Mapping[str, Any]) -> str:

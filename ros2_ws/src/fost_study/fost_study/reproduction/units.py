@@ -90,15 +90,15 @@ def _episode_metrics(controller: str, x18: Any, case: Any, config: Any,
 
     if plant_output:
         try:
-            ep = simulate(gains_from_vector(x18), case, config, engine='kernel', record=True,
-                          controller_type=controller)
+            ep = simulate(gains_from_vector(x18, controller), case, config, engine='kernel',
+                          record=True, controller_type=controller)
         except PlantDivergedError:
             return {'diverged': True, 'iae': [None] * 3, 'iacco': None, 'obf': None}
         od = precompute_signals(case, config.reference)['od']
         m = compute_metrics(ep.r, ep.theta + od, ep.tau, case.h)
         return {'diverged': False, 'iae': [float(v) for v in m.iae],
                 'iacco': float(m.iacco_total), 'obf': float(m.obf)}
-    G = np.asarray(x18, dtype=np.float64).reshape(1, 3, 6)
+    G = np.asarray(x18, dtype=np.float64).reshape(1, 3, -1)
     b = simulate_batch(controller, G, case, config)
     if bool(b.diverged[0]):
         return {'diverged': True, 'iae': [None] * 3, 'iacco': None, 'obf': None}

@@ -19,12 +19,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from fost_controller.core.gains import FUZZY_CONTROLLERS
+from fost_controller.core.gains import BASELINES, FUZZY_CONTROLLERS, GAIN_FIELDS_OF, GAIN_UNITS
 from fost_controller.core.gains import GAIN_FIELDS as FIELDS
 
 from fost_study.tuning.errors import TuneError
 
 __all__ = [
+    'BASELINE_BOUNDS',
+    'BASELINE_RATIONALE',
     'BOUNDS_RATIONALE',
     'BOUND_UNITS',
     'DEFAULT_BOUNDS',
@@ -71,11 +73,35 @@ BOUNDS_RATIONALE = {
 #: Fixed orders of IOSTFPID (its controller forces mu = lam = 1).
 IOSTFPID_FIXED = {'mu': 1.0, 'lam': 1.0}
 
+#: Default search bounds of the baselines (natural units, every joint; all searched as log10).
+BASELINE_BOUNDS: dict[str, dict[str, tuple[float, float]]] = {
+    'pid': {'kp': (1.0, 1e5), 'ki': (0.1, 1e6), 'kd': (1e-3, 1e3), 'tf': (1e-4, 0.1)},
+    'computed_torque': {'kp': (1.0, 1e6), 'ki': (0.1, 1e6), 'kd': (0.1, 1e4)},
+}
+BASELINE_RATIONALE = {
+    'pid': 'u = kp e + ki I[e] + kd D_f[e] (N*m): kp up to 1e5 N*m/rad saturates the 200 N*m '
+           'limit at 2 mrad, down to 1 (a soft loop); ki and kd over the decades around '
+           'kp / T and kp T for loop times T = 1 ms ... 1 s; tf from h/10 to 100 h',
+    'computed_torque': 'tau = M (rdd + kp e + kd ed + ki I[e]) + b: per-joint error dynamics '
+                       'with natural frequency wn = sqrt(kp) from 1 to 1000 rad/s, kd ~ 2 zeta '
+                       'wn, ki up to 1e6 (the valid gain range)',
+}
 
-def param_names() -> tuple[str, ...]:
-    """Return the 18 names ``kp1, kd1, kupd1, kupi1, mu1, lam1, kp2, ...`` (simulator layout)."""
+
+def param_names(controller: str = 'fostfpid') -> tuple[str, ...]:
+    """Return the flat-vector names (fuzzy: the 18 ``kp1, kd1, kupd1, kupi1, mu1, lam1, ...``).
+
+    A baseline's are ``<field><joint>`` over ``GAIN_FIELDS_OF[controller]`` (pid ``kp1, ki1,
+    kd1, tf1, kp2, ...``), the simulator's layout.
+    """
     from fost_study.simulator import parameter_names
 
+    if controller in BASELINES:
+        names = tuple(parameter_names(controller))
+        expected = tuple(f'{f}{j + 1}' for j in range(3) for f in GAIN_FIELDS_OF[controller])
+        if names != expected:
+            raise RuntimeError(f'unexpected simulator.parameter_names({controller!r}): {names}')
+        return names
     names = tuple(parameter_names())
     expected = tuple(f'{f}{j + 1}' for j in range(3) for f in FIELDS)
     if names != expected:  # the layout this script's YAML writer assumes
@@ -172,10 +198,12 @@ class SearchSpace:
     @property
     def searched(self) -> tuple[str, ...]:
         """Searched 18-vector names, in vector order."""
-        return tuple(n for n in param_names() if n in self.bounds)
+        return tuple(n for n in param_names(self.controller) if n in self.bounds)
 
     def is_log(self, name: str) -> bool:
-        """Whether ``name`` (an 18-vector name) is searched as log10."""
+        """Whether ``name`` (a flat-vector name) is searched as log10 (baselines: all)."""
+        if self.controller in BASELINES:
+            return self.gain_scale == 'log10'
         return self.gain_scale == 'log10' and name.rstrip('123') in SCALE_FIELDS
 
     def csa_bounds(self) -> Any:
@@ -197,7 +225,7 @@ class SearchSpace:
 
     def transform(self) -> tuple[tuple[int, ...], tuple[bool, ...], tuple[float, ...]]:
         """``(columns, log_mask, base)``: 18-vector index and log flag per CSA column, base x."""
-        names = param_names()
+        names = param_names(self.controller)
         cols = tuple(names.index(n) for n in self.searched)
         logs = tuple(self.is_log(n) for n in self.searched)
         base = tuple(self.fixed.get(n, 0.0) for n in names)
@@ -211,16 +239,18 @@ class SearchSpace:
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly description (natural units, scale, units, rationale)."""
         entries = {}
-        for n in param_names():
+        units = (GAIN_UNITS[self.controller] if self.controller in BASELINES
+                 else BOUND_UNITS)
+        for n in param_names(self.controller):
             field = n.rstrip('123')
             if n in self.fixed:
-                entries[n] = {'scale': 'fixed', 'value': self.fixed[n], 'unit': BOUND_UNITS[field],
+                entries[n] = {'scale': 'fixed', 'value': self.fixed[n], 'unit': units[field],
                               'reason': 'iostfpid forces mu = lambda = 1'}
             else:
                 lo, hi = self.bounds[n]
                 entries[n] = {'lower': lo, 'upper': hi,
                               'scale': 'log10' if self.is_log(n) else 'linear',
-                              'unit': BOUND_UNITS[field]}
+                              'unit': units[field]}
         return entries
 
 
@@ -238,8 +268,17 @@ def build_space(controller: str, overrides: Sequence[tuple[str, float, float]] =
     """
     from fost_controller.core.controllers import GAIN_MAX
 
+    if controller in BASELINES:
+        if overrides:
+            raise TuneError(f'bound overrides are not supported for the baseline {controller!r}')
+        if gain_scale not in ('log10', 'linear'):
+            raise TuneError(f"--gain-scale {gain_scale!r}: choose 'log10' or 'linear'")
+        bb = BASELINE_BOUNDS[controller]
+        return SearchSpace(controller, gain_scale,
+                           {n: bb[n.rstrip('123')] for n in param_names(controller)}, {})
     if controller not in FUZZY_CONTROLLERS:
-        raise TuneError(f'unknown controller {controller!r}; choose one of {FUZZY_CONTROLLERS}')
+        raise TuneError(f'unknown controller {controller!r}; choose one of '
+                        f'{FUZZY_CONTROLLERS + BASELINES}')
     if gain_scale not in ('log10', 'linear'):
         raise TuneError(f"--gain-scale {gain_scale!r}: choose 'log10' or 'linear'")
     fixed: dict[str, float] = {}
@@ -300,7 +339,7 @@ def expand_population(Z: np.ndarray, columns: Sequence[int], log_mask: Sequence[
 def natural_vector(space: SearchSpace, z: Sequence[float]) -> np.ndarray:
     """18-vector of a CSA point, clipped into the natural-unit bounds (as the objective does)."""
     x = space.to_vector(z)
-    for i, n in enumerate(param_names()):
+    for i, n in enumerate(param_names(space.controller)):
         if n in space.bounds:
             lo, hi = space.bounds[n]
             x[i] = min(max(x[i], lo), hi)
