@@ -270,9 +270,10 @@ class Campaign:
                 label = ''
                 if s.optimizer == 'cuckoo':
                     cv = t['convergence']
-                    label = (f'paper-budget CSA, mean {cv["mean"]:.4g} +- sd {cv["sd"]:.2g} over '
-                             f'{len(cv["seeds"])} seeds' if cv['mean'] is not None
-                             and cv['sd'] is not None else 'paper-budget CSA')
+                    label = 'paper-budget CSA' if s.paper_budget else 'reduced-budget CSA'
+                    if cv['mean'] is not None and cv['sd'] is not None:
+                        label += (f', mean {cv["mean"]:.4g} +- sd {cv["sd"]:.2g} over '
+                                  f'{len(cv["seeds"])} seeds')
                 outcome.tuning.append({'hash': t['hash'], 'controller': c,
                                        'reading_label': reading.name,
                                        'convergence': t['convergence'], 'label': label})

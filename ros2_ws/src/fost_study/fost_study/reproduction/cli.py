@@ -61,7 +61,11 @@ def build_parser() -> argparse.ArgumentParser:
                         'reported as mean +- sd; use >= 5 seeds)')
     p.add_argument('--popsize', type=int, default=None, help='DE population per dimension')
     p.add_argument('--generations', type=int, default=None, help='DE generations')
-    p.add_argument('--seeds', default=None, metavar='0,1,2', help='tuning seeds')
+    p.add_argument('--nests', type=int, default=None, help='cuckoo-search nests (default 25)')
+    p.add_argument('--iterations', type=int, default=None,
+                   help='cuckoo-search iterations (default 100)')
+    p.add_argument('--seeds', default=None, metavar='0,1,2',
+                   help='tuning seeds (default 0,1,2; cuckoo 0-4)')
     p.add_argument('--estimate', action='store_true',
                    help='print the episodes and the wall time estimated from a measured '
                         'episode cost, run nothing')
@@ -111,7 +115,8 @@ def _settings(args: argparse.Namespace) -> CampaignSettings:
     kw: dict[str, Any] = {'optimizer': args.optimizer}
     if args.optimizer == 'cuckoo':
         kw['seeds'] = (0, 1, 2, 3, 4)
-    for name in ('duration', 'cases_per_study', 'popsize', 'generations'):
+    for name in ('duration', 'cases_per_study', 'popsize', 'generations', 'nests',
+                 'iterations'):
         if getattr(args, name) is not None:
             kw[name] = getattr(args, name)
     if args.seeds is not None:

@@ -180,6 +180,8 @@ class CampaignSettings:
         Converged tuning with differential evolution, or the paper-budget cuckoo search.
     popsize, generations : int
         Differential-evolution budget (population ``popsize * D``).
+    nests, iterations : int
+        Cuckoo-search budget (the paper's Table 4: 25 nests, 100 iterations).
     seeds : tuple of int
         Tuning seeds (>= 3 for a convergence verdict; >= 5 for the cuckoo search's
         mean +- sd).
@@ -194,6 +196,8 @@ class CampaignSettings:
     optimizer: str = 'de'
     popsize: int = 5
     generations: int = 60
+    nests: int = 25
+    iterations: int = 100
     seeds: tuple[int, ...] = (0, 1, 2)
     controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
     studies: tuple[str, ...] = ()
@@ -208,7 +212,7 @@ class CampaignSettings:
             raise ValueError(f'cases_per_study = {self.cases_per_study!r} must be >= 1')
         if self.optimizer not in ('de', 'cuckoo'):
             raise ValueError(f"optimizer = {self.optimizer!r} is not 'de' or 'cuckoo'")
-        for name in ('popsize', 'generations'):
+        for name in ('popsize', 'generations', 'nests', 'iterations'):
             if getattr(self, name) < 1:
                 raise ValueError(f'{name} = {getattr(self, name)!r} must be >= 1')
         if not self.seeds or len(set(self.seeds)) != len(self.seeds):
@@ -230,7 +234,7 @@ class CampaignSettings:
         tuning, not a tuning.
         """
         base = {'duration': 2.5, 'cases_per_study': 2, 'popsize': 1, 'generations': 1,
-                'quick': True}
+                'nests': 4, 'iterations': 1, 'quick': True}
         base.update(overrides)
         return cls(**base)
 
@@ -238,7 +242,12 @@ class CampaignSettings:
         """Return the optimizer part of a tune unit's spec."""
         if self.optimizer == 'de':
             return {'name': 'de', 'popsize': self.popsize, 'generations': self.generations}
-        return {'name': 'cuckoo'}
+        return {'name': 'cuckoo', 'nests': self.nests, 'iterations': self.iterations}
+
+    @property
+    def paper_budget(self) -> bool:
+        """Whether the cuckoo search runs at the paper's budget (25 nests, 100 iterations)."""
+        return self.optimizer == 'cuckoo' and (self.nests, self.iterations) == (25, 100)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain values (for ``campaign.json``)."""

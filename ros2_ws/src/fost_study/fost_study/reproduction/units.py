@@ -49,7 +49,8 @@ def optimizer_spec(spec: Mapping[str, Any]) -> Any:
     if spec['name'] == 'de':
         return OptimizerSpec('de', DESettings(popsize=int(spec['popsize']),
                                               maxiter=int(spec['generations'])))
-    return OptimizerSpec('cuckoo', CuckooSettings())
+    return OptimizerSpec('cuckoo', CuckooSettings(n_nests=int(spec['nests']),
+                                                  max_iter=int(spec['iterations'])))
 
 
 def _fin(x: float) -> float | None:
