@@ -48,6 +48,7 @@ import numpy as np
 from fost_ros.cdr import JointStateData, decode_command, encode_command_cdr, joint_state_codec
 from fost_ros.composition import Outlet
 from fost_ros.graph_node import GraphNode
+from fost_ros.input_guard import InputGuard
 from fost_ros.pairing import StepSequencer
 from fost_ros.params import descriptor
 from fost_ros.qos import QOS_DATA, QOS_DATA_PUB
@@ -152,15 +153,21 @@ class DisturbanceNode(GraphNode):
         if self._input_enabled:
             self.commands_out = Outlet(self.create_publisher(
                 Float64MultiArray, '/fost_controller/commands/disturbed', QOS_DATA_PUB))
-            if 'commands' not in wired:
-                self.create_subscription(Float64MultiArray, '/fost_controller/commands',
-                                         self.on_command, QOS_DATA, raw=True)
+            cmd_sub = None if 'commands' in wired else self.create_subscription(
+                Float64MultiArray, '/fost_controller/commands', self.on_command, QOS_DATA,
+                raw=True)
         if self._output_enabled:
             self.joint_states_out = Outlet(self.create_publisher(
                 JointState, '/joint_states/disturbed', QOS_DATA_PUB))
-            if 'joint_states' not in wired:
-                self.create_subscription(JointState, '/joint_states', self.on_joint_state,
-                                         QOS_DATA, raw=True)
+            js_sub = None if 'joint_states' in wired else self.create_subscription(
+                JointState, '/joint_states', self.on_joint_state, QOS_DATA, raw=True)
+        # ---- writer checks and tags (fost_ros.input_guard; README "Reliability and security")
+        self._guard = InputGuard(self, self._counters,
+                                 lambda why: self.exit_request.request(1, why))
+        if self._input_enabled:
+            self._guard.watch('commands', '/fost_controller/commands', cmd_sub, 'command')
+        if self._output_enabled:
+            self._guard.watch('joint_states', '/joint_states', js_sub, 'joint_state')
         self.start_counters()
         self.get_logger().info(
             f'input path {"on" if self._input_enabled else "off"} ({self._in_cfg}), output path '
@@ -193,6 +200,9 @@ class DisturbanceNode(GraphNode):
         """Add ``d(t_k)`` (eq. 48) to a command; forward it with its tag unchanged."""
         if self.commands_out is None:
             return
+        msg = self._guard.admit('commands', msg)
+        if msg is None:
+            return
         try:
             values, tag = decode_command(msg)
             u = np.array(check_values(values, len(self._joints)))
@@ -207,12 +217,16 @@ class DisturbanceNode(GraphNode):
             d = self._input.at_step(k, self._h)
         self._counters.inc('commands')
         c = (u + d).tolist()
-        self.commands_out.publish_cdr(encode_command_cdr(c, tag), lambda: encode_command(c, tag))
+        self.commands_out.publish_cdr(self._guard.signer.command(encode_command_cdr(c, tag)),
+                                      lambda: encode_command(c, tag))
 
     # ------------------------------------------------------------------ measurement path
     def on_joint_state(self, msg: JointState | bytes) -> None:
         """Add ``od_k`` (eq. 49) to a joint state's positions; forward it, stamp unchanged."""
         if self.joint_states_out is None:
+            return
+        msg = self._guard.admit('joint_states', msg)
+        if msg is None:
             return
         try:
             data = self._state_codec.read(msg)
@@ -236,8 +250,8 @@ class DisturbanceNode(GraphNode):
                              (np.asarray(data.position, dtype=np.float64) + od).tolist(),
                              data.velocity, data.effort)
         codec = joint_state_codec(out.name, len(out.velocity), len(out.effort))
-        self.joint_states_out.publish_cdr(
-            codec.encode(out.stamp_ns, out.position, out.velocity, out.effort), out.to_msg)
+        self.joint_states_out.publish_cdr(self._guard.signer.joint_state(
+            codec.encode(out.stamp_ns, out.position, out.velocity, out.effort)), out.to_msg)
 
     # ------------------------------------------------------------------ diagnostics
     def outlets(self) -> tuple[Any, ...]:

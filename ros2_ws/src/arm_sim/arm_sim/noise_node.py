@@ -29,6 +29,7 @@ import numpy as np
 from fost_ros.cdr import JointStateData, joint_state_codec
 from fost_ros.composition import Outlet
 from fost_ros.graph_node import GraphNode
+from fost_ros.input_guard import InputGuard
 from fost_ros.pairing import StampPairer, StepSequencer
 from fost_ros.params import descriptor
 from fost_ros.qos import QOS_DATA, QOS_DATA_PUB
@@ -103,12 +104,18 @@ class NoiseNode(GraphNode):
         self.add_post_set_parameters_callback(self._post_set_parameters)
         self.joint_states_out = Outlet(self.create_publisher(
             JointState, '/joint_states/measured', QOS_DATA_PUB))
+        js_sub = ref_sub = None
         if 'joint_states' not in wired:
-            self.create_subscription(JointState, '/joint_states/disturbed', self.on_joint_state,
-                                     QOS_DATA, raw=True)
+            js_sub = self.create_subscription(JointState, '/joint_states/disturbed',
+                                              self.on_joint_state, QOS_DATA, raw=True)
         if 'reference' not in wired:
-            self.create_subscription(JointState, '/reference', self.on_reference, QOS_DATA,
-                                     raw=True)
+            ref_sub = self.create_subscription(JointState, '/reference', self.on_reference,
+                                               QOS_DATA, raw=True)
+        # ---- writer checks and tags (fost_ros.input_guard; README "Reliability and security")
+        self._guard = InputGuard(self, self._counters,
+                                 lambda why: self.exit_request.request(1, why))
+        self._guard.watch('joint_states', '/joint_states/disturbed', js_sub, 'joint_state')
+        self._guard.watch('reference', '/reference', ref_sub, 'joint_state')
         self.start_counters()
         self.get_logger().info(f'sensor noise {self._cfg}, wired {sorted(wired)}')
 
@@ -132,6 +139,9 @@ class NoiseNode(GraphNode):
     # ------------------------------------------------------------------ inputs
     def on_joint_state(self, msg: JointState | bytes) -> None:
         """Offer a disturbed joint state ``y'_k``; publishes ``y_k`` once ``r_k`` is there."""
+        msg = self._guard.admit('joint_states', msg)
+        if msg is None:
+            return
         try:
             msg = self._state_codec.read(msg)
             validate_joint_state(msg, self._joints)
@@ -154,6 +164,9 @@ class NoiseNode(GraphNode):
 
     def on_reference(self, msg: JointState | bytes) -> None:
         """Offer a reference ``r_k``."""
+        msg = self._guard.admit('reference', msg)
+        if msg is None:
+            return
         try:
             data = self._ref_codec.read(msg)
             r, _ = validate_joint_state(data, self._joints)
@@ -205,8 +218,8 @@ class NoiseNode(GraphNode):
                              msg.effort)
         self._counters.inc('states')
         codec = joint_state_codec(out.name, len(out.velocity), len(out.effort))
-        self.joint_states_out.publish_cdr(
-            codec.encode(out.stamp_ns, out.position, out.velocity, out.effort), out.to_msg)
+        self.joint_states_out.publish_cdr(self._guard.signer.joint_state(
+            codec.encode(out.stamp_ns, out.position, out.velocity, out.effort)), out.to_msg)
 
     # ------------------------------------------------------------------ diagnostics
     def outlets(self) -> tuple[Any, ...]:

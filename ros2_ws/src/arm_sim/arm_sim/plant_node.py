@@ -73,6 +73,7 @@ from fost_ros.cdr import (
 )
 from fost_ros.composition import Outlet
 from fost_ros.graph_node import GraphNode
+from fost_ros.input_guard import InputGuard
 from fost_ros.params import descriptor
 from fost_ros.qos import QOS_DATA, QOS_DATA_PUB, QOS_LATCHED
 from fost_ros.runtime import node_main, steady_clock
@@ -255,9 +256,15 @@ class PlantNode(GraphNode):
         self._rec_k = -1  # the last step the recorder reported written
         self._rec_wall = time.monotonic()
         self._held_since: float | None = None
+        self._rec_sub = None
         if self._rec_window and self._mode == 'lockstep':
-            self.create_subscription(Time, self._rec_topic, self.on_recorder_progress,
-                                     QOS_DATA, raw=True)
+            self._rec_sub = self.create_subscription(Time, self._rec_topic,
+                                                     self.on_recorder_progress, QOS_DATA, raw=True)
+        # ---- writer checks and tags (fost_ros.input_guard; README "Reliability and security")
+        self._guard = InputGuard(self, self._counters, self._stop_for_writer)
+        self._guard.watch('commands', self._commands_topic, self._commands_sub, 'command')
+        if self._rec_sub is not None:
+            self._guard.watch('recorder_progress', self._rec_topic, self._rec_sub, 'other')
 
         # ---- run state
         self._lock = threading.Lock()
@@ -294,7 +301,14 @@ class PlantNode(GraphNode):
             f'plant {self._mode}: h = {self._h:g} s, duration = {self._duration:g} s '
             f'({self._n_steps or "unbounded"} steps), effort_limit = {self._limit:g} N*m, '
             f'{self._arm}, q0 = {self._plant.q.tolist()}, commands on '
-            f"'{self._commands_topic}', wired inputs {sorted(wired)}")
+            f"'{self._commands_topic}', wired inputs {sorted(wired)}; {self._guard.describe()}")
+
+    def _stop_for_writer(self, reason: str) -> None:
+        """Input guard, writer_policy stop: zero torque, no further step, the run FAILED."""
+        self._pending = None
+        self._latest = None
+        self._tau = np.zeros(3)
+        self._fail(reason)
 
     # ------------------------------------------------------------------ configuration
     def _configure(self, v: dict[str, Any]) -> None:
@@ -440,7 +454,7 @@ class PlantNode(GraphNode):
         if k % self._clock_every == 0 or k == 0 or (self._n_steps and k >= self._n_steps):
             self.clock_out.publish_cdr(encode_clock(ns), lambda: self._clock_msg(ns))
         self.joint_states_out.publish_cdr(
-            self._codec.encode(ns, pos, vel, eff),
+            self._guard.signer.joint_state(self._codec.encode(ns, pos, vel, eff)),
             lambda: JointStateData(ns, self._joints, pos, vel, eff).to_msg())
 
     @staticmethod
@@ -501,6 +515,9 @@ class PlantNode(GraphNode):
         now = time.perf_counter()
         if self._done:
             self._counters.inc('after_finish')
+            return
+        msg = self._guard.admit('commands', msg)  # an allowed writer's, untagged; or None
+        if msg is None:
             return
         try:
             values, tag = decode_command(msg)
@@ -575,6 +592,9 @@ class PlantNode(GraphNode):
     def on_recorder_progress(self, msg: Any) -> None:
         """The recorder wrote the state stamped ``msg`` (``builtin_interfaces/Time``, CDR or
         message): steps held by ``recorder_window`` may go on."""
+        msg = self._guard.admit('recorder_progress', msg)
+        if msg is None:
+            return
         try:
             ns = (header_stamp_ns(msg) if isinstance(msg, (bytes, bytearray, memoryview))
                   else msg.sec * NS_PER_S + msg.nanosec)

@@ -39,6 +39,7 @@ import numpy as np
 from fost_ros.cdr import JointStateCodec, JointStateData, header_stamp_ns
 from fost_ros.composition import Outlet
 from fost_ros.graph_node import GraphNode
+from fost_ros.input_guard import InputGuard
 from fost_ros.params import descriptor
 from fost_ros.qos import QOS_DATA, QOS_DATA_PUB
 from fost_ros.runtime import node_main
@@ -112,9 +113,12 @@ class ReferenceNode(GraphNode):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._post_set_parameters)
         self.reference_out = Outlet(self.create_publisher(JointState, '/reference', QOS_DATA_PUB))
-        if 'joint_states' not in wired:
-            self.create_subscription(JointState, '/joint_states', self.on_joint_state, QOS_DATA,
-                                     raw=True)
+        js_sub = None if 'joint_states' in wired else self.create_subscription(
+            JointState, '/joint_states', self.on_joint_state, QOS_DATA, raw=True)
+        # ---- writer checks and tags (fost_ros.input_guard; README "Reliability and security")
+        self._guard = InputGuard(self, self._counters,
+                                 lambda why: self.exit_request.request(1, why))
+        self._guard.watch('joint_states', '/joint_states', js_sub, 'joint_state')
         self.start_counters()
         self.get_logger().info(f'reference {self._config} on joints {joints}, h = {h:g} s')
 
@@ -155,6 +159,9 @@ class ReferenceNode(GraphNode):
 
     def on_joint_state(self, msg: JointState | JointStateData | bytes) -> None:
         """Publish the reference stamped like this plant state (CDR bytes or message)."""
+        msg = self._guard.admit('joint_states', msg)
+        if msg is None:
+            return
         try:
             ns = header_stamp_ns(msg)
         except Rejected as exc:
@@ -183,7 +190,7 @@ class ReferenceNode(GraphNode):
         pos, vel = r.tolist(), rdot.tolist()
         self._counters.inc('published')
         self.reference_out.publish_cdr(
-            self._codec.encode(ns, pos, vel),
+            self._guard.signer.joint_state(self._codec.encode(ns, pos, vel)),
             lambda: JointStateData(ns, self._joints, pos, vel, ()).to_msg())
 
     def outlets(self) -> tuple[Any, ...]:

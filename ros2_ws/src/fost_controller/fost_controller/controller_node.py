@@ -75,8 +75,9 @@ from fost_msgs.msg import ControllerState, JointControllerState, NodeCounters
 from fost_ros.cdr import JointStateData, encode_command_cdr, joint_state_codec
 from fost_ros.composition import Outlet
 from fost_ros.counters import Counters
+from fost_ros.input_guard import InputGuard
 from fost_ros.pairing import StampPairer
-from fost_ros.runtime import node_main
+from fost_ros.runtime import ExitRequest, node_main
 from fost_ros.stamps import encode_command, ns_to_stamp
 from fost_ros.validation import Rejected, validate_joint_state
 from rcl_interfaces.msg import (
@@ -295,12 +296,19 @@ class ControllerNode(Node):
         self.state_out = Outlet(self.create_publisher(
             ControllerState, '~/state', _IO_QOS, qos_overriding_options=qos_opts()))
         self._counters_pub = self.create_publisher(NodeCounters, '~/counters', _COUNTERS_QOS)
+        js_sub = ref_sub = None
         if 'joint_states' not in wired:
-            self.create_subscription(JointState, 'joint_states', self.on_joint_state, _IO_QOS,
-                                     qos_overriding_options=qos_opts(), raw=True)
+            js_sub = self.create_subscription(JointState, 'joint_states', self.on_joint_state,
+                                              _IO_QOS, qos_overriding_options=qos_opts(), raw=True)
         if 'reference' not in wired:
-            self.create_subscription(JointState, reference_topic, self.on_reference, _IO_QOS,
-                                     qos_overriding_options=qos_opts(), raw=True)
+            ref_sub = self.create_subscription(JointState, reference_topic, self.on_reference,
+                                               _IO_QOS, qos_overriding_options=qos_opts(),
+                                               raw=True)
+        # ---- writer checks and tags (fost_ros.input_guard; README "Reliability and security")
+        self.exit_request = getattr(self, 'exit_request', None) or ExitRequest()
+        self._guard = InputGuard(self, self._counters, self._stop_for_writer)
+        self._guard.watch('joint_states', 'joint_states', js_sub, 'joint_state')
+        self._guard.watch('reference', reference_topic, ref_sub, 'joint_state')
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self.publish_counters, clock=self._steady)
@@ -312,7 +320,21 @@ class ControllerNode(Node):
             f'{self._config.controller_type.value} controller on joints {list(joints)}, '
             f'h = {self._config.h:g} s, L = {self._config.memory}, effort_limit = '
             f'{self._effort_limit:g} N*m, lockstep = {self._lockstep}, reference on '
-            f"'{reference_topic}', wired inputs {sorted(wired)}")
+            f"'{reference_topic}', wired inputs {sorted(wired)}; {self._guard.describe()}")
+
+    def _stop_for_writer(self, reason: str) -> None:
+        """Stop for the input guard (writer_policy stop): one zero command, then silence.
+
+        The zero command answers the next state; the process then exits 1 with ``reason``.
+        """
+        with self._lock:
+            tag = (None if not self._lockstep or self._last_ns is None
+                   else self._last_ns + self._h_ns)
+            zero = [0.0] * len(self._joints)
+            self._cmd = None
+        self.commands_out.publish_cdr(self._guard.signer.command(encode_command_cdr(zero, tag)),
+                                      lambda: encode_command(zero, tag))
+        self.exit_request.request(1, reason)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -338,6 +360,9 @@ class ControllerNode(Node):
         in-process delivery)."""
         out = None
         recovered = None
+        msg = self._guard.admit('joint_states', msg)  # an allowed writer's, untagged; or None
+        if msg is None:
+            return
         with self._lock:
             try:
                 data = self._js_codec.read(msg)
@@ -373,6 +398,9 @@ class ControllerNode(Node):
     def on_reference(self, msg: JointState | JointStateData | bytes) -> None:
         """Handle a reference ``r_k`` (CDR bytes or message; subscription or in-process)."""
         out = None
+        msg = self._guard.admit('reference', msg)
+        if msg is None:
+            return
         with self._lock:
             try:
                 data = self._ref_codec.read(msg)
@@ -411,7 +439,8 @@ class ControllerNode(Node):
         u = np.clip(res.u, -lim, lim, out=self._u)
         values = u.tolist()
         tag = ns if self._lockstep else None
-        cmd = self._cmd = (encode_command_cdr(values, tag), values, tag)
+        cmd = self._cmd = (self._guard.signer.command(encode_command_cdr(values, tag)), values,
+                           tag)
         prev = self._prev_cycle_ns
         if prev is not None and abs(ns - prev - self._h_ns) > max(1, self._h_ns // 100):
             self._counters.inc('irregular_intervals')

@@ -269,6 +269,9 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
                [t for r, t in s.inputs.items() if r not in s.wired_inputs])
     plant.parameters['wait_for_subscribers'] = (subs + (1 if opts.record else 0)
                                                 + int(opts.extra_subscribers))
+    from fost_study.security import wire_writers
+
+    wire_writers(specs)  # allowed_writers: the wiring (README, "Reliability and security")
     return specs
 
 
@@ -386,7 +389,11 @@ def main(args: list[str] | None = None) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     specs = plan_graph(opts, composed=True, intra_process=ns.intra_process)
-    fd, path = tempfile.mkstemp(prefix='graph_container_', suffix='.yaml')
+    from fost_study.security import write_run_key
+
+    key_dir = tempfile.mkdtemp(prefix='graph_container_')  # mode 0700
+    write_run_key(specs, Path(key_dir))  # the nodes' auth_key_file (0600)
+    fd, path = tempfile.mkstemp(prefix='graph_container_', suffix='.yaml')  # mode 0600
     with os.fdopen(fd, 'w') as f:
         f.write(params_yaml(specs))
     ctx_args = ['--ros-args', '--params-file', path]
@@ -418,6 +425,9 @@ def main(args: list[str] | None = None) -> int:
             n.destroy_node()
         rclpy.try_shutdown(context=context)
         os.unlink(path)
+        import shutil
+
+        shutil.rmtree(key_dir, ignore_errors=True)
     return code
 
 

@@ -245,8 +245,13 @@ def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list
 
     specs = plan_graph(opts, composed=args.composed, intra_process=args.intra_process)
     extra = [recorder_spec(opts)] if opts.record else []
+    from fost_ros.input_guard import write_private
+
+    from fost_study.security import write_run_key
+
+    write_run_key(specs + extra, tmp)  # per-run key, 0600 in the 0700 temp dir
     params = tmp / 'params.yaml'
-    params.write_text(params_yaml(specs + extra), encoding='utf8')
+    write_private(params, params_yaml(specs + extra))
     children: list[Child] = []
     for s in extra:
         children.append(Child(s.name, [s.name], [str(executable(s.package, s.executable)),
