@@ -8,6 +8,12 @@
 # scripts/run_graph writes the values of a study on top of these defaults.
 disturbance:
   ros__parameters:
+    # Node names allowed to publish on this node's inputs (the graph's plan sets its wiring);
+    # [''] = no check. (ro) README "Reliability and security".
+    allowed_writers: ['']
+    # File with the per-run key (hex, mode 0600; scripts/run_graph writes one per run): tag the
+    # outputs, accept inputs only with a valid tag of an allowed writer; '' = no tags. (ro)
+    auth_key_file: ''
     # Step h (s): k = round(t / h); signals evaluated at k * h. (ro) Range [0, 1].
     h: 0.001
     # Eq. 48 amplitude A (N*m, either sign; paper +-0.5 ... +-5), added to all joints for
@@ -37,3 +43,6 @@ disturbance:
     output_t_on: 1.0
     # Eq. 49 filter time constant tau of 1/(tau s + 1) (s), > 0. (ro) Range [0, inf].
     output_tau_filter: 1.0
+    # A message not attributable to an allowed writer: 'reject' it (counted) or 'stop' safely;
+    # 'auto' = reject with a key, stop without. (ro)
+    writer_policy: auto

@@ -8,6 +8,12 @@
 # scripts/run_graph writes the values of a study on top of these defaults.
 noise:
   ros__parameters:
+    # Node names allowed to publish on this node's inputs (the graph's plan sets its wiring);
+    # [''] = no check. (ro) README "Reliability and security".
+    allowed_writers: ['']
+    # File with the per-run key (hex, mode 0600; scripts/run_graph writes one per run): tag the
+    # outputs, accept inputs only with a valid tag of an allowed writer; '' = no tags. (ro)
+    auth_key_file: ''
     # Step h (s) of the stamps: k = round(t / h). (ro) Range [0, 1].
     h: 0.001
     # Joint names (inputs are matched by name). (ro)
@@ -21,3 +27,6 @@ noise:
     # Seed of numpy.random.default_rng (integer >= 0): runs are repeatable. (ro) Range [0,
     # 9223372036854775807].
     seed: 0
+    # A message not attributable to an allowed writer: 'reject' it (counted) or 'stop' safely;
+    # 'auto' = reject with a key, stop without. (ro)
+    writer_policy: auto

@@ -8,6 +8,12 @@
 # scripts/run_graph writes the values of a study on top of these defaults.
 plant:
   ros__parameters:
+    # Node names allowed to publish on this node's inputs (the graph's plan sets its wiring);
+    # [''] = no check. (ro) README "Reliability and security".
+    allowed_writers: ['']
+    # File with the per-run key (hex, mode 0600; scripts/run_graph writes one per run): tag the
+    # outputs, accept inputs only with a valid tag of an allowed writer; '' = no tags. (ro)
+    auth_key_file: ''
     # Publish /clock every this many seconds of simulated time (a multiple of h; h = every step).
     # State 0 and the final state always publish it. The data path carries its own stamps, so only
     # the nodes' clocks (sim time) follow /clock; each tick costs every use_sim_time node a
@@ -96,3 +102,6 @@ plant:
     # Hold state 0 until /joint_states has at least this many subscriptions (a recorder must not
     # miss the start) and, when > 0, commands_topic a publisher. (ro) Range [0, 1000].
     wait_for_subscribers: 0
+    # A message not attributable to an allowed writer: 'reject' it (counted) or 'stop' safely;
+    # 'auto' = reject with a key, stop without. (ro)
+    writer_policy: auto

@@ -8,8 +8,14 @@
 # scripts/run_graph writes the values of a study on top of these defaults.
 reference:
   ros__parameters:
+    # Node names allowed to publish on this node's inputs (the graph's plan sets its wiring);
+    # [''] = no check. (ro) README "Reliability and security".
+    allowed_writers: ['']
     # Amplitude A (rad) of eqs. 43-45, >= 0. Range [0, inf].
     amplitude: 1.0
+    # File with the per-run key (hex, mode 0600; scripts/run_graph writes one per run): tag the
+    # outputs, accept inputs only with a valid tag of an allowed writer; '' = no tags. (ro)
+    auth_key_file: ''
     # Frequency f (Hz), >= 0; the paper has 0.2 pi rad/s = 0.1 Hz. Range [0, inf].
     frequency_hz: 0.1
     # Step h (s) of the plant: k = round(t / h), r evaluated at k * h. (ro) Range [0, 1].
@@ -21,3 +27,6 @@ reference:
     # On state k also publish r_{k+1} (once), so that consumers hold it before state k+1 arrives
     # (the reference hop leaves the critical path). (ro)
     publish_ahead: true
+    # A message not attributable to an allowed writer: 'reject' it (counted) or 'stop' safely;
+    # 'auto' = reject with a key, stop without. (ro)
+    writer_policy: auto

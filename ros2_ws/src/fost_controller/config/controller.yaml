@@ -42,6 +42,15 @@ fost_controller:
     lockstep: true
     # Publish fost_msgs/ControllerState (per-joint e, D^mu e, E, DE, U, alpha, I, u) on ~/state.
     publish_state: true
+    # Node names allowed to publish on this node's inputs (the graph's plan sets its wiring);
+    # [''] = no check. (ro) README "Reliability and security".
+    allowed_writers: ['']
+    # File with the per-run key (hex, mode 0600; scripts/run_graph writes one per run): tag the
+    # outputs, accept inputs only with a valid tag of an allowed writer; '' = no tags. (ro)
+    auth_key_file: ''
+    # A message not attributable to an allowed writer: 'reject' it (counted) or 'stop' safely;
+    # 'auto' = reject with a key, stop without. (ro)
+    writer_policy: auto
     # use_sim_time (rclpy's own parameter) is set by the graph launcher; add it here to run on
     # /clock:  use_sim_time: true
 

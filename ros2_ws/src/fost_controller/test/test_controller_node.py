@@ -363,7 +363,8 @@ def test_descriptors_state_ranges_and_units(make_harness: Callable[..., Harness]
         d = h.node.describe_parameter(name)
         assert d.description, name
         assert d.read_only == (name in ('controller_type', 'joints', 'h', 'memory',
-                                        'reference_topic')), name
+                                        'reference_topic', 'allowed_writers', 'auth_key_file',
+                                        'writer_policy')), name
     for j in JOINTS:
         for s in ('kp', 'kd', 'kupd', 'kupi'):
             fr = h.node.describe_parameter(f'{j}.{s}').floating_point_range[0]

@@ -35,7 +35,7 @@ import os
 import stat
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +78,7 @@ class _Input:
     kind: str
     watch: WriterWatch | None
     unidentified_since: float | None = None
+    reported: set[str] = field(default_factory=set)
 
 
 class InputGuard:
@@ -189,6 +190,8 @@ class InputGuard:
             self._node.get_logger().warning(
                 f'rejected {inp.role} on {inp.topic!r} [{key}] (first of its kind; the next '
                 f'are counted): {reason}{writers}')
+        if inp.watch is not None:
+            self._report_new(inp)
         self._counters.last_rejection = f'{key}: {inp.role}: {reason}'
         if self.policy == 'stop':
             self._check_stop(inp, force=key == 'rejected_unauthenticated')
@@ -201,20 +204,24 @@ class InputGuard:
         for inp in self._inputs.values():
             if inp.watch is None:
                 continue
-            before = set(inp.watch.seen_unexpected)
             report = inp.watch.poll()
-            for name in sorted(inp.watch.seen_unexpected - before):
-                self._counters.inc('unexpected_writers')
-                reach = ('' if inp.watch.subscription is not None else
-                         ' (input delivered in-process: it cannot reach this node)')
-                self._node.get_logger().warning(
-                    f'unexpected writer {name} on {inp.topic!r} ({inp.role}); allowed '
-                    f'{list(self.allowed)}; writer_policy {self.policy}{reach}')
-                self._counters.last_rejection = (f'unexpected_writers: {name} on '
-                                                 f'{inp.topic}')
+            self._report_new(inp)
             if self.policy == 'stop' and inp.watch.subscription is not None \
                     and not report.clean:
                 self._check_stop(inp)
+
+    def _report_new(self, inp: _Input) -> None:
+        """Count and log the unexpected writers of ``inp`` not reported yet."""
+        assert inp.watch is not None
+        for name in sorted(inp.watch.seen_unexpected - inp.reported):
+            inp.reported.add(name)
+            self._counters.inc('unexpected_writers')
+            reach = ('' if inp.watch.subscription is not None else
+                     ' (input delivered in-process: it cannot reach this node)')
+            self._node.get_logger().warning(
+                f'unexpected writer {name} on {inp.topic!r} ({inp.role}); allowed '
+                f'{list(self.allowed)}; writer_policy {self.policy}{reach}')
+            self._counters.last_rejection = f'unexpected_writers: {name} on {inp.topic}'
 
     def _check_stop(self, inp: _Input, force: bool = False) -> None:
         watch = inp.watch

@@ -46,7 +46,8 @@ def main() -> None:
         b, a = best_us(before, env), best_us(after, env)
         print(f'{name:20s} {b:9.2f} {a:9.2f} {a - b:7.2f}')
     env['hmac'] = hmac
-    print(f"{'hmac.digest alone':20s} {best_us('hmac.digest(sign.key, cmd, \"sha256\")', env):9.2f}")
+    alone = best_us("hmac.digest(sign.key, cmd, 'sha256')", env)
+    print(f"{'hmac.digest alone':20s} {alone:9.2f}")
 
 
 if __name__ == '__main__':

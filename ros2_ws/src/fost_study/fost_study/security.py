@@ -38,7 +38,10 @@ POLICY_GRAPHS: dict[str, dict[str, Any]] = {
     'all_stages': {'study': 'tracking', 'all_stages': True},
 }
 _SERVICES = ('describe_parameters', 'get_parameter_types', 'get_parameters',
-             'list_parameters', 'set_parameters', 'set_parameters_atomically')
+             'list_parameters', 'set_parameters', 'set_parameters_atomically',
+             'get_type_description')
+#: Services of a node beyond every rclpy node's.
+_OWN_SERVICES = {'fost_controller': ('reset',)}
 
 
 def wire_writers(specs: Sequence[Any]) -> None:
@@ -77,20 +80,34 @@ def node_topics(spec: Any) -> tuple[list[str], list[str]]:
     return sorted(pub), sorted(sub)
 
 
-def sros2_policy(specs: Sequence[Any]) -> str:
-    """Return the SROS2 policy (XML, version 0.2.0) of a plan: one enclave per node."""
+def recorder_topics(specs: Sequence[Any]) -> tuple[list[str], list[str]]:
+    """Return ``(published, subscribed)`` of ``recorder_node`` recording the plan ``specs``."""
+    pub = {'/recorder/progress', '/recorder/counters', '/rosout', '/parameter_events'}
+    sub = ({t for s in specs for t in s.outputs.values()} | {f'/{s.name}/counters' for s in specs}
+           | {'/plant/status', '/parameter_events', '/clock'})
+    return sorted(pub), sorted(sub)
+
+
+def sros2_policy(specs: Sequence[Any], recorder: bool = True) -> str:
+    """Return the SROS2 policy (XML, version 0.2.0) of a plan: one enclave per node.
+
+    ``recorder`` adds the enclave of ``recorder_node`` (``scripts/run_graph --record``).
+    """
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', '<policy version="0.2.0">',
              '  <enclaves>']
-    for s in specs:
-        pub, sub = node_topics(s)
-        lines += [f'    <enclave path="{ENCLAVE_ROOT}/{s.name}">', '      <profiles>',
-                  f'        <profile ns="/" node="{escape(s.name)}">',
+    rights = [(s.name, *node_topics(s)) for s in specs]
+    if recorder:
+        rights.append(('recorder', *recorder_topics(specs)))
+    for name, pub, sub in rights:
+        services = _SERVICES + _OWN_SERVICES.get(name, ())
+        lines += [f'    <enclave path="{ENCLAVE_ROOT}/{name}">', '      <profiles>',
+                  f'        <profile ns="/" node="{escape(name)}">',
                   '          <topics publish="ALLOW">']
         lines += [f'            <topic>{_topic(t)}</topic>' for t in pub]
         lines += ['          </topics>', '          <topics subscribe="ALLOW">']
         lines += [f'            <topic>{_topic(t)}</topic>' for t in sub]
         lines += ['          </topics>', '          <services reply="ALLOW">']
-        lines += [f'            <service>~{name}</service>' for name in _SERVICES]
+        lines += [f'            <service>~{srv}</service>' for srv in services]
         lines += ['          </services>', '        </profile>', '      </profiles>',
                   '    </enclave>']
     lines += ['  </enclaves>', '</policy>', '']
