@@ -73,7 +73,7 @@ from fost_ros.cdr import (
 )
 from fost_ros.composition import Outlet
 from fost_ros.graph_node import GraphNode
-from fost_ros.input_guard import InputGuard
+from fost_ros.input_guard import LOCKSTEP_INPUT_QOS, InputGuard
 from fost_ros.params import descriptor
 from fost_ros.qos import QOS_DATA, QOS_DATA_PUB, QOS_LATCHED
 from fost_ros.runtime import node_main, steady_clock
@@ -251,7 +251,8 @@ class PlantNode(GraphNode):
         self._commands_sub = None
         if 'commands' not in wired:
             self._commands_sub = self.create_subscription(
-                Float64MultiArray, self._commands_topic, self.on_command, QOS_DATA, raw=True)
+                Float64MultiArray, self._commands_topic, self.on_command,
+                QOS_DATA if self._mode == 'realtime' else LOCKSTEP_INPUT_QOS, raw=True)
         self._codec = JointStateCodec(self._joints)
         self._rec_k = -1  # the last step the recorder reported written
         self._rec_wall = time.monotonic()
@@ -820,6 +821,7 @@ class PlantNode(GraphNode):
         self._done = True
         self._state = RunStatus.FAILED
         self._wall_run_end = time.perf_counter()
+        detail += self._guard.summary()  # names the unexpected writers, if any
         self._publish_status(RunStatus.FAILED, detail)
         self.publish_counters()
         self.get_logger().error(f'FAILED at step {self._plant.k}: {detail}')

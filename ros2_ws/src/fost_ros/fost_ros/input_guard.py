@@ -39,12 +39,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
 from fost_ros.command_auth import AuthError, Signer, Verifier, parse_run_key, writer_key
 from fost_ros.params import descriptor
 from fost_ros.runtime import steady_clock
 from fost_ros.writers import WriterWatch, normalize_writer
 
-__all__ = ['KINDS', 'POLICIES', 'InputGuard', 'read_key_file']
+__all__ = ['KINDS', 'LOCKSTEP_INPUT_QOS', 'POLICIES', 'InputGuard', 'read_key_file']
 
 POLICIES = ('auto', 'reject', 'stop')
 #: Message kinds of the inputs: tagged commands, tagged joint states, untaggable others.
@@ -53,6 +55,13 @@ COUNTER_NAMES = ('rejected_unauthenticated', 'rejected_unattributed', 'unexpecte
 #: Stop after a matched writer stayed unnamed by the graph this long (s, policy stop).
 UNIDENTIFIED_GRACE_S = 1.0
 POLL_PERIOD_S = 0.05
+#: Reader history of a lockstep input: deep, so that a flood from another writer on the topic
+#: cannot overwrite the one genuine message in flight before the node takes it (with keep last
+#: 10 it did, and the run stalled). Realtime inputs keep 10: there a backlog is stale data.
+LOCKSTEP_INPUT_DEPTH = 1000
+LOCKSTEP_INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LOCKSTEP_INPUT_DEPTH,
+                                reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE)
 
 
 def read_key_file(path: str) -> bytes | None:
@@ -244,6 +253,20 @@ class InputGuard:
         self._node.get_logger().error(self.stopped)
         self._counters.last_rejection = self.stopped
         self._on_stop(self.stopped)
+
+    def summary(self) -> str:
+        """Return '' or a clause for a failure detail: what was rejected, from which writers."""
+        if not self.enabled:
+            return ''
+        n = sum(self._counters.get(k) for k in ('rejected_unauthenticated',
+                                                 'rejected_unattributed'))
+        seen = sorted({w for i in self._inputs.values() if i.watch is not None
+                       for w in i.watch.seen_unexpected})
+        if not n and not seen:
+            return ''
+        return (f'; meanwhile {n} message(s) not attributable to an allowed writer were rejected '
+                f'on the inputs of this node (unexpected writers {seen}): a flood of them can '
+                'delay genuine messages')
 
     def inputs(self) -> Sequence[str]:
         """Return the registered input roles."""

@@ -22,7 +22,7 @@ from typing import Any
 from xml.sax.saxutils import escape
 
 from fost_ros.command_auth import new_run_key
-from fost_ros.input_guard import write_private
+from fost_ros.input_guard import LOCKSTEP_INPUT_DEPTH, write_private
 
 __all__ = ['ENCLAVE_ROOT', 'GOVERNANCE', 'POLICY_GRAPHS', 'sros2_policy', 'wire_writers',
            'write_run_key']
@@ -45,8 +45,17 @@ _OWN_SERVICES = {'fost_controller': ('reset',)}
 
 
 def wire_writers(specs: Sequence[Any]) -> None:
-    """Set ``allowed_writers`` of every spec to the producers of its input topics."""
+    """Set ``allowed_writers`` of every spec to the producers of its input topics.
+
+    In lockstep the controller's input subscriptions also get a deep reader history
+    (``qos_overrides``, :data:`fost_ros.input_guard.LOCKSTEP_INPUT_DEPTH`; the plant chooses its
+    own from its mode): a flood from another writer must not displace the message in flight.
+    """
+    lockstep = any(s.name == 'plant' and s.parameters.get('mode') == 'lockstep' for s in specs)
     for s in specs:
+        if lockstep and s.name == 'fost_controller':
+            for topic in s.inputs.values():
+                s.parameters[f'qos_overrides.{topic}.subscription.depth'] = LOCKSTEP_INPUT_DEPTH
         writers = {p.name for p in specs for t in p.outputs.values()
                    if p is not s and t in s.inputs.values()}
         if s.name == 'plant' and s.parameters.get('recorder_window'):

@@ -180,7 +180,8 @@ def test_launch_names_real_executables_and_parameters(
     for n in nodes:
         assert n['executable'] in console_scripts(n['package']), n
         params = n['parameters'][0]
-        unknown = set(params) - declared_parameters[n['executable']]
+        unknown = {p for p in set(params) - declared_parameters[n['executable']]
+                   if not p.startswith('qos_overrides.')}  # declared per resolved topic
         assert not unknown, f"{n['name']}: undeclared parameters {unknown}"
         for a, b in n['remappings']:
             assert a.startswith('/') and b.startswith('/')
