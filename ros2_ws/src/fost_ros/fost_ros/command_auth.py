@@ -168,10 +168,14 @@ class Verifier:
 
     def __init__(self, keys: Mapping[str, bytes]) -> None:
         self.keys = dict(keys)
+        self._order = list(self.keys)  # the last writer that verified first (one MAC per message)
 
     def _writer(self, mac: bytes, plain: bytes) -> str:
-        for name, key in self.keys.items():
-            if hmac.compare_digest(mac, _mac(key, plain)):
+        order = self._order
+        for i, name in enumerate(order):
+            if hmac.compare_digest(mac, _mac(self.keys[name], plain)):
+                if i:
+                    order.insert(0, order.pop(i))
                 return name
         raise AuthError('rejected_unauthenticated', 'tag does not verify with the key of any '
                         f'allowed writer {sorted(self.keys)} (forged, or another writer)')

@@ -54,7 +54,7 @@ KINDS = ('command', 'joint_state', 'other')
 COUNTER_NAMES = ('rejected_unauthenticated', 'rejected_unattributed', 'unexpected_writers')
 #: Stop after a matched writer stayed unnamed by the graph this long (s, policy stop).
 UNIDENTIFIED_GRACE_S = 1.0
-POLL_PERIOD_S = 0.05
+POLL_PERIOD_S = 0.1
 #: Reader history of a lockstep input: deep, so that a flood from another writer on the topic
 #: cannot overwrite the one genuine message in flight before the node takes it (with keep last
 #: 10 it did, and the run stalled). Realtime inputs keep 10: there a backlog is stale data.

@@ -20,6 +20,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
 __all__ = ['WriterReport', 'WriterWatch', 'normalize_writer']
 
@@ -88,6 +89,7 @@ class WriterWatch:
         self.allowed = frozenset(normalize_writer(a) for a in allowed)
         self.subscription = subscription
         self._known = -1  # matched count the last clean report was made for
+        self._graph_count = -1  # the graph's publisher count at the last refresh
         self._last_refresh = -1.0
         self.report = WriterReport(topic, 0, (), (), 0)
         self.seen_unexpected: set[str] = set()
@@ -96,7 +98,9 @@ class WriterWatch:
         """Re-read the graph's publishers of the topic; return (and keep) the report."""
         matched = (self.subscription.get_publisher_count()  # type: ignore[attr-defined]
                    if self.subscription is not None else 0)
-        infos = self._node.get_publishers_info_by_topic(self.topic)  # type: ignore[attr-defined]
+        node: Any = self._node
+        self._graph_count = node.count_publishers(self.topic)
+        infos = node.get_publishers_info_by_topic(self.topic)
         allowed, unexpected, unknown = [], [], 0
         for info in infos:
             if info.node_name == _UNKNOWN or not info.node_name:
@@ -130,5 +134,15 @@ class WriterWatch:
         return self.report.clean and self.report.matched == n
 
     def poll(self) -> WriterReport:
-        """Refresh from a timer: the report, which names a silent unexpected writer too."""
+        """Refresh from a timer: the report, which names a silent unexpected writer too.
+
+        The graph's publishers are listed again only when their count or the matched count
+        changed, or while the report is not clean (a name may still be unknown).
+        """
+        node: Any = self._node
+        matched = (self.subscription.get_publisher_count()  # type: ignore[attr-defined]
+                   if self.subscription is not None else 0)
+        if (self.report.clean and matched == self.report.matched
+                and node.count_publishers(self.topic) == self._graph_count):
+            return self.report
         return self.refresh()

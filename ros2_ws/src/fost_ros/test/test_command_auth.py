@@ -91,6 +91,15 @@ def test_verify_returns_the_untagged_bytes_and_the_writer() -> None:
     assert (got, writer) == (js, '/plant')
 
 
+def test_each_of_several_writers_is_named() -> None:
+    """A consumer of two writers attributes each tag to the right one, in any order."""
+    keys = {'/plant': writer_key(RUN_KEY, 'plant'), '/reference': writer_key(RUN_KEY, 'reference')}
+    verifier = Verifier(keys)
+    plain = encode_command_cdr(VALUES, TAG)
+    for name in ('/reference', '/plant', '/plant', '/reference'):
+        assert verifier.command(Signer(keys[name]).command(plain)) == (plain, name)
+
+
 def test_missing_forged_and_foreign_tags_are_rejected() -> None:
     """No tag, a random tag, another writer's tag: all rejected_unauthenticated."""
     verifier = Verifier({'/fost_controller': CTRL})

@@ -29,6 +29,9 @@ class _Graph:
         self.reads += 1
         return list(self.infos)
 
+    def count_publishers(self, topic: str) -> int:
+        return len(self.infos)
+
 
 @dataclass
 class _Sub:
@@ -87,6 +90,20 @@ def test_count_change_rereads_the_graph() -> None:
     time.sleep(0.011)
     assert w.clean()
     assert graph.reads == 2
+
+
+def test_poll_lists_the_graph_only_when_a_count_changes() -> None:
+    """A clean, unchanged topic costs the timer no listing; a new publisher is listed and named."""
+    graph, sub = _Graph([_Info('fost_controller')]), _Sub(1)
+    w = WriterWatch(graph, '/c', ['fost_controller'], sub)
+    w.poll()
+    reads = graph.reads
+    for _ in range(5):
+        assert w.poll().clean
+    assert graph.reads == reads
+    graph.infos.append(_Info('rogue'))  # not matched yet (e.g. discovery), already in the graph
+    assert w.poll().unexpected == ('/rogue',)
+    assert graph.reads == reads + 1
 
 
 def test_in_process_input_is_clean_and_poll_still_reports() -> None:
