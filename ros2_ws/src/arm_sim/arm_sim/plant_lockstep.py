@@ -32,6 +32,7 @@ class LockstepMixin:
         self._rec_k = -1  # the last step the recorder reported written
         self._rec_wall = time.monotonic()
         self._held_since: float | None = None
+        self._rec_sub = None
 
     def _on_lockstep_command(self, values: tuple[float, ...], tag: int | None,
                              now: float) -> None:
@@ -64,6 +65,9 @@ class LockstepMixin:
 
         ``msg`` is CDR bytes or a message; steps held by ``recorder_window`` may go on.
         """
+        msg = self._guard.admit('recorder_progress', msg)
+        if msg is None:
+            return
         try:
             ns = (header_stamp_ns(msg) if isinstance(msg, (bytes, bytearray, memoryview))
                   else msg.sec * NS_PER_S + msg.nanosec)

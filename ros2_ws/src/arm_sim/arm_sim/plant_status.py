@@ -56,6 +56,7 @@ class RunStatusMixin:
         self._done = True
         self._state = RunStatus.FAILED
         self._wall_run_end = time.perf_counter()
+        detail += self._guard.summary()  # names the unexpected writers, if any
         self._publish_status(RunStatus.FAILED, detail)
         self.publish_counters()
         self.get_logger().error(f'FAILED at step {self._plant.k}: {detail}')

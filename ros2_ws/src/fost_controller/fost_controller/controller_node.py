@@ -93,9 +93,10 @@ from fost_msgs.msg import ControllerState, JointControllerState
 from fost_ros.cdr import JointStateData, encode_command_cdr, joint_state_codec
 from fost_ros.composition import Outlet
 from fost_ros.graph_node import GraphNode
+from fost_ros.input_guard import LOCKSTEP_INPUT_QOS, InputGuard
 from fost_ros.pairing import StampPairer
 from fost_ros.qos import QOS_DATA, QOS_DATA_PUB
-from fost_ros.runtime import node_main, steady_clock
+from fost_ros.runtime import ExitRequest, node_main, steady_clock
 from fost_ros.stamps import encode_command, ns_to_stamp
 from fost_ros.validation import Rejected, validate_joint_state
 from rcl_interfaces.msg import SetParametersResult
@@ -253,12 +254,20 @@ class ControllerNode(InputLossMixin, GraphNode):
             Float64MultiArray, '~/commands', QOS_DATA_PUB, qos_overriding_options=qos_opts()))
         self.state_out = Outlet(self.create_publisher(
             ControllerState, '~/state', QOS_DATA_PUB, qos_overriding_options=qos_opts()))
+        js_sub = ref_sub = None
         if 'joint_states' not in wired:
-            self.create_subscription(JointState, 'joint_states', self.on_joint_state, QOS_DATA,
-                                     qos_overriding_options=qos_opts(), raw=True)
+            js_sub = self.create_subscription(JointState, 'joint_states', self.on_joint_state,
+                                              LOCKSTEP_INPUT_QOS if self._lockstep else QOS_DATA,
+                                              qos_overriding_options=qos_opts(), raw=True)
         if 'reference' not in wired:
-            self.create_subscription(JointState, reference_topic, self.on_reference, QOS_DATA,
-                                     qos_overriding_options=qos_opts(), raw=True)
+            ref_sub = self.create_subscription(JointState, reference_topic, self.on_reference,
+                                               LOCKSTEP_INPUT_QOS if self._lockstep else QOS_DATA,
+                                               qos_overriding_options=qos_opts(), raw=True)
+        # ---- writer checks and tags (fost_ros.input_guard; README "Reliability and security")
+        self.exit_request = getattr(self, 'exit_request', None) or ExitRequest()
+        self._guard = InputGuard(self, self._counters, self._stop_for_writer)
+        self._guard.watch('joint_states', 'joint_states', js_sub, 'joint_state')
+        self._guard.watch('reference', reference_topic, ref_sub, 'joint_state')
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._steady = steady_clock()
         self._watchdog_timer: Any = None
@@ -270,7 +279,21 @@ class ControllerNode(InputLossMixin, GraphNode):
             f'h = {self._h:g} s, L = {self._memory}, effort_limit = '
             f'{self._effort_limit:g} N*m, lockstep = {self._lockstep}, reference on '
             f"'{reference_topic}', wired inputs {sorted(wired)}, on input loss "
-            f'{self._timeout_policy} after {self._state_timeout:g} s')
+            f'{self._timeout_policy} after {self._state_timeout:g} s; {self._guard.describe()}')
+
+    def _stop_for_writer(self, reason: str) -> None:
+        """Stop for the input guard (writer_policy stop): one zero command, then silence.
+
+        The zero command answers the next state; the process then exits 1 with ``reason``.
+        """
+        with self._lock:
+            tag = (None if not self._lockstep or self._last_ns is None
+                   else self._last_ns + self._h_ns)
+            zero = [0.0] * len(self._joints)
+            self._cmd = None
+        self.commands_out.publish_cdr(self._guard.signer.command(encode_command_cdr(zero, tag)),
+                                      lambda: encode_command(zero, tag))
+        self.exit_request.request(1, reason)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -297,6 +320,9 @@ class ControllerNode(InputLossMixin, GraphNode):
         Called by the subscription or, composed, by the producer's outlet in-process.
         """
         out = None
+        msg = self._guard.admit('joint_states', msg)  # an allowed writer's, untagged; or None
+        if msg is None:
+            return
         with self._lock:
             try:
                 data = self._js_codec.read(msg)
@@ -337,6 +363,9 @@ class ControllerNode(InputLossMixin, GraphNode):
     def on_reference(self, msg: JointState | JointStateData | bytes) -> None:
         """Handle a reference ``r_k`` (CDR bytes or message; subscription or in-process)."""
         out = None
+        msg = self._guard.admit('reference', msg)
+        if msg is None:
+            return
         with self._lock:
             try:
                 data = self._ref_codec.read(msg)
@@ -385,7 +414,8 @@ class ControllerNode(InputLossMixin, GraphNode):
         u = np.clip(u_unsat, -lim, lim, out=self._u)
         values = u.tolist()
         tag = ns if self._lockstep else None
-        cmd = self._cmd = (encode_command_cdr(values, tag), values, tag)
+        cmd = self._cmd = (self._guard.signer.command(encode_command_cdr(values, tag)), values,
+                           tag)
         prev = self._prev_cycle_ns
         if prev is not None and abs(ns - prev - self._h_ns) > max(1, self._h_ns // 100):
             self._counters.inc('irregular_intervals')

@@ -81,7 +81,8 @@ class InputLossMixin:
             if values is not None:
                 self._trip_sent += 1
                 self._counters.inc('timeout_commands')
-                out = (self._loss_state(values), (encode_command_cdr(values, None), values, None))
+                cdr = self._sign(encode_command_cdr(values, None))
+                out = (self._loss_state(values), (cdr, values, None))
         if log is not None:
             self.get_logger().warning(log)
         if out is not None:
@@ -112,8 +113,14 @@ class InputLossMixin:
             values = [0.0] * len(self._joints)
             if self.context.ok():
                 try:
-                    self._emit((None, (encode_command_cdr(values, None), values, None)))
+                    cdr = self._sign(encode_command_cdr(values, None))
+                    self._emit((None, (cdr, values, None)))
                     self.get_logger().info('stopping: published a final zero command')
                 except Exception as exc:  # noqa: BLE001 - context torn down meanwhile
                     self.get_logger().warning(f'stopping: final zero command not sent: {exc}')
         super().close()
+
+    def _sign(self, data: bytes) -> bytes:
+        """Return the command CDR with this node's authentication tag, when it signs."""
+        guard = getattr(self, '_guard', None)
+        return data if guard is None else guard.signer.command(data)

@@ -389,7 +389,8 @@ def test_descriptors_state_ranges_and_units(make_harness: Callable[..., Harness]
         assert d.description, name
         assert d.read_only == (name in ('controller_type', 'joints', 'h', 'memory',
                                         'reference_topic', 'robot_description',
-                                        'robot_description_file')), name
+                                        'robot_description_file', 'allowed_writers',
+                                        'auth_key_file', 'writer_policy')), name
     for j in JOINTS:
         for s in ('kp', 'kd', 'kupd', 'kupi'):
             fr = h.node.describe_parameter(f'{j}.{s}').floating_point_range[0]

@@ -1,5 +1,7 @@
-"""scripts/tune tunes the baselines too: a tiny search writes a params file the node reads and a
-record whose figures re-simulate exactly.
+"""scripts/tune tunes the baselines too.
+
+A tiny search writes a params file the node reads and a record whose figures re-simulate
+exactly.
 """
 
 from __future__ import annotations
