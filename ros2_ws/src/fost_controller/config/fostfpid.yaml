@@ -1,7 +1,7 @@
 # Tuned gains of the fostfpid controller (scripts/tune, cuckoo search), case tracking (10 s):
-# OBF 0.0157862 (IAE 0.0137583 rad*s, IACCO 2.04164 N*m*s).
-# Seed 0; 25 nests, pa 0.25, beta 1.5, 100 iterations, 5025 evaluations, 476 s on 2 CPUs.
-# Bounds, history and per-link metrics: tuning/fostfpid.json
+# OBF 0.0342483 (IAE 0.0341619 rad*s, IACCO 0.120588 N*m*s); deployable objective 0.0395177 (chatter penalty 5.269, weight 0.001).
+# Seed 0; 25 nests, pa 0.25, beta 1.5, 100 iterations, 5025 evaluations, 1009 s on 2 CPUs.
+# Bounds, history and per-link metrics: fostfpid.json
 # Load: ros2 run fost_controller controller_node --ros-args --params-file <this file>
 fost_controller:
   ros__parameters:
@@ -10,23 +10,23 @@ fost_controller:
     memory: 100
     effort_limit: 200.0
     joint1:
-      kp: 144.6475833547146
-      kd: 0.5458449099630986
-      kupd: 194.60093277773856
-      kupi: 808.6838354279107
-      mu: 0.99
-      lambda: 0.8161377835407926
+      kp: 632.8320823722663
+      kd: 29.116442430438827
+      kupd: 11.737622708920263
+      kupi: 52.85895318855271
+      mu: 0.7997190206937541
+      lambda: 0.46130104527195465
     joint2:
-      kp: 456.22723527179556
-      kd: 8.629547768330918
-      kupd: 6.797598094026466
-      kupi: 2.7589906549586627
-      mu: 0.7592765324198121
-      lambda: 0.20418377138305643
+      kp: 60.04590156209674
+      kd: 25.788984960993183
+      kupd: 16.585158961903577
+      kupi: 1.319643681744041
+      mu: 0.4587006681528434
+      lambda: 0.3659786421878727
     joint3:
-      kp: 143.83923755934643
-      kd: 6.236114872667927
-      kupd: 0.8184322117576632
-      kupi: 89.30742427394658
-      mu: 0.9836444197525316
-      lambda: 0.7969288476736397
+      kp: 132.474951654791
+      kd: 49.37553106461998
+      kupd: 1.374589238526585
+      kupi: 9.049778241711955
+      mu: 0.2689338604189713
+      lambda: 0.8498074282494773

@@ -273,7 +273,12 @@ def test_bounds_file_and_overrides(tmp_path: Path, tune: ModuleType) -> None:
 # ------------------------------------------------------------------------------ shipped configs
 @pytest.mark.parametrize('controller', CONTROLLERS)
 def test_shipped_config_loads_and_matches_record(controller: str) -> None:
-    """config/<c>.yaml loads into the node, names all 18 gains, reproduces its record's OBF."""
+    """config/<c>.yaml loads into the node, names all 18 gains, reproduces its record's OBF.
+
+    The shipped loops are non-chaotic (record sensitivity < 1e-6) and the core computes the
+    same bits on every x86-64 CPU, so the OBF must match the record exactly, whichever CPU
+    made the record (its fingerprint is in the record).
+    """
     from fost_study.simulator import StudyCase, simulate
 
     path = CONFIG / f'{controller}.yaml'
@@ -287,8 +292,24 @@ def test_shipped_config_loads_and_matches_record(controller: str) -> None:
     rec = json.loads((CONFIG / 'tuning' / f'{controller}.json').read_text())
     assert rec['controller'] == controller and rec['settings']['max_iter'] == 100
     assert rec['settings']['n_nests'] == 25 and rec['case']['case_id'] == 'tracking'
+    assert rec['machine']['cpu_model'] and 'numpy_simd' in rec['machine']
+    assert rec['sensitivity'] is not None and rec['sensitivity'] < 1e-6, rec['sensitivity']
     ep = simulate(gains, StudyCase('tracking'), controller_type=controller, record=False)
-    assert math.isclose(float(ep.metrics.obf), rec['best']['obf'], rel_tol=1e-9)
+    assert float(ep.metrics.obf) == rec['best']['obf']
+
+
+@pytest.mark.parametrize('controller', ['pid', 'computed_torque'])
+def test_shipped_baseline_config_matches_record(controller: str) -> None:
+    """config/<baseline>.yaml reproduces its tuning record's OBF exactly; its loop is smooth."""
+    from fost_controller.params_file import read_params_file
+    from fost_study.simulator import StudyCase, simulate
+
+    params = read_params_file(CONFIG / f'{controller}.yaml', controller)
+    rec = json.loads((CONFIG / 'tuning' / f'{controller}.json').read_text())
+    gains = [[g[f] for f in rec['best_gains']['joint1']] for g in params.gains]
+    ep = simulate(gains, StudyCase('tracking'), controller_type=controller, record=False)
+    assert float(ep.metrics.obf) == rec['best']['obf']
+    assert rec['sensitivity'] < 1e-6 and 'numpy_simd' in rec['machine']
 
 
 # ------------------------------------------------------------------------------ plot, --apply

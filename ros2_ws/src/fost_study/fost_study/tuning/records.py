@@ -107,3 +107,47 @@ def chatter_record(metrics: Mapping[str, Any], h: float, tv_ref: Sequence[float]
         'units': {'tv': 'N*m (IACCO / h)', 'tv_ref': 'N*m, inverse dynamics of the reference '
                   'on the nominal arm', 'penalty': 'mean_i max(0, tv_ratio_i - 1)'},
     }
+
+
+def refresh_record(path: Path, *, chatter_weight: float = 1e-3) -> dict[str, Any]:
+    """Re-simulate a tuning record's best gains with the current core and store the figures.
+
+    The search (``history``, ``best_f``, ``settings``, the tuning ``machine``) stays as it was
+    run; ``best``, ``chatter`` and ``sensitivity`` are recomputed, the tuning machine moves to
+    ``machine_tuned`` and ``machine`` becomes this one, and ``refreshed`` says when, with
+    which revision and why (e.g. the core's arithmetic changed, so the last digits moved).
+    The record is rewritten in place; the returned dict is the new record.
+    """
+    import datetime
+
+    import numpy as np
+
+    from fost_study.chatter import reference_tv
+    from fost_study.provenance import machine, revision
+    from fost_study.simulator import SimulationConfig, StudyCase, precompute_signals
+    from fost_study.tuning.sensitivity import obf_sensitivity
+
+    rec = json.loads(Path(path).read_text(encoding='utf8'))
+    controller = rec['controller']
+    case = StudyCase(rec['case'].get('study', 'tracking'), rec['case'].get('magnitude', 0.0),
+                     rec['case'].get('seed', 0), rec['case'].get('duration', 10.0))
+    config = SimulationConfig().with_controller_type(controller)
+    x18 = [rec['best_vector'][n] for n in rec['best_vector']]
+    metrics = resimulate(controller, x18, case, config)
+    r = np.asarray(precompute_signals(case)['r'])
+    tv_ref = reference_tv(r, case.h)
+    rec['best'] = metrics
+    rec['chatter'] = chatter_record(metrics, case.h, tv_ref, chatter_weight)
+    sens = obf_sensitivity(controller, x18, case, config)
+    rec['sensitivity'] = sens['sensitivity']
+    rec['sensitivity_detail'] = sens
+    rec.setdefault('machine_tuned', rec.get('machine'))
+    rec['machine'] = machine()
+    rec['refreshed'] = {
+        'revision': revision(),
+        'created': datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds'),
+        'why': 'figures re-simulated with the current core (CPU-independent exp/pow since this '
+               'revision); the search itself is the one recorded above',
+    }
+    json_dump(Path(path), rec)
+    return rec
