@@ -39,7 +39,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from fost_controller.core.gains import FUZZY_CONTROLLERS as CONTROLLERS
+from fost_controller.core.gains import BASELINES, CONTROLLERS
 
 from fost_study.provenance import revision
 
@@ -72,9 +72,14 @@ def load_gains(controller: str, params_dir: Path) -> tuple[tuple[Any, ...], str]
 
     path = params_dir / f'{controller}.yaml'
     if not path.is_file():
+        if controller in BASELINES:
+            raise StudyError(f'{path} does not exist: the baselines have no built-in gains')
         return tuple(DEFAULT_GAINS), 'simulator.DEFAULT_GAINS'
     try:
-        gains = read_params_file(path, controller).joint_gains()
+        params = read_params_file(path, controller)
+        if controller in BASELINES:  # a (3, F) array in the order of GAIN_FIELDS_OF
+            return tuple(tuple(g.values()) for g in params.gains), str(path)
+        gains = params.joint_gains()
     except ParamsFileError as exc:
         raise StudyError(f'{exc}; expected fost_controller: ros__parameters: joint1: {{kp, kd, '
                          'kupd, kupi, mu, lambda}') from None
@@ -214,7 +219,8 @@ def run_study(args: argparse.Namespace) -> int:
         what = f'{case.case_id} {c}'
         config = {'controller': c, 'study': case.study, 'magnitude': case.magnitude,
                   'case_id': case.case_id, 'seed': case.seed, 'duration': case.duration,
-                  'h': case.h, 'gains': [dataclasses.asdict(g) for g in gains[c]],
+                  'h': case.h, 'gains': [dataclasses.asdict(g) if dataclasses.is_dataclass(g)
+                                         else list(g) for g in gains[c]],
                   'gains_source': sources[c], 'revision': rev, 'mode': mode,
                   'arm': dataclasses.asdict(case.arm_params(base_cfg.arm)),
                   'effort_limit': base_cfg.effort_limit}

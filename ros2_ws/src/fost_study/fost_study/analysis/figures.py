@@ -36,8 +36,10 @@ from .run import RunData  # noqa: E402
 
 __all__ = ['case_figures', 'study_figures', 'write_figures']
 
-_COLORS = {'fostfpid': 'tab:blue', 'fofpid': 'tab:orange', 'iostfpid': 'tab:green'}
-_LABELS = {'fostfpid': 'FOSTFPID', 'fofpid': 'FOFPID', 'iostfpid': 'IOSTFPID'}
+_COLORS = {'fostfpid': 'tab:blue', 'fofpid': 'tab:orange', 'iostfpid': 'tab:green',
+           'pid': 'tab:gray', 'computed_torque': 'tab:purple'}
+_LABELS = {'fostfpid': 'FOSTFPID', 'fofpid': 'FOFPID', 'iostfpid': 'IOSTFPID', 'pid': 'PID',
+           'computed_torque': 'computed torque'}
 _X_LABEL = {'input_disturbance': 'disturbance magnitude A (N·m)',
             'output_disturbance': 'pulse magnitude A', 'noise': 'noise fraction per',
             'mass': 'mass of link 3 m3 (kg)', 'tracking': 'case'}

@@ -37,7 +37,7 @@ __all__ = [
     'write_markdown',
 ]
 
-CONTROLLER_ORDER = ('fostfpid', 'fofpid', 'iostfpid')
+CONTROLLER_ORDER = ('fostfpid', 'fofpid', 'iostfpid', 'pid', 'computed_torque')
 STUDY_ORDER = ('tracking', 'input_disturbance', 'output_disturbance', 'noise', 'mass')
 
 #: CSV columns, in order.
