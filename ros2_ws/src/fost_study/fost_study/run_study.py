@@ -281,7 +281,8 @@ def run_study(args: argparse.Namespace) -> int:
            + '.')
     rows = analyze_runs(runs, out, title=f'{args.study} study ({mode})', figures=figures,
                         preamble=pre, extra={'study': args.study, 'mode': mode, 'revision': rev,
-                                             'gains_sources': sources})
+                                             'gains_sources': sources},
+                        animate=bool(args.animate and figures is not False))
     print(print_table(rows))
     print(f'[run_study] wrote {out}/summary.csv, summary.md, summary.json, figures/',
           file=sys.stderr)
@@ -308,6 +309,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument('--all-figures', action='store_true',
                     help='per-case figures for every case (default: the paper\'s typical case)')
     ap.add_argument('--no-figures', action='store_true', help='tables only')
+    ap.add_argument('--animate', action='store_true',
+                    help='also write a GIF of the arm, the controllers side by side (figures/)')
     ap.add_argument('--timeout', type=float, default=900.0, help='per-run timeout (s)')
     ap.add_argument('--graph-arg', action='append', default=[],
                     help='extra argument passed to scripts/run_graph (repeatable)')
