@@ -60,7 +60,7 @@ def test_run_graph_dry_run_shows_the_processes() -> None:
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith('/')]
     exes = [Path(ln.split()[0]) for ln in lines]
     assert [e.name for e in exes] == ['recorder_node', 'reference_node', 'noise_node',
-                                      'controller_node', 'plant_node']
+                                      'controller_node', 'state_publisher_node', 'plant_node']
     for e in exes:  # ros2_ws/install/<pkg>/lib/<pkg>/<exe>, where `ros2 run` looks
         assert e.parents[1].name == 'lib' and e.parents[3].name == 'install', e
         assert e.parent.name == e.parents[2].name and e.is_file(), e

@@ -44,6 +44,11 @@ _SERVICES = ('describe_parameters', 'get_parameter_types', 'get_parameters',
 _OWN_SERVICES = {'fost_controller': ('reset',)}
 
 
+#: The nodes that check their writers (``fost_ros.input_guard``): the loop's data path. The
+#: visualisation-side nodes (state publisher, recorder) command nothing and are not checked.
+GUARDED = frozenset({'plant', 'fost_controller', 'reference', 'disturbance', 'noise'})
+
+
 def wire_writers(specs: Sequence[Any]) -> None:
     """Set ``allowed_writers`` of every spec to the producers of its input topics.
 
@@ -53,6 +58,8 @@ def wire_writers(specs: Sequence[Any]) -> None:
     """
     lockstep = any(s.name == 'plant' and s.parameters.get('mode') == 'lockstep' for s in specs)
     for s in specs:
+        if s.name not in GUARDED:
+            continue
         if lockstep and s.name == 'fost_controller':
             for topic in s.inputs.values():
                 s.parameters[f'qos_overrides.{topic}.subscription.depth'] = LOCKSTEP_INPUT_DEPTH
@@ -68,7 +75,8 @@ def write_run_key(specs: Sequence[Any], directory: Path) -> Path:
     path = Path(directory) / 'run.key'
     write_private(path, new_run_key() + '\n')
     for s in specs:
-        s.parameters['auth_key_file'] = str(path)
+        if s.name in GUARDED:
+            s.parameters['auth_key_file'] = str(path)
     return path
 
 

@@ -97,9 +97,19 @@ def test_deployable_objective_equals_obf_plus_weighted_penalty_of_the_torque_log
         assert math.isclose(value, float(ep.metrics.obf) + 0.01 * ch['penalty'], rel_tol=1e-9)
 
 
-@pytest.mark.parametrize(('controller', 'chaotic'), [('fofpid', False), ('fostfpid', True)])
+#: The paper-protocol FOSTFPID optimum (cuckoo search, seed 0, the earlier core): a chaotic,
+#: chattering loop, kept here as the test's chaotic example (no longer the shipped gains).
+PAPER_FOSTFPID = (144.6475833547146, 0.5458449099630986, 194.60093277773856, 808.6838354279107,
+                  0.99, 0.8161377835407926, 456.22723527179556, 8.629547768330918,
+                  6.797598094026466, 2.7589906549586627, 0.7592765324198121, 0.20418377138305643,
+                  143.83923755934643, 6.236114872667927, 0.8184322117576632, 89.30742427394658,
+                  0.9836444197525316, 0.7969288476736397)
+
+
+@pytest.mark.parametrize(('controller', 'chaotic'), [('fofpid', False), ('fostfpid', False),
+                                                     ('paper_fostfpid', True)])
 def test_sensitivity_separates_smooth_and_chaotic_loops(controller: str, chaotic: bool) -> None:
-    """1e-12 gain changes move FOFPID's OBF by < 1e-9 and the chaotic FOSTFPID's by > 1e-6."""
+    """1e-12 gain changes move the shipped loops' OBF by < 1e-9, a chaotic loop's by > 1e-6."""
     from fost_study.simulator import (
         SimulationConfig,
         StudyCase,
@@ -110,7 +120,10 @@ def test_sensitivity_separates_smooth_and_chaotic_loops(controller: str, chaotic
     from fost_study.tuning.sensitivity import obf_sensitivity
 
     case, cfg = StudyCase('tracking'), SimulationConfig()
-    x = gains_to_vector(read_params_file(CONFIG / f'{controller}.yaml').joint_gains())
+    if controller == 'paper_fostfpid':
+        controller, x = 'fostfpid', np.array(PAPER_FOSTFPID)
+    else:
+        x = gains_to_vector(read_params_file(CONFIG / f'{controller}.yaml').joint_gains())
     out = obf_sensitivity(controller, x, case, cfg, patterns=2, seed=5)
     assert (out['sensitivity'] > 1e-6) if chaotic else (out['sensitivity'] < 1e-9)
     signs = np.random.default_rng(5).choice([-1.0, 1.0], size=(2, 18))
