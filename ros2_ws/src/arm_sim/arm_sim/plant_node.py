@@ -357,11 +357,11 @@ class PlantNode(LockstepMixin, TimingMixin, RunStatusMixin, GraphNode):
         becomes the held one.
         """
         now = time.perf_counter()
+        msg = self._guard.admit('commands', msg)  # an allowed writer's, untagged; or None
+        if msg is None:  # rejected and counted (before and after the run's end alike)
+            return
         if self._done:
             self._counters.inc('after_finish')
-            return
-        msg = self._guard.admit('commands', msg)  # an allowed writer's, untagged; or None
-        if msg is None:
             return
         try:
             values, tag = decode_command(msg)

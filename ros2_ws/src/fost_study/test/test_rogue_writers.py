@@ -280,8 +280,7 @@ def test_lockstep_rogue_rejected_run_unchanged(target: str, forged: bool,
     assert o.rogue.sent > 100
     node = TARGETS[target][1]
     c = o.rogue.counters[node]
-    extra = c.get('after_finish', 0) - 1 if node == 'plant' else 0  # answers to state N
-    assert c['rejected_unauthenticated'] + extra == o.rogue.sent
+    assert c['rejected_unauthenticated'] == o.rogue.sent
     assert c['unexpected_writers'] == 1
     assert '/rogue' in o.output
     n = round(DURATION * 1000)
