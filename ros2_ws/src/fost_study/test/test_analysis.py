@@ -382,10 +382,17 @@ def test_recording_the_full_graph_is_lossless(tmp_path: Path) -> None:
     assert run.status == 'FINISHED' and run.n == 2000
     with Reader(bag) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
+        tagged = {c.topic: 0 for c in reader.connections}
+        cmd_conns = [c for c in reader.connections if c.topic.startswith('/fost_controller/comm')]
+        for conn, _, raw in reader.messages(connections=cmd_conns):
+            tagged[conn.topic] += b'joints@' in raw
     for topic in ('/joint_states', '/joint_states/disturbed', '/joint_states/measured',
-                  '/fost_controller/commands', '/fost_controller/commands/disturbed',
                   '/fost_controller/state'):
-        assert counts[topic] == 2001, (topic, counts)  # states 0 .. 2000, answers to 0 .. 2000
+        assert counts[topic] == 2001, (topic, counts)  # states 0 .. 2000
+    for topic in ('/fost_controller/commands', '/fost_controller/commands/disturbed'):
+        # the tagged answers to states 0 .. 2000, then the controller's untagged zero commands
+        # once the states stop (timeout_policy zero) and at its stop (one final zero)
+        assert tagged[topic] == 2001, (topic, tagged, counts)
     assert counts['/reference'] == 2002  # and r_2001, sent ahead with state 2000
 
 
