@@ -321,7 +321,7 @@ def test_run_study_offline_writes_the_analysis(tmp_path: Path) -> None:
     assert row['controller'] == 'fostfpid' and row['n_steps'] == 200
     assert row['paper_obf'] == pytest.approx(0.0022) and doc['mode'] == 'offline'
     assert 'tracking_T0.2' in (out / 'summary.md').read_text()
-    assert rs.main(['tracking', '--controllers', 'pid', '--offline', '--out', str(out)]) == 2
+    assert rs.main(['tracking', '--controllers', 'lqr', '--offline', '--out', str(out)]) == 2
 
 
 def _graph_ready() -> str | None:
