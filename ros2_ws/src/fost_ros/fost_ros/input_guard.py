@@ -236,7 +236,7 @@ class InputGuard:
         watch = inp.watch
         if watch is None or self.stopped:
             return
-        report = watch.report
+        report = watch.refresh() if force else watch.report  # name the writer if it can
         now = time.monotonic()
         if report.unexpected or force:
             self._stop(f'{report.describe()}; {inp.role} not attributable to an allowed writer')

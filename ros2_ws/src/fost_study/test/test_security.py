@@ -31,7 +31,8 @@ SROS2 = ROOT / 'docker' / 'sros2'
 
 
 def _allowed(opts: GraphOptions) -> dict[str, list[str]]:
-    return {s.name: s.parameters['allowed_writers'] for s in plan_graph(opts)}
+    return {s.name: s.parameters['allowed_writers'] for s in plan_graph(opts)
+            if 'allowed_writers' in s.parameters}  # the loop's nodes; not the state publisher
 
 
 def test_tracking_graph_writers() -> None:
@@ -64,7 +65,7 @@ def test_run_key_and_params_file_are_private(tmp_path: Path) -> None:
         assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o600, name
     key = (tmp_path / 'run.key').read_text().strip()
     assert len(bytes.fromhex(key)) == 32
-    assert {s.parameters['auth_key_file'] for s in specs} == {str(tmp_path / 'run.key')}
+    assert {s.parameters.get('auth_key_file') for s in specs} == {str(tmp_path / 'run.key')}
     assert key not in (tmp_path / 'params.yaml').read_text()
 
 
