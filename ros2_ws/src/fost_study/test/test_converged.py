@@ -63,6 +63,38 @@ def test_tune_converged_is_executor_independent(kind: str) -> None:
     assert got.runs[0].x18 != got.runs[1].x18  # the seeds are different runs
 
 
+def test_stored_seeds_resume_a_tuning_to_the_same_result(tmp_path: Path,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """A tune unit killed after seed 0: the rerun loads seed 0, runs only seed 1, same payload."""
+    import fost_study.tuning.converged as conv
+    from fost_study.reproduction.units import UnitStore, run_tune_unit
+
+    spec = {'kind': 'tune', 'controller': 'iostfpid', 'reading': {}, 'duration': 0.1,
+            'optimizer': {'name': 'de', 'popsize': 1, 'generations': 2}, 'seeds': [0, 1]}
+    ref = run_tune_unit(spec)
+    store = UnitStore(tmp_path).seeds('tune-x', 'abc')
+    run_tune_unit(spec, seed_store=store)
+    assert store.path(0).is_file() and store.path(1).is_file()
+    store.path(1).unlink()  # killed while seed 1 ran
+    calls: list[int] = []
+    real = conv.run_optimizer
+
+    def counting(spec_: object, obj: object, bounds: object, seed: int, **kw: object) -> object:
+        calls.append(seed)
+        return real(spec_, obj, bounds, seed, **kw)
+
+    monkeypatch.setattr(conv, 'run_optimizer', counting)
+    got = run_tune_unit(spec, seed_store=store)
+    assert calls == [1]
+    for key in ('convergence', 'best_vector'):
+        assert got[key] == ref[key]
+    assert [r['x18'] for r in got['runs']] == [r['x18'] for r in ref['runs']]
+    other = UnitStore(tmp_path).seeds('tune-x', 'changed-spec')
+    assert other.load(0) is None  # a seed of another spec is never reused
+    store.clear()
+    assert not list(tmp_path.glob('units/tune-x.seed*'))
+
+
 def test_tune_cli_seeds_record(tmp_path: Path) -> None:
     """scripts/tune --optimizer de --seeds 0,1,2: convergence block consistent with its runs."""
     out = tmp_path / 'g.yaml'

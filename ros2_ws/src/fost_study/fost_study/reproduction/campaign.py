@@ -211,8 +211,10 @@ class Campaign:
                 return cb
 
             chunks = self.workers
-            payload = run_tune_unit(spec, self.executor, chunks, callback_for)
+            seeds = self.store.seeds(label, digest)
+            payload = run_tune_unit(spec, self.executor, chunks, callback_for, seeds)
             doc = self.store.save(label, digest, spec, payload)
+            seeds.clear()
             self.progress.finish(episodes, what)
         else:
             self.progress.finish(episodes, what + ' (stored)', skipped=True)

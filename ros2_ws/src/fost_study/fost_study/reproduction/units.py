@@ -31,7 +31,8 @@ from fost_study.readings import (
     unsupported,
 )
 
-__all__ = ['UnitStore', 'optimizer_spec', 'reading_of', 'run_eval_unit', 'run_tune_unit']
+__all__ = ['SeedStore', 'UnitStore', 'optimizer_spec', 'reading_of', 'run_eval_unit',
+           'run_tune_unit']
 
 
 def reading_of(values: Mapping[str, Any], name: str = 'campaign') -> Reading:
@@ -58,11 +59,14 @@ def _fin(x: float) -> float | None:
 
 
 def run_tune_unit(spec: Mapping[str, Any], executor: Any = None, chunks: int = 1,
-                  callback_for: Callable[[int], Any] | None = None) -> dict[str, Any]:
+                  callback_for: Callable[[int], Any] | None = None,
+                  seed_store: Any = None) -> dict[str, Any]:
     """Tune ``spec['controller']`` on the tracking case; return the payload to store.
 
     The payload has the per-seed best objective values, the convergence verdict, the best
     gains (``best_vector``, natural units) and the tracking metrics of those gains.
+    ``seed_store`` (:meth:`UnitStore.seeds`) keeps each finished seed, so that a killed
+    unit resumes at the seed it was in.
     """
     from fost_study.simulator import StudyCase
     from fost_study.tuning.converged import tune_converged
@@ -71,7 +75,7 @@ def run_tune_unit(spec: Mapping[str, Any], executor: Any = None, chunks: int = 1
     reading = reading_of(spec['reading'], 'tuning')
     res = tune_converged(spec['controller'], case, reading, optimizer_spec(spec['optimizer']),
                          tuple(spec['seeds']), executor=executor, chunks=chunks,
-                         callback_for=callback_for)
+                         callback_for=callback_for, seed_store=seed_store)
     out = res.to_dict()
     out['wall_time_s'] = float(sum(r.result.wall_time_s for r in res.runs))
     return out
@@ -142,6 +146,10 @@ class UnitStore:
         """File of the unit ``label``."""
         return self.dir / f'{label}.json'
 
+    def seeds(self, label: str, digest: str) -> SeedStore:
+        """Return the store of the finished seeds of tune unit ``label`` (hash ``digest``)."""
+        return SeedStore(self.dir, label, digest)
+
     def load(self, label: str, digest: str) -> dict[str, Any] | None:
         """Return the stored payload of ``label`` if its hash is ``digest``, else None."""
         p = self.path(label)
@@ -161,3 +169,40 @@ class UnitStore:
         doc = {'hash': digest, 'spec': dict(spec), **payload}
         json_dump(self.path(label), doc)
         return doc
+
+
+class SeedStore:
+    """One JSON file per finished seed of a tune unit, ``<label>.seed<k>.json`` (atomic).
+
+    A file is used only if it carries the unit's hash (a changed spec recomputes every seed);
+    the files are removed with :meth:`clear` once the unit itself is stored.
+    """
+
+    def __init__(self, directory: Path, label: str, digest: str) -> None:
+        self.dir, self.label, self.digest = Path(directory), label, digest
+
+    def path(self, seed: int) -> Path:
+        """File of ``seed``."""
+        return self.dir / f'{self.label}.seed{int(seed)}.json'
+
+    def load(self, seed: int) -> dict[str, Any] | None:
+        """Return the stored seed result (``StoredResult.to_dict``) or None."""
+        try:
+            doc = json.loads(self.path(seed).read_text(encoding='utf8'))
+        except (OSError, ValueError):
+            return None
+        if not isinstance(doc, dict) or doc.get('hash') != self.digest:
+            return None
+        return doc.get('result')
+
+    def save(self, seed: int, result: Mapping[str, Any]) -> None:
+        """Store one finished seed."""
+        from fost_study.tuning.records import json_dump
+
+        json_dump(self.path(seed), {'hash': self.digest, 'seed': int(seed),
+                                    'result': dict(result)})
+
+    def clear(self) -> None:
+        """Remove this unit's seed files."""
+        for p in self.dir.glob(f'{self.label}.seed*.json'):
+            p.unlink(missing_ok=True)

@@ -41,6 +41,7 @@ __all__ = [
     'ConvergedResult',
     'OptimizerSpec',
     'SeedRun',
+    'StoredResult',
     'convergence',
     'parse_seeds',
     'run_optimizer',
@@ -180,6 +181,40 @@ def run_optimizer(spec: OptimizerSpec, objective: Any, bounds: Any, seed: int, *
 
 
 @dataclass(frozen=True)
+class StoredResult:
+    """The part of an optimizer's result a finished seed keeps on disk (to resume a tuning)."""
+
+    best_f: float
+    best_x: tuple[float, ...]
+    n_evaluations: int
+    iterations: int
+    stopped_by: str
+    wall_time_s: float
+
+    @classmethod
+    def of(cls, result: Any) -> StoredResult:
+        """Copy the stored fields of a cuckoo-search or DE result."""
+        return cls(float(result.best_f), tuple(float(v) for v in result.best_x),
+                   int(result.n_evaluations), int(result.iterations), str(result.stopped_by),
+                   float(result.wall_time_s))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain values (``best_f`` ``None`` if not finite)."""
+        d = dataclasses.asdict(self)
+        d['best_f'] = self.best_f if math.isfinite(self.best_f) else None
+        d['best_x'] = list(self.best_x)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> StoredResult:
+        """Inverse of :meth:`to_dict`."""
+        f = d['best_f']
+        return cls(math.inf if f is None else float(f), tuple(float(v) for v in d['best_x']),
+                   int(d['n_evaluations']), int(d['iterations']), str(d['stopped_by']),
+                   float(d['wall_time_s']))
+
+
+@dataclass(frozen=True)
 class SeedRun:
     """One seed of a tuning: the optimizer's result and the best gains (natural units)."""
 
@@ -248,7 +283,8 @@ def tune_converged(controller: str, case: Any, reading: Reading = AS_PRINTED,
                    optimizer: OptimizerSpec | None = None, seeds: Sequence[int] = (0, 1, 2), *,
                    executor: Any = None, chunks: int = 1, space: SearchSpace | None = None,
                    objective: str = 'paper', chatter_weight: float = CHATTER_WEIGHT,
-                   callback_for: Callable[[int], Any] | None = None) -> ConvergedResult:
+                   callback_for: Callable[[int], Any] | None = None,
+                   seed_store: Any = None) -> ConvergedResult:
     """Tune ``controller`` on ``case`` under ``reading`` once per seed.
 
     Parameters
@@ -274,6 +310,10 @@ def tune_converged(controller: str, case: Any, reading: Reading = AS_PRINTED,
         Weight of the chatter penalty (``'deployable'`` only).
     callback_for : callable, optional
         ``callback_for(seed)`` returns the per-iteration callback of that seed's run.
+    seed_store : object, optional
+        ``load(seed) -> dict | None`` and ``save(seed, dict)``: a finished seed is saved as
+        :meth:`StoredResult.to_dict` and a stored seed is not run again (a killed tuning
+        resumes at the seed it was in; the seeds are independent, so the result is the same).
 
     Returns
     -------
@@ -298,9 +338,15 @@ def tune_converged(controller: str, case: Any, reading: Reading = AS_PRINTED,
     bounds = sp.csa_bounds()
     runs = []
     for seed in seeds:
-        cb = callback_for(int(seed)) if callback_for is not None else None
-        res = run_optimizer(spec, obj, bounds, int(seed), executor=executor, chunks=chunks,
-                            callback=cb)
+        stored = seed_store.load(int(seed)) if seed_store is not None else None
+        if stored is not None:
+            res: Any = StoredResult.from_dict(stored)
+        else:
+            cb = callback_for(int(seed)) if callback_for is not None else None
+            res = run_optimizer(spec, obj, bounds, int(seed), executor=executor, chunks=chunks,
+                                callback=cb)
+            if seed_store is not None:
+                seed_store.save(int(seed), StoredResult.of(res).to_dict())
         x18 = tuple(float(v) for v in natural_vector(sp, res.best_x))
         runs.append(SeedRun(int(seed), res, x18))
     return ConvergedResult(controller, case, reading, spec, objective, sp, config, tuple(runs))
