@@ -10,7 +10,8 @@ study and equals the offline simulator's. Steps must come in order
 is answered with the same draw; a stamp going backwards or jumping ahead by more than
 ``max_gap`` steps is rejected with a reason; a tolerated gap consumes the missing steps' draws.
 
-Parameters: ``joints``, ``h``, ``seed`` (integer >= 0), ``max_gap`` (read-only); ``per``
+Parameters: ``joints``, ``h``, ``seed`` (integer >= 0), ``hold`` (s, a multiple of ``h``),
+``law`` (``uniform_pm1`` or ``uniform_01``), ``max_gap`` (read-only); ``per``
 (fraction of the reference, >= 0) live, validated through
 :class:`~arm_sim.signals.SensorNoiseConfig` (the generator keeps its state across a change).
 
@@ -21,6 +22,7 @@ Composition: ``wired_inputs`` may hold ``'joint_states'`` and ``'reference'``
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from collections.abc import Collection
 from typing import Any
@@ -39,7 +41,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from arm_sim.signals import SensorNoise, SensorNoiseConfig
+from arm_sim.signals import NOISE_LAWS, SensorNoise, SensorNoiseConfig
 
 __all__ = ['WIRABLE_INPUTS', 'NoiseNode', 'main']
 
@@ -78,13 +80,19 @@ class NoiseNode(GraphNode):
                       "paper 0.001 ... 0.010): y = y' + r * per * U(-1, 1).", limits=(0.0, 1e6))
         seed = declare(self, 'seed', 0, 'Seed of numpy.random.default_rng (integer >= 0): runs '
                        'are repeatable.', read_only=True, limits=(0, 2**63 - 1))
+        hold = declare(self, 'hold', 1e-3, 'Sample-and-hold time of rand (s), a multiple of h: a '
+                       'new draw every hold / h steps (the reading key noise_hold; 0.001 = '
+                       'every step).', read_only=True, limits=(0.0, 1e6))
+        law = declare(self, 'law', 'uniform_pm1', 'Law of rand (the reading key noise_law): '
+                      'uniform_pm1 (U(-1, 1)) or uniform_01 (U(0, 1), MATLAB rand).',
+                      read_only=True, constraints='one of ' + ', '.join(NOISE_LAWS))
         max_gap = declare(self, 'max_gap', 0, 'Largest forward jump (steps) of the stamps '
                           'bridged by drawing the missing steps; larger jumps are rejected. 0 in '
                           'lockstep.', read_only=True, limits=(0, 2**31 - 1))
         try:
             if len(joints) != 3 or len(set(joints)) != 3:
                 raise ValueError(f'joints = {joints!r}: 3 distinct joint names expected')
-            self._cfg = SensorNoiseConfig(per, seed)
+            self._cfg = SensorNoiseConfig(per, seed, hold, h, law)
             self._seq = StepSequencer(h, max_gap)
         except ValueError:
             self.destroy_node()
@@ -121,7 +129,7 @@ class NoiseNode(GraphNode):
         try:
             for p in params:
                 if p.name == 'per':
-                    SensorNoiseConfig(p.value, self._cfg.seed)
+                    dataclasses.replace(self._cfg, per=p.value)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
@@ -129,8 +137,8 @@ class NoiseNode(GraphNode):
     def _post_set_parameters(self, params: list[Parameter]) -> None:
         for p in params:
             if p.name == 'per':
-                self._cfg = SensorNoiseConfig(p.value, self._cfg.seed)
-                self._noise = SensorNoise.from_config(self._cfg, self._rng)  # same stream
+                self._cfg = dataclasses.replace(self._cfg, per=p.value)
+                self._noise.set_per(p.value)  # same stream, same place in the hold
                 self.get_logger().info(f'sensor noise now {self._cfg}')
 
     # ------------------------------------------------------------------ inputs

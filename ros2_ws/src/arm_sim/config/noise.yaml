@@ -16,8 +16,14 @@ noise:
     auth_key_file: ''
     # Step h (s) of the stamps: k = round(t / h). (ro) Range [0, 1].
     h: 0.001
+    # Sample-and-hold time of rand (s), a multiple of h: a new draw every hold / h steps (the
+    # reading key noise_hold; 0.001 = every step). (ro) Range [0, 1e+06].
+    hold: 0.001
     # Joint names (inputs are matched by name). (ro)
     joints: [joint1, joint2, joint3]
+    # Law of rand (the reading key noise_law): uniform_pm1 (U(-1, 1)) or uniform_01 (U(0, 1),
+    # MATLAB rand). (ro)
+    law: uniform_pm1
     # Largest forward jump (steps) of the stamps bridged by drawing the missing steps; larger
     # jumps are rejected. 0 in lockstep. (ro) Range [0, 2147483647].
     max_gap: 0

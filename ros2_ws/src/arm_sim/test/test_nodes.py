@@ -521,6 +521,27 @@ def test_noise_draws_at_per_zero(harness: Harness) -> None:
     np.testing.assert_array_equal(later, np.array(want))
 
 
+def test_noise_hold_and_law_parameters(harness: Harness) -> None:
+    """A 3 ms hold, law uniform_01: one U(0, 1) draw per 3 steps, held (eq. 50 read so)."""
+    node = harness.add(NoiseNode, {'per': 0.01, 'seed': 4, 'hold': 0.003, 'law': 'uniform_01'},
+                       wired_inputs=('joint_states', 'reference'))
+    got = np.array(run_noise(node, range(7)))
+    u = np.random.default_rng(4).uniform(0.0, 1.0, (3, 3))
+    want = np.array([np.array(noise_inputs(k)[0]) + np.array(noise_inputs(k)[1]) * 0.01
+                     * u[k // 3] for k in range(7)])
+    np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize(('overrides', 'needle'), [
+    ({'hold': 0.0015}, 'hold'), ({'hold': 0.0}, 'hold'), ({'law': 'gauss'}, 'law')])
+def test_noise_rejects_bad_hold_and_law(harness: Harness, overrides: dict[str, Any],
+                                        needle: str) -> None:
+    """A hold that is not a multiple of h, or an unknown law, fails construction by name."""
+    with pytest.raises(ValueError, match=needle):
+        harness.add(NoiseNode, {'per': 0.01, **overrides}, node_name='noise_bad',
+                    wired_inputs=('joint_states', 'reference'))
+
+
 def test_noise_repeated_stamp_resends_the_same_draw(harness: Harness) -> None:
     """The plant's re-published state 0 gets the same measurement; no extra draw is taken."""
     node = harness.add(NoiseNode, {'per': 0.02, 'seed': 5},

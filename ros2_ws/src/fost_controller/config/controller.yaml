@@ -32,6 +32,13 @@ fost_controller:
     h: 0.001
     # Grunwald-Letnikov memory L (samples) of D^mu e and I^lambda U; integer >= 1 (paper: 100).
     memory: 100
+    # Place of alpha on the integral path of eq. 41 (a reading of the paper, see
+    # docs/reproduction.md): outside = alpha * kupi * I^lambda[U] (as printed), inside =
+    # kupi * I^lambda[alpha * U].
+    alpha_integral: outside
+    # GL sums: direct (L multiply-adds per step) or blocked (equal to rounding, faster for a
+    # long memory, e.g. L = 10000 for the reading gl_memory = full of a 10 s run).
+    gl_scheme: direct
     # Topic of the reference (sensor_msgs/JointState, position = theta_r, rad), paired with
     # joint_states by identical header stamp.
     reference_topic: /reference

@@ -118,15 +118,18 @@ class _ComputedTorqueLaw(ControlLaw):
 
 def make_law(controller_type: str, h: float, memory: int, joints: Sequence[str],
              gains: Sequence[dict[str, float]], effort_limit: float,
-             model: ArmModel | None = None) -> ControlLaw:
+             model: ArmModel | None = None, alpha_integral: str = 'outside',
+             gl_scheme: str = 'direct') -> ControlLaw:
     """Build the law of ``controller_type`` (``ValueError`` naming a bad value).
 
     ``gains[i]``: joint ``i``'s fields of :data:`fost_controller.core.gains.GAIN_FIELDS_OF`;
-    ``model``: the nominal arm (``computed_torque`` only; its joint names must be ``joints``).
+    ``model``: the nominal arm (``computed_torque`` only; its joint names must be ``joints``);
+    ``alpha_integral``, ``gl_scheme``: :class:`ControllerConfig`'s (fuzzy controllers only).
     """
     n = len(joints)
     if controller_type not in BASELINES:
-        config = ControllerConfig(controller_type=controller_type, h=h, memory=memory)
+        config = ControllerConfig(controller_type=controller_type, h=h, memory=memory,
+                                  alpha_integral=alpha_integral, gl_scheme=gl_scheme)
         return _FuzzyLaw(FostController(config, [JointGains(**g) for g in gains]))
     per = {f: [g[f] for g in gains] for f in gains[0]}
     lim = float(effort_limit)

@@ -25,7 +25,8 @@ stamp and the ControllerState of that cycle is not repeated); older stamps are r
 (``stale_stamps``).
 
 Parameters (all with descriptors; ``ros2 param describe`` shows units and ranges):
-``controller_type``, ``joints``, ``h``, ``memory``, ``reference_topic`` (read-only, structural);
+``controller_type``, ``joints``, ``h``, ``memory``, ``alpha_integral``, ``gl_scheme``,
+``reference_topic`` (read-only, structural);
 ``<joint>.kp|kd|kupd|kupi|mu|lambda`` (gains, validated through
 :class:`~fost_controller.core.controllers.JointGains`), ``effort_limit``, ``state_timeout``,
 ``timeout_policy``, ``timeout_rate``, ``lockstep``, ``publish_state``, declared in
@@ -209,7 +210,8 @@ class ControllerNode(InputLossMixin, GraphNode):
         # ---- the core, warmed up (the first kernel call loads/compiles numba code)
         try:
             self._law: ControlLaw = make_law(self._ctype, self._h, self._memory, joints,
-                                             self._gain_values, self._effort_limit, st.model)
+                                             self._gain_values, self._effort_limit, st.model,
+                                             st.alpha_integral, st.gl_scheme)
         except ValueError:
             self.destroy_node()
             raise
@@ -276,7 +278,8 @@ class ControllerNode(InputLossMixin, GraphNode):
         self.start_counters(before=self._sync_param_rejections)
         self.get_logger().info(
             f'{self._ctype} controller on joints {list(joints)}, '
-            f'h = {self._h:g} s, L = {self._memory}, effort_limit = '
+            f'h = {self._h:g} s, L = {self._memory} ({st.gl_scheme}, alpha '
+            f'{st.alpha_integral} the integral), effort_limit = '
             f'{self._effort_limit:g} N*m, lockstep = {self._lockstep}, reference on '
             f"'{reference_topic}', wired inputs {sorted(wired)}, on input loss "
             f'{self._timeout_policy} after {self._state_timeout:g} s; {self._guard.describe()}')

@@ -24,7 +24,12 @@ from typing import Any
 from fost_ros.params import declare
 
 from fost_controller.core.arm_model import ArmModel
-from fost_controller.core.controllers import GAIN_MAX, ControllerConfig
+from fost_controller.core.controllers import (
+    ALPHA_INTEGRAL,
+    GAIN_MAX,
+    GL_SCHEMES,
+    ControllerConfig,
+)
 from fost_controller.core.gains import (
     BASELINES,
     CONTROLLERS,
@@ -91,6 +96,8 @@ class Structure:
     joints: tuple[str, ...]
     reference_topic: str
     model: ArmModel | None  # the nominal arm (computed_torque only)
+    alpha_integral: str = 'outside'
+    gl_scheme: str = 'direct'
 
 
 def declare_structure(node: Any) -> Structure:
@@ -119,6 +126,15 @@ def declare_structure(node: Any) -> Structure:
     memory = declare(node, 'memory', 100, 'Grunwald-Letnikov memory L (samples) of D^mu e and '
                      'I^lambda U (fuzzy controllers).', read_only=True, limits=(1, _INT64_MAX),
                      constraints='integer >= 1')
+    alpha_integral = declare(node, 'alpha_integral', 'outside', 'Place of the self-tuning '
+                             'factor on the integral path of eq. 41: outside (alpha * kupi * '
+                             'I^lambda[U], as printed) or inside (kupi * I^lambda[alpha * U]); '
+                             'the reading key alpha_integral (fuzzy controllers).',
+                             read_only=True, constraints='one of ' + ', '.join(ALPHA_INTEGRAL))
+    gl_scheme = declare(node, 'gl_scheme', 'direct', 'Evaluation of the GL sums: direct (L '
+                        'multiply-adds per step) or blocked (the same sum, older samples once '
+                        'per block; equal to rounding, faster for L >> 64).', read_only=True,
+                        constraints='one of ' + ', '.join(GL_SCHEMES))
     reference_topic = declare(node, 'reference_topic', '/reference', 'Topic of the reference '
                               '(sensor_msgs/JointState, position = theta_r in rad, velocity in '
                               'rad/s), paired with joint_states by identical stamp.',
@@ -140,14 +156,15 @@ def declare_structure(node: Any) -> Structure:
         if ctype in BASELINES:
             h = validate_h(h)
         else:
-            ControllerConfig(controller_type=ctype, h=h, memory=memory)
+            ControllerConfig(controller_type=ctype, h=h, memory=memory,
+                             alpha_integral=alpha_integral, gl_scheme=gl_scheme)
     except ValueError as exc:
         raise ValueError(f'controller parameters: {exc}') from None
     model = None
     if ctype == 'computed_torque':
         model = _load_model(str(urdf), str(urdf_file))
     return Structure(str(ctype), float(h), int(memory), tuple(joints), str(reference_topic),
-                     model)
+                     model, str(alpha_integral), str(gl_scheme))
 
 
 def _load_model(urdf: str, urdf_file: str) -> ArmModel:

@@ -388,8 +388,9 @@ def test_descriptors_state_ranges_and_units(make_harness: Callable[..., Harness]
         d = h.node.describe_parameter(name)
         assert d.description, name
         assert d.read_only == (name in ('controller_type', 'joints', 'h', 'memory',
-                                        'reference_topic', 'robot_description',
-                                        'robot_description_file', 'allowed_writers',
+                                        'alpha_integral', 'gl_scheme', 'reference_topic',
+                                        'robot_description', 'robot_description_file',
+                                        'allowed_writers',
                                         'auth_key_file', 'writer_policy')), name
     for j in JOINTS:
         for s in ('kp', 'kd', 'kupd', 'kupi'):
@@ -836,6 +837,10 @@ def test_constructor_rejects_bad_structure() -> None:
         with pytest.raises(ValueError, match='controller_type'):
             ControllerNode(context=context, parameter_overrides=[
                 Parameter('controller_type', value='bogus')])
+        for name in ('alpha_integral', 'gl_scheme'):
+            with pytest.raises(ValueError, match=name):
+                ControllerNode(context=context, parameter_overrides=[
+                    Parameter(name, value='sideways')])
         with pytest.raises(ValueError, match='robot_description'):
             ControllerNode(context=context, parameter_overrides=[
                 Parameter('controller_type', value='computed_torque')])

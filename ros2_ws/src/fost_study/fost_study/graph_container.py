@@ -46,6 +46,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fost_study.readings import (
+    AS_PRINTED,
+    Reading,
+    add_reading_arguments,
+    node_parameters,
+    reading_from_args,
+)
+
 __all__ = [
     'CONTROLLERS',
     'HANDLERS',
@@ -107,6 +115,10 @@ class GraphOptions:
         Lockstep: steps the plant may run ahead of a recorder's progress (0 = do not wait;
         ``record`` implies :data:`RECORDER_WINDOW`; a container whose recorder runs in another
         process is told so with ``--recorder-window``).
+    reading : Reading
+        The reading of the paper (:mod:`fost_study.readings`): mapped onto the controller,
+        noise and plant parameters by :func:`fost_study.readings.node_parameters`, recorded
+        in the bag's run configuration.
 
     """
 
@@ -124,6 +136,7 @@ class GraphOptions:
     extra_subscribers: int = 0
     realtime_loop: str = 'thread'
     recorder_window: int = 0
+    reading: Reading = AS_PRINTED
 
     def __post_init__(self) -> None:
         from fost_study.simulator import StudyCase
@@ -147,6 +160,13 @@ class GraphOptions:
                              f"valid range: 0 ... {NOISE_PER_MAX:g} (the noise node's 'per')")
         if self.gains_file is not None and not Path(self.gains_file).is_file():
             raise ValueError(f'params file {self.gains_file!r} does not exist')
+        if not isinstance(self.reading, Reading):
+            raise ValueError(f'reading must be a Reading, got {type(self.reading).__name__}')
+        node_parameters(self.reading, duration=self.duration, h=self.h)  # ReadingError if bad
+
+    def reading_parameters(self) -> dict[str, dict[str, Any]]:
+        """Return the nodes' parameters of :attr:`reading` (``node_parameters``)."""
+        return node_parameters(self.reading, duration=self.duration, h=self.h)
 
     @property
     def stages(self) -> tuple[bool, bool, bool]:
@@ -195,6 +215,7 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
         raise ValueError('intra_process needs composed')
     s_in, s_out, s_noise = opts.stages
     study, mag, h = opts.study, float(opts.magnitude), float(opts.h)
+    by_reading = opts.reading_parameters()
     ust = bool(opts.use_sim_time)
     gap = REALTIME_MAX_GAP if opts.mode == 'realtime' else 0
     specs: list[NodeSpec] = []
@@ -225,7 +246,7 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
     if s_noise:
         nz = NodeSpec('noise', 'arm_sim', 'noise_node', 'arm_sim.noise_node', 'NoiseNode',
                       {'h': h, 'use_sim_time': ust, 'max_gap': gap, 'seed': int(opts.seed),
-                       'per': mag if study == 'noise' else 0.0},
+                       'per': mag if study == 'noise' else 0.0, **by_reading['noise']},
                       inputs={'joint_states': meas, 'reference': '/reference'},
                       outputs={'joint_states_out': '/joint_states/measured'})
         if meas != '/joint_states/disturbed':
@@ -236,7 +257,7 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
     ctrl = NodeSpec('fost_controller', 'fost_controller', 'controller_node',
                     'fost_controller.controller_node', 'ControllerNode',
                     {'controller_type': opts.controller, 'h': h, 'lockstep': True,
-                     'use_sim_time': ust},
+                     'use_sim_time': ust, **by_reading['fost_controller']},
                     inputs={'joint_states': meas, 'reference': '/reference'},
                     outputs={'commands_out': '/fost_controller/commands',
                              'state_out': '/fost_controller/state'})
@@ -264,8 +285,7 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
     commands = '/fost_controller/commands/disturbed' if s_in else '/fost_controller/commands'
     plant_params: dict[str, Any] = {
         'mode': opts.mode, 'duration': float(opts.duration), 'h': h, 'commands_topic': commands,
-        'initial_state': 'reference', 'use_sim_time': False,
-        'realtime_loop': opts.realtime_loop,
+        'use_sim_time': False, 'realtime_loop': opts.realtime_loop, **by_reading['plant'],
     }
     if study == 'mass':
         plant_params['m3'] = mag
@@ -311,7 +331,7 @@ def recorder_spec(opts: GraphOptions) -> NodeSpec:
     config = {'study': opts.study, 'magnitude': opts.magnitude, 'controller': opts.controller,
               'seed': opts.seed, 'duration': opts.duration, 'h': opts.h, 'mode': opts.mode,
               'all_stages': opts.all_stages, 'gains_file': opts.gains_file,
-              'effort_limit': 200.0}
+              'effort_limit': 200.0, 'reading': opts.reading.to_dict()}
     return NodeSpec('recorder', 'fost_study', 'recorder_node',
                     'fost_study.recorder_node', 'RecorderNode',
                     {'output': str(Path(opts.record).resolve()), 'use_sim_time': opts.use_sim_time,
@@ -353,6 +373,7 @@ def add_graph_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--recorder-window', type=int, default=0,
                    help='lockstep: steps the plant may run ahead of a recorder in another '
                         'process (0: no recorder; run_graph --record sets it)')
+    add_reading_arguments(p)
 
 
 def options_from_args(ns: argparse.Namespace, record: str | None = None) -> GraphOptions:
@@ -361,7 +382,9 @@ def options_from_args(ns: argparse.Namespace, record: str | None = None) -> Grap
                         gains_file=ns.gains_file, mode=ns.mode, duration=ns.duration,
                         seed=ns.seed, all_stages=ns.all_stages, use_sim_time=ns.use_sim_time,
                         record=record, extra_subscribers=ns.extra_subscribers,
-                        realtime_loop=ns.realtime_loop, recorder_window=ns.recorder_window)
+                        realtime_loop=ns.realtime_loop, recorder_window=ns.recorder_window,
+                        reading=reading_from_args(ns))
+
 
 
 def _split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:

@@ -28,6 +28,8 @@ __all__ = [
     'ReadingError',
     'SIMULATOR_OPTIONS',
     'add_reading_arguments',
+    'gl_scheme_of',
+    'node_parameters',
     'reading_from_args',
     'reading_label',
     'simulation_config',
@@ -343,7 +345,8 @@ def simulation_config(reading: Reading, *, study: str | None = None, duration: f
     sim_cls, ctrl_cls = _config_classes()
     cfg = sim_cls() if base is None else base
     n_steps = int(round(duration / h))
-    ctrl_kw: dict[str, Any] = {'h': h, 'memory': reading.memory_samples(n_steps)}
+    ctrl_kw: dict[str, Any] = {'h': h, 'memory': reading.memory_samples(n_steps),
+                               'gl_scheme': gl_scheme_of(reading)}
     sim_kw: dict[str, Any] = {'initial_state': reading.initial_state}
     ctrl_fields, sim_fields = _fields(ctrl_cls), _fields(sim_cls)
     for key, opt in SIMULATOR_OPTIONS.items():
@@ -358,3 +361,49 @@ def simulation_config(reading: Reading, *, study: str | None = None, duration: f
         return dataclasses.replace(cfg, controller=ctrl, **sim_kw).with_controller_type(controller)
     except ValueError as exc:
         raise ReadingError(f'reading {reading.name!r}: {exc}') from None
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading -> node parameters
+# ---------------------------------------------------------------------------------------------
+
+
+def gl_scheme_of(reading: Reading) -> str:
+    """Return the GL evaluation scheme of ``reading``: ``'blocked'`` for full memory.
+
+    Full memory sums every sample since t = 0 (``L = 10,000`` at the end of a 10 s run); the
+    blocked scheme computes the same sum to rounding at ~1/4 of the direct cost. A fixed
+    ``L`` keeps the direct sum (bit-equal to the shipped records).
+    """
+    return 'blocked' if reading.gl_memory == 'full' else 'direct'
+
+
+def node_parameters(reading: Reading, *, duration: float, h: float = 1e-3) -> dict[str, Any]:
+    """Return the graph nodes' parameters of ``reading``: ``{node name: {parameter: value}}``.
+
+    The same values :func:`simulation_config` gives the simulator, so that the lockstep graph
+    equals the offline episode under every reading: the controller's ``memory`` (``L``;
+    ``'full'``: ``duration / h``), ``alpha_integral`` and ``gl_scheme``; the noise node's
+    ``hold`` (s) and ``law``; the plant's ``initial_state``. ``output_metric`` is a metric, not
+    a parameter: the analysis of a recorded run reads it from the bag's run configuration.
+
+    Raises
+    ------
+    ReadingError
+        ``gl_memory = 'full'`` with an unbounded run (``duration = 0``).
+
+    """
+    if not isinstance(reading, Reading):
+        raise ReadingError(f'reading must be a Reading, got {type(reading).__name__}')
+    n_steps = int(round(duration / h))
+    if reading.gl_memory == 'full' and n_steps < 1:
+        raise ReadingError('gl_memory = "full" needs a bounded run: the memory is the run\'s '
+                           f'duration / h (duration = {duration!r} s)')
+    reading.noise_hold_steps(h)
+    return {
+        'fost_controller': {'memory': reading.memory_samples(n_steps),
+                            'alpha_integral': reading.alpha_integral,
+                            'gl_scheme': gl_scheme_of(reading)},
+        'noise': {'hold': float(reading.noise_hold), 'law': reading.noise_law},
+        'plant': {'initial_state': reading.initial_state},
+    }

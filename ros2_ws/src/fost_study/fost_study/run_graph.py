@@ -292,6 +292,10 @@ def container_args(args: argparse.Namespace, extra_subscribers: int) -> list[str
         out.append('--all-stages')
     if not args.use_sim_time:
         out.append('--no-sim-time')
+    if args.reading:
+        out += ['--reading', str(Path(args.reading).resolve())]
+    for item in args.reading_set:
+        out += ['--set', item]
     return out
 
 

@@ -274,6 +274,10 @@ _BAD_CLI = [
     ('run_graph', ['--study', 'tracking', '--params-file', '/nonexistent/g.yaml', '--dry-run'],
      'does not exist'),
     ('run_graph', ['--study', 'tracking', '--rt-priority', '200', '--dry-run'], '--rt-priority'),
+    ('run_graph', ['--set', 'gl_memory=zero', '--dry-run'], 'gl_memory'),
+    ('run_graph', ['--set', 'noise_hold=0.0015', '--dry-run'], 'multiple of h'),
+    ('run_graph', ['--set', 'gl_memory=full', '--duration', '0', '--dry-run'], 'bounded run'),
+    ('run_graph', ['--set', 'bogus=1', '--dry-run'], 'unknown key'),
     ('analyze', [], 'required'),
     ('analyze', ['/nonexistent/bag', '--out', '/nonexistent/out'], 'no such file'),
     ('tune', ['--controller', 'bogus', '--out', '/nonexistent/t.yaml'], 'invalid choice'),
@@ -299,6 +303,22 @@ def test_run_graph_rejects_noise_magnitude_beyond_node_range(
     code, err = _cli_call(cli, 'run_graph', ['--study', 'noise', '--magnitude', '1e9',
                                              '--dry-run'], capsys)
     assert code == 2 and 'magnitude' in err
+
+
+def test_run_graph_reading_reaches_every_process(cli: dict,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    """--set keys become node parameters, and the composed container gets the same --set."""
+    argv = ['--study', 'noise', '--magnitude', '0.01', '--duration', '0.5', '--set',
+            'gl_memory=full', '--set', 'noise_law=uniform_01', '--set', 'initial_state=zero',
+            '--dry-run']
+    code = cli['run_graph'](argv)
+    out = capsys.readouterr().out
+    assert code == 0
+    for line in ('memory: 500', 'gl_scheme: blocked', 'law: uniform_01', 'initial_state: zero'):
+        assert line in out, out
+    code = cli['run_graph']([*argv, '--composed'])
+    out = capsys.readouterr().out
+    assert code == 0 and '--set gl_memory=full' in out and '--set noise_law=uniform_01' in out
 
 
 def test_run_graph_rejects_negative_timeouts(cli: dict,

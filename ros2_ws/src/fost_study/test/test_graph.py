@@ -77,9 +77,9 @@ def offline(case: StudyCase) -> EpisodeResult:
 
 
 def compare(states: dict[int, tuple[tuple[float, ...], tuple[float, ...]]],
-            case: StudyCase) -> None:
+            case: StudyCase, ref: EpisodeResult | None = None) -> None:
     """States by step k -> (position, effort) must equal the simulator's theta and tau."""
-    ref = offline(case)
+    ref = offline(case) if ref is None else ref
     n = case.n_steps
     assert sorted(states) == list(range(n + 1)), 'steps 0..N must all be there'
     theta = np.array([states[k][0] for k in range(n)])
@@ -142,6 +142,32 @@ def test_in_process_graph_equals_simulator(study: str, magnitude: float, duratio
                         all_stages=all_stages)
     states = run_in_process(opts)
     compare(states, StudyCase(study, magnitude, 3, duration))
+
+
+@pytest.mark.parametrize(('reading', 'study', 'magnitude', 'duration'), [
+    ('gl_memory_1000', 'tracking', 0.0, 1.2),
+    ('gl_memory_full', 'tracking', 0.0, 0.3),
+    ('alpha_integral_inside', 'tracking', 0.0, 0.3),
+    ('noise_hold_0.1', 'noise', 0.01, 0.35),
+    ('noise_law_uniform_01', 'noise', 0.01, 0.3),
+    ('initial_state_zero', 'tracking', 0.0, 0.3),
+])
+def test_in_process_graph_equals_simulator_under_each_reading(reading: str, study: str,
+                                                              magnitude: float,
+                                                              duration: float) -> None:
+    """Every reading that acts on the loop reaches the nodes: graph == its offline episode."""
+    from fost_study.readings import simulation_config
+    from fost_study.reproduction.plan import ablation
+
+    r = ablation(reading)
+    opts = GraphOptions(study=study, magnitude=magnitude, duration=duration, seed=3, reading=r)
+    states = run_in_process(opts)
+    case = StudyCase(study, magnitude, 3, duration)
+    config = simulation_config(r, study=study, duration=duration)
+    ref = simulate(DEFAULT_GAINS, case, config, engine='classes')
+    plain = offline(case)
+    assert np.max(np.abs(ref.theta - plain.theta)) > 1e-6  # the reading changes the episode
+    compare(states, case, ref)
 
 
 # ------------------------------------------------------------------------------ processes
