@@ -151,10 +151,10 @@ def _same_run(done: Path, config: dict[str, Any]) -> bool:
         old = json.loads(done.read_text(encoding='utf8'))
     except (OSError, json.JSONDecodeError):
         return False
-    same = all(old.get(k) == config[k] for k in ('gains', 'duration', 'seed', 'h'))
+    same = all(old.get(k) == config[k] for k in ('gains', 'duration', 'seed', 'h', 'reading'))
     if not same:
-        print(f'\n[run_study] {done.name}: gains/duration/seed changed since it was recorded; '
-              'recording it again', file=sys.stderr)
+        print(f'\n[run_study] {done.name}: gains/duration/seed/reading changed since it was '
+              'recorded; recording it again', file=sys.stderr)
     return same
 
 
@@ -167,6 +167,10 @@ def _graph_run(case: Any, controller: str, params: Path, bag: Path, args: argpar
         cmd += ['--duration', repr(args.duration)]
     if args.seed:
         cmd += ['--seed', str(args.seed)]
+    if args.reading:
+        cmd += ['--reading', str(Path(args.reading).resolve())]
+    for item in args.reading_set:
+        cmd += ['--set', item]
     cmd += args.graph_arg
     with log.open('w', encoding='utf8') as f:
         f.write(' '.join(cmd) + '\n')
@@ -186,7 +190,17 @@ def run_study(args: argparse.Namespace) -> int:
     from fost_study.analysis.cli import analyze_runs
     from fost_study.analysis.report import print_table
     from fost_study.analysis.run import run_from_episode
+    from fost_study.readings import (
+        AS_PRINTED,
+        ReadingError,
+        reading_from_args,
+        simulation_config,
+    )
 
+    try:
+        reading = reading_from_args(args)
+    except ReadingError as exc:
+        raise StudyError(str(exc)) from None
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     kw: dict[str, Any] = {'seed': args.seed}
@@ -223,11 +237,13 @@ def run_study(args: argparse.Namespace) -> int:
                                          else list(g) for g in gains[c]],
                   'gains_source': sources[c], 'revision': rev, 'mode': mode,
                   'arm': dataclasses.asdict(case.arm_params(base_cfg.arm)),
-                  'effort_limit': base_cfg.effort_limit}
+                  'effort_limit': base_cfg.effort_limit, 'reading': reading.to_dict()}
         if args.offline:
             progress.update(i, what)
             try:
-                res = simulator.simulate(gains[c], case, base_cfg, engine='kernel',
+                cfg = simulation_config(reading, study=case.study, duration=case.duration,
+                                        h=case.h, controller=c, base=base_cfg)
+                res = simulator.simulate(gains[c], case, cfg, engine='kernel',
                                          controller_type=c)
             except Exception as exc:  # noqa: BLE001 - a diverged run is reported, not fatal
                 print(f'\n[run_study] {what}: {type(exc).__name__}: {exc}', file=sys.stderr)
@@ -278,10 +294,12 @@ def run_study(args: argparse.Namespace) -> int:
     pre = (f'Study **{args.study}**, {len(cases)} case(s) x {len(controllers)} controller(s), '
            f'mode **{mode}** ({how}), '
            f'revision `{rev}`. Gains: ' + ', '.join(f'{c} from {sources[c]}' for c in controllers)
-           + '.')
+           + f'. Reading of the paper: **{reading.name}** '
+           + f'(`{json.dumps(reading.changes_from(AS_PRINTED)) or "as printed"}`).')
     rows = analyze_runs(runs, out, title=f'{args.study} study ({mode})', figures=figures,
                         preamble=pre, extra={'study': args.study, 'mode': mode, 'revision': rev,
-                                             'gains_sources': sources},
+                                             'gains_sources': sources,
+                                             'reading': reading.to_dict()},
                         animate=bool(args.animate and figures is not False))
     print(print_table(rows))
     print(f'[run_study] wrote {out}/summary.csv, summary.md, summary.json, figures/',
@@ -291,6 +309,8 @@ def run_study(args: argparse.Namespace) -> int:
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Command line of ``scripts/run_study``."""
+    from fost_study.readings import add_reading_arguments
+
     ap = argparse.ArgumentParser(prog='run_study', description=__doc__.split('\n\n')[0])
     ap.add_argument('study', choices=('tracking', 'input_disturbance', 'output_disturbance',
                                       'noise', 'mass'))
@@ -314,6 +334,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument('--timeout', type=float, default=900.0, help='per-run timeout (s)')
     ap.add_argument('--graph-arg', action='append', default=[],
                     help='extra argument passed to scripts/run_graph (repeatable)')
+    add_reading_arguments(ap)
     return ap.parse_args(argv)
 
 

@@ -324,6 +324,35 @@ def test_run_study_offline_writes_the_analysis(tmp_path: Path) -> None:
     assert rs.main(['tracking', '--controllers', 'lqr', '--offline', '--out', str(out)]) == 2
 
 
+def test_run_study_output_metric_scores_theta_plus_od(tmp_path: Path) -> None:
+    """Output study: IAE on theta + od by default (plant_output), on theta with --set true."""
+    from fost_controller.core.metrics import compute_metrics
+    from fost_study import simulator
+
+    rs = _run_study_module()
+    case = simulator.study_cases('output_disturbance', duration=1.2)[-1]
+    res = simulator.simulate(simulator.DEFAULT_GAINS, case, simulator.SimulationConfig(),
+                             engine='kernel', record=True, controller_type='fofpid')
+    od = simulator.precompute_signals(case, simulator.SimulationConfig().reference)['od']
+    want = {'plant_output': compute_metrics(res.r, res.theta + od, res.tau, case.h),
+            'true': compute_metrics(res.r, res.theta, res.tau, case.h)}
+    assert not np.allclose(want['plant_output'].iae, want['true'].iae, rtol=1e-3)
+    for metric, sets in (('plant_output', []), ('true', ['--set', 'output_metric=true'])):
+        out = tmp_path / metric
+        code = rs.main(['output_disturbance', '--offline', '--controllers', 'fofpid',
+                        '--duration', '1.2', '--params-dir', str(tmp_path / 'none'),
+                        '--no-figures', '--out', str(out), *sets])
+        assert code == 0
+        doc = json.loads((out / 'summary.json').read_text())
+        row = next(r for r in doc['rows'] if r['case_id'] == case.case_id)
+        got = [row[f'iae_link{i}'] for i in (1, 2, 3)]
+        np.testing.assert_allclose(got, want[metric].iae, rtol=1e-12, atol=0)
+        assert doc['reading']['output_metric'] == metric
+        assert row['iae_on'] == ('y' if metric == 'plant_output' else 'theta')
+    assert rs.main(['output_disturbance', '--offline', '--out', str(tmp_path / 'x'),
+                    '--set', 'noise_law=gauss']) == 2
+
+
 def _graph_ready() -> str | None:
     if not (ROOT / 'scripts' / 'run_graph').is_file():
         return 'scripts/run_graph (the node graph runner) does not exist yet'
@@ -354,6 +383,9 @@ def test_graph_and_offline_agree_on_one_case(tmp_path: Path) -> None:
                              engine='kernel', controller_type='fostfpid')
     off = run_from_episode(res, controller='fostfpid', case=case)
     assert graph.status == 'FINISHED' and graph.n == off.n == 500
+    from fost_study.readings import AS_PRINTED
+
+    assert graph.config['reading'] == AS_PRINTED.to_dict()  # the bag records its reading
     np.testing.assert_allclose(graph.t, off.t, atol=1e-12)
     np.testing.assert_allclose(graph.r, off.r, atol=1e-12)
     np.testing.assert_allclose(graph.theta, off.theta, atol=1e-9)

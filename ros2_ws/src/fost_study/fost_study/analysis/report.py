@@ -48,6 +48,7 @@ COLUMNS = (
     'tv1', 'tv2', 'tv3', 'tv_ratio1', 'tv_ratio2', 'tv_ratio3', 'chatter',
     'paper_iae_link1', 'paper_iae_link2', 'paper_iae_link3', 'paper_iae', 'paper_obf',
     'paper_source', 'n_steps', 'duration_s', 'h_s', 'status', 'source', 'notes',
+    'reading', 'iae_on',
 )
 
 
@@ -84,7 +85,8 @@ def run_row(run: RunData, paper: Sequence[PaperRow] | None = None) -> dict[str, 
     row['paper_obf'] = _f(pr.obf) if pr else None
     row['paper_source'] = pr.source if pr else None
     row.update(n_steps=run.n, duration_s=run.n * run.h, h_s=run.h, status=run.status,
-               source=run.source, notes='; '.join(run.notes))
+               source=run.source, notes='; '.join(run.notes),
+               reading=run.reading.get('name'), iae_on=run.iae_on)
     return row
 
 

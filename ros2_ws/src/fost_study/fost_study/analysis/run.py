@@ -81,9 +81,38 @@ class RunData:
         parts = [p for p in (self.study, self.case_id) if p]
         return '/'.join([*parts, self.controller])
 
+    @property
+    def reading(self) -> dict[str, Any]:
+        """The reading of the paper the run was made under (``config['reading']``).
+
+        A run without one (an older bag) is taken as the as-printed reading.
+        """
+        from fost_study.readings import AS_PRINTED
+
+        rec = self.config.get('reading')
+        return {**AS_PRINTED.to_dict(), **(rec if isinstance(rec, dict) else {})}
+
+    @property
+    def iae_on(self) -> str:
+        """Return the signal the IAE is taken on: ``'theta'`` or ``'y'``.
+
+        ``'y'`` in the output-disturbance study under ``output_metric = 'plant_output'``
+        (there ``y = theta + od``: the graph has no noise stage).
+        """
+        if self.study == 'output_disturbance' and \
+                self.reading.get('output_metric') == 'plant_output':
+            return 'y'
+        return 'theta'
+
     def metrics(self) -> Metrics:
-        """IAE on ``theta`` (true), IACCO on ``tau`` (applied), OBF (``docs/design.md``)."""
-        return compute_metrics(self.r, self.theta, self.tau, self.h)
+        """IAE on ``theta`` (or ``y``, see :attr:`iae_on`), IACCO on ``tau`` (applied), OBF.
+
+        ``IAE_i = h sum_k |r_ik - x_ik|`` with ``x = theta`` (true position) or ``x = y``
+        (the plant output ``theta + od`` of the output-disturbance study, the reading
+        ``output_metric = 'plant_output'``); ``docs/design.md``.
+        """
+        x = self.y if self.iae_on == 'y' else self.theta
+        return compute_metrics(self.r, x, self.tau, self.h)
 
     def end_effector(self) -> tuple[Array, Array]:
         """End-effector ``(x, y)`` paths (m) of the actual and the reference motion."""
