@@ -114,7 +114,7 @@ def test_killed_campaign_resumes_to_the_same_csv(small: Path, tmp_path: Path) ->
     deadline = time.monotonic() + 300
     try:
         while time.monotonic() < deadline and proc.poll() is None:
-            if list((out / 'units').glob('tune-*.json')):
+            if [p for p in (out / 'units').glob('tune-*.json') if '.seed' not in p.name]:
                 break
             time.sleep(0.2)
     finally:
@@ -122,12 +122,30 @@ def test_killed_campaign_resumes_to_the_same_csv(small: Path, tmp_path: Path) ->
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
     assert not (out / 'reproduction.csv').exists(), 'killed too late to test resuming'
-    stored = len(list((out / 'units').glob('*.json')))
+    stored = len([p for p in (out / 'units').glob('*.json') if '.seed' not in p.name])
     assert stored >= 1
     again = _run([*SMALL, '--out', str(out)])
     assert again.returncode == 0, again.stderr[-3000:]
     assert again.stderr.count('(stored)') >= stored
     assert (out / 'reproduction.csv').read_bytes() == (small / 'reproduction.csv').read_bytes()
+
+
+def test_report_only_reports_the_finished_readings(small: Path, tmp_path: Path) -> None:
+    """--report-only computes nothing: all units stored gives the same CSV; one missing, a note."""
+    import shutil
+
+    out = tmp_path / 'copy'
+    shutil.copytree(small / 'units', out / 'units')
+    proc = _run([*SMALL, '--report-only', '--out', str(out)])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert (out / 'reproduction.csv').read_bytes() == (small / 'reproduction.csv').read_bytes()
+    victim = sorted((out / 'units').glob('eval-*mass*.json'))[0]
+    victim.unlink()
+    proc = _run([*SMALL, '--report-only', '--out', str(out)])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert not victim.exists()  # nothing was computed
+    assert len(_rows(out / 'reproduction.csv')) == 0
+    assert 'as_printed not reported: 1 unit(s)' in (out / 'summary.md').read_text()
 
 
 def test_dask_gives_the_same_csv(small: Path, tmp_path: Path) -> None:

@@ -10,10 +10,11 @@ keys. Finished units are stored (:class:`~.units.UnitStore`) and skipped on a re
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -141,12 +142,19 @@ class Campaign:
     best_combination : bool
         Run the best combination after the listed readings.
     progress : Progress
+    stored_only : bool
+        Compute nothing: report the readings whose units are all stored, note the others
+        (``scripts/reproduce --report-only``, e.g. on a campaign that is still running).
+    on_reading : callable, optional
+        Called with the outcome after each reading (the CLI rewrites the report, so that a
+        campaign stopped between readings leaves a report of those finished).
 
     """
 
     def __init__(self, out: Path, settings: CampaignSettings, readings: Sequence[Reading],
                  executor: Any, workers: int, *, best_combination: bool = True,
-                 progress: Progress | None = None) -> None:
+                 progress: Progress | None = None, stored_only: bool = False,
+                 on_reading: Callable[[CampaignOutcome], None] | None = None) -> None:
         self.out = Path(out)
         self.settings = settings
         self.readings = list(readings)
@@ -156,6 +164,8 @@ class Campaign:
         self.store = UnitStore(self.out)
         self.progress = progress or Progress()
         self.tuned: dict[str, dict[str, Any]] = {}
+        self.stored_only = stored_only
+        self.on_reading = on_reading
 
     # -- specs -------------------------------------------------------------------------------
 
@@ -302,16 +312,64 @@ class Campaign:
             return None
         return AS_PRINTED.with_values(name='best_combination', **changes)
 
+    def missing_units(self, reading: Reading) -> list[str]:
+        """Return the labels of ``reading``'s units that are not stored (yet)."""
+        s = self.settings
+        missing = []
+        for c in s.controllers:
+            spec = self.tune_spec(reading, c)
+            digest = spec_hash(spec)
+            label = f'tune-{c}-{digest}'
+            tuned = self.store.load(label, digest)
+            if tuned is None:
+                missing.append(label)
+                missing += [f'eval-{reading.name}-{c}-{st}' for st in s.studies]
+                continue
+            for st in s.studies:
+                e = self.eval_spec(reading, c, st, tuned)
+                e_label = f'eval-{reading.name}-{c}-{st}'
+                if self.store.load(e_label, spec_hash(e)) is None:
+                    missing.append(e_label)
+        return missing
+
+    def _reading(self, reading: Reading, outcome: CampaignOutcome) -> None:
+        if self.stored_only:
+            missing = self.missing_units(reading)
+            if missing:
+                outcome.notes.append(f'reading {reading.name} not reported: {len(missing)} '
+                                     'unit(s) not computed yet (first: ' + missing[0] + ')')
+                return
+        self.run_reading(reading, outcome)
+        if self.on_reading is not None:
+            self.on_reading(outcome)
+
     def run(self) -> CampaignOutcome:
         """Run every reading, then the best combination; return the outcome."""
         outcome = CampaignOutcome()
         for reading in self.readings:
-            self.run_reading(reading, outcome)
+            self._reading(reading, outcome)
         if self.best_combination and 'best_combination' not in outcome.readings:
             best = self.best_reading(outcome)
             if best is not None:
-                self.run_reading(best, outcome)
+                self._reading(best, outcome)
         return outcome
+
+    def totals(self) -> dict[str, float]:
+        """Episodes and wall time (s) of the stored units (over every run of the campaign)."""
+        eps = wall = 0.0
+        for p in self.store.dir.glob('*.json'):
+            if '.seed' in p.name:
+                continue
+            try:
+                doc = json.loads(p.read_text(encoding='utf8'))
+            except (OSError, ValueError):
+                continue
+            if doc.get('spec', {}).get('kind') == 'tune':
+                eps += float(doc.get('evaluations', 0))
+            else:
+                eps += len(doc.get('rows', ()))
+            wall += float(doc.get('wall_time_s', 0.0) or 0.0)
+        return {'episodes': eps, 'unit_wall_time_s': wall}
 
 
 def quick_seconds_per_episode(memory: int, duration: float, controller: str = 'fostfpid',

@@ -14,7 +14,13 @@ from typing import Any
 
 from fost_study.executors import add_executor_arguments, open_executor
 from fost_study.readings import AS_PRINTED, Reading, ReadingError, reading_label
-from fost_study.reproduction.campaign import Campaign, Progress, estimate, fmt_duration
+from fost_study.reproduction.campaign import (
+    Campaign,
+    CampaignOutcome,
+    Progress,
+    estimate,
+    fmt_duration,
+)
 from fost_study.reproduction.plan import (
     ABLATIONS,
     DEFAULT_CONTROLLERS,
@@ -70,6 +76,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help='print the episodes and the wall time estimated from a measured '
                         'episode cost, run nothing')
     p.add_argument('--quiet', action='store_true', help='no progress line')
+    p.add_argument('--report-only', action='store_true',
+                   help='compute nothing: write the report of the readings whose units are '
+                        'all stored (e.g. while the campaign still runs elsewhere)')
     add_executor_arguments(p, default='thread')
     return p
 
@@ -172,38 +181,74 @@ def main(argv: Sequence[str] | None = None) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    progress = Progress(quiet=args.quiet)
+    progress = Progress(quiet=args.quiet or args.report_only)
+    sessions = _previous_sessions(out / 'campaign.json')
+    camp: Campaign | None = None
+
+    def report(outcome: CampaignOutcome) -> None:
+        assert camp is not None
+        write_outputs(out, settings, outcome, notes, camp, argv, args.executor, workers,
+                      sessions + ([] if args.report_only else [{
+                          'started': started, 'wall_time_s': time.perf_counter() - t0,
+                          'command': 'scripts/reproduce ' + shlex.join(argv)}]))
+
+    started = time.strftime('%Y-%m-%dT%H:%M:%S')
     try:
-        with open_executor(args.executor, workers, args.scheduler) as executor:
+        with open_executor('serial' if args.report_only else args.executor, workers,
+                           args.scheduler) as executor:
             camp = Campaign(out, settings, readings, executor, workers,
-                            best_combination=not args.no_best, progress=progress)
+                            best_combination=not args.no_best, progress=progress,
+                            stored_only=args.report_only, on_reading=report)
             outcome = camp.run()
     except KeyboardInterrupt:
         print(f'[reproduce] interrupted; finished units are in {out / "units"}; rerun the same '
               'command to continue', file=sys.stderr)
         return 130
-    outcome.notes[:0] = notes
-    if any(r['scored_on'].startswith('theta + od') for r in outcome.rows):
-        outcome.notes.append('output-disturbance study under output_metric = plant_output: '
-                             'IAE on theta + od computed by the campaign from the episode logs '
-                             '(the simulator has no output_metric option yet)')
-    write_csv(out / 'reproduction.csv', outcome.rows)
-    figures = write_figures(out, outcome.stats, outcome.cells)
-    readings_doc = {n: r.changes_from(AS_PRINTED) for n, r in outcome.readings.items()}
-    write_summary(out / 'summary.md', settings=settings.to_dict() | {
-        'optimizer': settings.optimizer}, readings=readings_doc, stats=outcome.stats,
-        tuning=outcome.tuning, figures=figures, notes=outcome.notes)
-    from fost_study.provenance import machine, revision
-    from fost_study.tuning.records import json_dump
-
-    json_dump(out / 'campaign.json', {
-        'settings': settings.to_dict(), 'readings': {n: r.to_dict() for n, r in
-                                                     outcome.readings.items()},
-        'stats': {n: {k: (v if v == v else None) for k, v in s.items()}
-                  for n, s in outcome.stats.items()},
-        'executor': args.executor, 'workers': workers, 'wall_time_s': time.perf_counter() - t0,
-        'machine': machine(), 'revision': revision(),
-        'command': 'scripts/reproduce ' + shlex.join(argv)})
+    report(outcome)
     print(f'[reproduce] wrote {out / "reproduction.csv"} ({len(outcome.rows)} rows), '
           f'{out / "summary.md"} in {fmt_duration(time.perf_counter() - t0)}', file=sys.stderr)
     return 0
+
+
+def _previous_sessions(path: Path) -> list[dict[str, Any]]:
+    """Return the ``sessions`` of an earlier ``campaign.json`` (its runs of the campaign)."""
+    try:
+        doc = json.loads(path.read_text(encoding='utf8'))
+    except (OSError, ValueError):
+        return []
+    sessions = doc.get('sessions') if isinstance(doc, dict) else None
+    return [x for x in sessions if isinstance(x, dict)] if isinstance(sessions, list) else []
+
+
+def write_outputs(out: Path, settings: CampaignSettings, outcome: CampaignOutcome,
+                  notes: Sequence[str], camp: Campaign, argv: Sequence[str], executor: str,
+                  workers: int, sessions: Sequence[dict[str, Any]]) -> None:
+    """Write ``reproduction.csv``, the figures, ``summary.md`` and ``campaign.json``.
+
+    ``campaign.json`` keeps every run of the campaign (``sessions``: start, wall time and
+    command of each, so that a campaign resumed over several runs states its total wall time)
+    and the episodes of the stored units.
+    """
+    from fost_study.provenance import machine, revision
+    from fost_study.tuning.records import json_dump
+
+    all_notes = [*notes, *outcome.notes]
+    write_csv(out / 'reproduction.csv', outcome.rows)
+    figures = write_figures(out, outcome.stats, outcome.cells)
+    readings_doc = {n: r.changes_from(AS_PRINTED) for n, r in outcome.readings.items()}
+    totals = camp.totals()
+    wall = sum(float(x.get('wall_time_s', 0.0)) for x in sessions)
+    write_summary(out / 'summary.md', settings=settings.to_dict() | {
+        'optimizer': settings.optimizer, 'episodes': totals['episodes'], 'wall_time_s': wall,
+        'sessions': len(sessions)}, readings=readings_doc, stats=outcome.stats,
+        tuning=outcome.tuning, figures=figures, notes=all_notes)
+    json_dump(out / 'campaign.json', {
+        'settings': settings.to_dict(), 'readings': {n: r.to_dict() for n, r in
+                                                     outcome.readings.items()},
+        'stats': {n: {k: (v if v == v else None) for k, v in st.items()}
+                  for n, st in outcome.stats.items()},
+        'executor': executor, 'workers': workers, 'wall_time_s': wall,
+        'sessions': list(sessions), 'episodes': totals['episodes'],
+        'unit_wall_time_s': totals['unit_wall_time_s'], 'notes': all_notes,
+        'machine': machine(), 'revision': revision(),
+        'command': 'scripts/reproduce ' + shlex.join(argv)})

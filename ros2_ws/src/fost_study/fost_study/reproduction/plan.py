@@ -49,6 +49,7 @@ ABLATIONS: dict[str, dict[str, Any]] = {
     'gl_memory_full': {'gl_memory': 'full'},
     'alpha_integral_inside': {'alpha_integral': 'inside'},
     'output_metric_true': {'output_metric': 'true'},
+    'noise_hold_0.01': {'noise_hold': 0.01},
     'noise_hold_0.1': {'noise_hold': 0.1},
     'noise_law_uniform_01': {'noise_law': 'uniform_01'},
     'initial_state_zero': {'initial_state': 'zero'},

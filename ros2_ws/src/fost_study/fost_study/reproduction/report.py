@@ -122,6 +122,10 @@ def write_summary(path: Path, *, settings: Mapping[str, Any], readings: Mapping[
                   f'{settings["cases_per_study"]} cases per study, '
                   f'optimizer {settings["optimizer"]}, seeds {settings["seeds"]}. Its numbers '
                   'are not comparable with the paper and support no claim.', '']
+    if settings.get('sessions'):
+        lines += [f'- computed: {settings["episodes"]:,.0f} episodes in '
+                  f'{settings["wall_time_s"] / 3600:.2f} h of wall time over '
+                  f'{settings["sessions"]} run(s) of the command']
     lines += [f'- episodes: {settings["duration"]:g} s; cases per study: '
               f'{settings["cases_per_study"] or "all (paper sweeps)"}',
               f'- optimizer: {settings["optimizer"]}; seeds {settings["seeds"]}',

@@ -122,6 +122,9 @@ def run_eval_unit(spec: Mapping[str, Any]) -> dict[str, Any]:
     physics = reading
     if plant_output:
         physics = reading.with_values(output_metric=SIMULATOR_OPTIONS['output_metric'].implicit)
+    import time
+
+    t0 = time.perf_counter()
     rows = []
     for mag in spec['magnitudes']:
         case = StudyCase(study, float(mag), 0, float(spec['duration']))
@@ -132,7 +135,7 @@ def run_eval_unit(spec: Mapping[str, Any]) -> dict[str, Any]:
                  scored_on='theta + od (campaign, from the logs)' if plant_output
                  else 'simulator metrics')
         rows.append(m)
-    return {'rows': rows}
+    return {'rows': rows, 'wall_time_s': time.perf_counter() - t0}
 
 
 class UnitStore:
