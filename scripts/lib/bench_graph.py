@@ -11,6 +11,11 @@ Every figure comes from ``scripts/run_graph --json`` runs (the same launcher as 
   ``realtime_late_pct`` (cycles started more than 0.5 ms after their slot),
   ``period_jitter_us_p99`` (|period - 1 ms|), ``latency_us_p50`` / ``latency_us_p99`` (wall time
   from publishing state k to receiving the command tagged t_k at the plant).
+* the live view's cost (``run_graph --view``: ``viz_node``, a Foxglove WebSocket server on any
+  free port, decimated to 30 Hz per topic, no client connected): the realtime run again with
+  the view (``realtime_view_*``, the same figures) and, except with ``--quick``, the lockstep
+  tracking run with the view (``lockstep_rtf_tracking_view``); ``view_effect`` puts each
+  figure without and with the view side by side, with their ratio (with / without).
 * ``cpu_pct_per_node``: CPU of each process (psutil, user + system) over the full lockstep run,
   in % of one core; ``cpu_pct_per_node_realtime`` over the realtime run.
 
@@ -42,6 +47,20 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[2]
 RUN_GRAPH = ROOT / 'scripts' / 'run_graph'
+
+#: Figures compared without and with the live view: (without, with).
+VIEW_PAIRS = {
+    'lockstep_rtf_tracking': ('lockstep_rtf_tracking', 'lockstep_rtf_tracking_view'),
+    'realtime_rate_hz': ('realtime_rate_hz', 'realtime_view_rate_hz'),
+    'realtime_late_pct': ('realtime_late_pct', 'realtime_view_late_pct'),
+    'realtime_stale_commands_pct': ('realtime_stale_commands_pct',
+                                    'realtime_view_stale_commands_pct'),
+    'latency_us_p50': ('latency_us_p50', 'realtime_view_latency_us_p50'),
+    'latency_us_p99': ('latency_us_p99', 'realtime_view_latency_us_p99'),
+    'period_jitter_us_p99': ('period_jitter_us_p99', 'realtime_view_jitter_us_p99'),
+}
+#: run_graph options of the live view in the bench (any free port: runs may overlap).
+VIEW_ARGS = ['--view', '--view-port', '0']
 
 #: key -> (comparison, target)
 TARGETS = {
@@ -98,12 +117,15 @@ def bench(ns: argparse.Namespace) -> dict[str, Any]:
     timeout = 120.0 + 60.0 * max(d, rd)
     track = ['--study', 'tracking', '--duration', repr(d)]
     full = ['--study', 'noise', '--magnitude', '0.005', '--all-stages', '--duration', repr(d)]
-    variants: dict[str, list[str]] = {
-        'tracking': track, 'full': full,
+    variants: dict[str, list[str]] = {'tracking': track}
+    if not ns.quick:  # right after the run it is compared with (--quick: realtime only)
+        variants['tracking_view'] = [*track, *VIEW_ARGS]
+    variants.update({
+        'full': full,
         'tracking_composed': [*track, '--composed'], 'full_composed': [*full, '--composed'],
         'tracking_intra': [*track, '--composed', '--intra-process'],
         'full_intra': [*full, '--composed', '--intra-process'],
-    }
+    })
     if ns.variants:
         variants['full_single_executor'] = [*full, '--executor', 'single']
         variants['full_no_sim_time'] = [*full, '--no-sim-time']
@@ -129,6 +151,7 @@ def bench(ns: argparse.Namespace) -> dict[str, Any]:
             out['lockstep_round_trip_us_p50'] = plant.get('latency_us_p50')
             out['lockstep_round_trip_us_p99'] = plant.get('latency_us_p99')
     rt_runs = {'realtime': ['--study', 'tracking', '--mode', 'realtime', '--duration', repr(rd)]}
+    rt_runs['realtime_view'] = [*rt_runs['realtime'], *VIEW_ARGS]
     if ns.variants:
         rt_runs['realtime_timer_loop'] = [*rt_runs['realtime'], '--realtime-loop', 'timer']
         rt_runs['realtime_intra'] = [*rt_runs['realtime'], '--composed', '--intra-process']
@@ -155,17 +178,34 @@ def bench(ns: argparse.Namespace) -> dict[str, Any]:
                         'latency_us_p99': c.get('latency_us_p99') if ok else None})
             out['cpu_pct_per_node_realtime'] = _cpu(s)
         else:
+            if name == 'realtime_view':
+                out['cpu_pct_per_node_realtime_view'] = _cpu(s)
             fig.update({f'{prefix}_jitter_us_p99': c.get('jitter_us_p99') if ok else None,
                         f'{prefix}_latency_us_p50': c.get('latency_us_p50') if ok else None,
                         f'{prefix}_latency_us_p99': c.get('latency_us_p99') if ok else None})
         out.update(fig)
         print(f'[bench_graph] {name}: {fig}', file=sys.stderr)
     out.update(transport(200 if ns.quick else 5000, timeout))
+    out['view_effect'] = view_effect(out)
     out['load_average_1min_end'] = round(os.getloadavg()[0], 2)
     out['targets_met'] = {k: _met(out.get(k), *t) for k, t in TARGETS.items()}
     out['failures'] = failures
     out['runs'] = {k: {'cmd': v.get('cmd'), 'elapsed_s': round(v.get('elapsed_s', 0.0), 2),
                        'detail': v.get('detail', '')} for k, v in summaries.items()}
+    return out
+
+
+def view_effect(r: dict[str, Any]) -> dict[str, dict[str, float | None]]:
+    """Return each :data:`VIEW_PAIRS` figure without and with the view, and with / without."""
+    out: dict[str, dict[str, float | None]] = {}
+    for label, (without_key, with_key) in VIEW_PAIRS.items():
+        if with_key not in r:
+            continue  # not run (--quick: no lockstep run with the view)
+        without, with_view = r.get(without_key), r.get(with_key)
+        ratio = None
+        if without is not None and with_view is not None and without != 0:
+            ratio = round(with_view / without, 3)
+        out[label] = {'without': without, 'with': with_view, 'ratio': ratio}
     return out
 
 
@@ -194,8 +234,19 @@ def print_table(r: dict[str, Any], file: Any = sys.stdout) -> None:
                 target = f"{t[0]} {t[1]:g}  {'ok' if met else ('MISSED' if met is False else '-')}"
             val = '-' if v is None else (f'{v:.3f}' if isinstance(v, float) else str(v))
             print(f'  {k:40s} {val:>12s}  {target}', file=file)
+    if r.get('view_effect'):
+        print('  live view (run_graph --view, no client) on the tracking graph, separate '
+              'processes:', file=file)
+        print(f"    {'figure':30s} {'without':>10s} {'with view':>10s} {'with/without':>13s}",
+              file=file)
+        for k, v in r['view_effect'].items():
+            cells = ['-' if v[c] is None else f'{v[c]:.3f}' if isinstance(v[c], float)
+                     else str(v[c]) for c in ('without', 'with', 'ratio')]
+            print(f'    {k:30s} {cells[0]:>10s} {cells[1]:>10s} {cells[2]:>13s}', file=file)
     for label, key in (('CPU % per node (lockstep full)', 'cpu_pct_per_node'),
-                       ('CPU % per node (realtime)', 'cpu_pct_per_node_realtime')):
+                       ('CPU % per node (realtime)', 'cpu_pct_per_node_realtime'),
+                       ('CPU % per node (realtime with the view)',
+                        'cpu_pct_per_node_realtime_view')):
         if r.get(key):
             print(f'  {label}: ' + ', '.join(f'{n} {c}' for n, c in r[key].items()), file=file)
     for k, v in r['failures'].items():

@@ -1,7 +1,8 @@
 """Smoke tests of ``scripts/bench_graph`` and ``scripts/run_graph``'s command line.
 
 The bench's quick run must succeed and its JSON must hold every figure (positive finite
-numbers) and the CPU of every node; whether the targets are met is the benchmark's business,
+numbers), the realtime figures again with the live view (``run_graph --view``) side by side,
+and the CPU of every node; whether the targets are met is the benchmark's business,
 never a unit test's. ``run_graph --dry-run`` shows the commands: installed executables, one
 parameters file, the remaps of the study.
 """
@@ -24,6 +25,8 @@ FIGURES = (
     'lockstep_rtf_tracking_intra', 'lockstep_rtf_full_intra',
     'realtime_rate_hz', 'period_jitter_us_p99', 'latency_us_p50', 'latency_us_p99',
     'lockstep_round_trip_us_p50',
+    'realtime_view_rate_hz', 'realtime_view_jitter_us_p99', 'realtime_view_latency_us_p50',
+    'realtime_view_latency_us_p99',
 )
 
 
@@ -48,6 +51,15 @@ def test_bench_graph_quick_json() -> None:
     assert all(v is not None and v >= 0 for v in data['cpu_pct_per_node'].values())
     assert set(data['targets_met']) >= {'lockstep_rtf_tracking', 'lockstep_rtf_full',
                                         'realtime_late_pct', 'latency_us_p99'}
+    assert 0.0 <= data['realtime_view_late_pct'] <= 100.0
+    assert 'viz' in data['cpu_pct_per_node_realtime_view']
+    effect = data['view_effect']  # side by side: the realtime figures without and with
+    for key in ('realtime_rate_hz', 'realtime_late_pct', 'latency_us_p50', 'latency_us_p99'):
+        row = effect[key]
+        assert row['without'] == data[key] and row['with'] is not None, (key, row)
+    assert effect['latency_us_p99']['ratio'] == round(
+        data['realtime_view_latency_us_p99'] / data['latency_us_p99'], 3)
+    assert 'lockstep_rtf_tracking' not in effect  # --quick: no lockstep run with the view
     assert data['failures'] == {}
 
 

@@ -6,7 +6,9 @@ from the installed executable (``ros2_ws/install/<pkg>/lib/<pkg>/<exe>``, exactl
 ``-r from:=to`` remaps; ``--composed`` starts one ``graph_container`` process instead
 (``--intra-process``: in-process delivery on the data path). ``--record BAG`` adds a
 ``recorder_node`` process (it is running and subscribed before the plant starts, and stopped
-last so that it drains).
+last so that it drains). ``--view`` adds a ``viz_node`` process (a Foxglove WebSocket server on
+``--view-port``, forwarding at ``--view-rate`` Hz per topic; :func:`viz_spec`): run_graph
+prints its ``ws://`` URL once it listens and stops it with the graph.
 
 Sequence: every process is started at once, each in its own process group, with
 ``PR_SET_PDEATHSIG`` so that no child outlives this process. run_graph waits until every node
@@ -28,8 +30,10 @@ import dataclasses
 import json
 import math
 import os
+import re
 import shlex
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -41,6 +45,9 @@ from typing import Any
 
 _PR_SET_PDEATHSIG = 1
 _STATE_NAMES = {0: 'RUNNING', 1: 'FINISHED', 2: 'FAILED'}
+#: Address the live view's WebSocket server binds to (this computer only).
+VIEW_HOST = '127.0.0.1'
+_VIEW_URL = re.compile(r'ws://[^\s,]+')
 
 
 class GraphError(RuntimeError):
@@ -245,6 +252,8 @@ def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list
 
     specs = plan_graph(opts, composed=args.composed, intra_process=args.intra_process)
     extra = [recorder_spec(opts)] if opts.record else []
+    if getattr(args, 'view', False):
+        extra.append(viz_spec(specs, args.view_port, args.view_rate))
     from fost_ros.input_guard import write_private
 
     from fost_study.security import write_run_key
@@ -278,6 +287,58 @@ def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list
                              f'{[c.name for c in children]}')
         match[0].cmd = [*shlex.split(command), *match[0].cmd[1:]]
     return children, specs + extra
+
+
+def viz_spec(specs: list[Any], port: int, rate_hz: float) -> Any:
+    """Return the live view node of the plan ``specs`` (its own process, never composed).
+
+    Parameters
+    ----------
+    specs : list of NodeSpec
+        The graph's nodes: the view forwards those of its default topics that they publish
+        (and ``/plant/status``, ``/robot_description``), under the same absolute names.
+    port : int
+        TCP port of the WebSocket server (0: any free port).
+    rate_hz : float
+        Display rate (Hz): per topic at most one message every ``1 / rate_hz`` s of wall time.
+
+    """
+    from fost_study.graph_container import NodeSpec
+    from fost_study.viz_node import DEFAULT_VIZ_TOPICS
+
+    produced = {t for s in specs for t in s.outputs.values()} | {'/plant/status',
+                                                                  '/robot_description'}
+    topics = [t for t in DEFAULT_VIZ_TOPICS if t in produced]
+    return NodeSpec('viz', 'fost_study', 'viz_node', 'fost_study.viz_node', 'VizNode',
+                    {'host': VIEW_HOST, 'port': int(port), 'rate_hz': float(rate_hz),
+                     'topics': topics},
+                    inputs={t.lstrip('/'): t for t in topics if t != '/robot_description'})
+
+
+def check_view_port(port: int) -> None:
+    """Raise :class:`GraphError` when ``port`` is taken on :data:`VIEW_HOST` (0: any port)."""
+    if port == 0:
+        return
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sock.bind((VIEW_HOST, port))
+        except OSError as exc:
+            raise GraphError(f'--view-port {port}: cannot listen on {VIEW_HOST}:{port} '
+                             f'({exc.strerror}); choose another port (0: any free one)') from None
+
+
+def view_url(child: Child, port: int, monitor: Monitor, wait: float) -> str:
+    """Return the URL the viz child announced (waiting up to ``wait`` s for its log line)."""
+    end = time.monotonic() + wait
+    while True:
+        for line in child.tail:
+            m = _VIEW_URL.search(line)
+            if m:
+                return m.group(0)
+        if time.monotonic() > end or not child.alive():
+            return f'ws://{VIEW_HOST}:{port}' if port else ''
+        monitor.spin(0.05)
 
 
 def container_args(args: argparse.Namespace, extra_subscribers: int) -> list[str]:
@@ -331,14 +392,18 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         opts = options_from_args(args, record=args.record)
     except ValueError as exc:
         raise GraphError(str(exc)) from None
-    # run_graph's own "go" subscription is the last /joint_states subscriber the plant awaits
-    opts = dataclasses.replace(opts, extra_subscribers=opts.extra_subscribers + 1)
+    # run_graph's own "go" subscription is the last /joint_states subscriber the plant awaits;
+    # the live view is one more (it sees the run from state 0)
+    view = bool(getattr(args, 'view', False))
+    opts = dataclasses.replace(opts, extra_subscribers=opts.extra_subscribers + 1 + int(view))
     if args.intra_process and not args.composed:
         raise GraphError('--intra-process needs --composed')
     if not 0 <= args.rt_priority <= 99:
         raise GraphError(f'--rt-priority {args.rt_priority} is not in 0..99')
     if args.record and Path(args.record).exists():
         raise GraphError(f'--record {args.record} exists already; choose a new path')
+    if view and not args.dry_run:
+        check_view_port(args.view_port)
     tmpdir = tempfile.TemporaryDirectory(prefix='run_graph_')
     tmp = Path(tmpdir.name)
     children, specs = build_children(args, opts, tmp)
@@ -361,6 +426,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     wall_run: float | None = None
     cpu_wall = 0.0
     t_go = t_end = t_stopped = t_launch
+    url = ''
     try:
         # all at once: the plant holds state 0 until run_graph's own "go" subscription
         for c in children:
@@ -399,6 +465,11 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                                    f'within {args.startup_timeout:g} s')
                     monitor.spin(0.05)
                 monitor.spin(0.1)
+            if view:
+                url = view_url(next(c for c in children if c.name == 'viz'), args.view_port,
+                               monitor, 5.0)
+                print(f'run_graph: live view: open {url} in Foxglove (Open connection -> '
+                      'Foxglove WebSocket)', file=sys.stderr, flush=True)
             monitor.spin(0.2)  # let the participants match each other too
             monitor.go()  # the plant's last awaited subscriber: it publishes state 0
         t_go = time.monotonic()
@@ -474,6 +545,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         'record': opts.record, 'nodes': nodes,
         'interrupted': interrupted.signum is not None,
     }
+    if view:
+        summary['view_url'] = url
     return summary
 
 
@@ -515,6 +588,14 @@ def make_parser() -> argparse.ArgumentParser:
                    help='with --composed: in-process delivery on the data path')
     p.add_argument('--record', default=None, metavar='BAG',
                    help='record the run to this (new) bag directory with recorder_node')
+    p.add_argument('--view', action='store_true',
+                   help='watch the run live: also start viz_node, a Foxglove WebSocket server '
+                        'on --view-port (its ws:// URL is printed)')
+    p.add_argument('--view-port', type=int, default=8765, metavar='PORT',
+                   help='TCP port of the live view on 127.0.0.1 (1-65535; 0: any free port)')
+    p.add_argument('--view-rate', type=float, default=30.0, metavar='HZ',
+                   help='live view display rate: messages per topic and second (0 < HZ <= '
+                        '10000)')
     p.add_argument('--executor', choices=('events', 'single'), default=None,
                    help='executor of the arm_sim nodes and the container ($FOST_EXECUTOR)')
     p.add_argument('--timeout', type=float, default=None,
@@ -551,6 +632,12 @@ def main(argv: list[str] | None = None) -> int:
         if not ok:
             parser.error(f'{flag} {value} must be finite and '
                          + ('>= 0 (0 = none)' if low is not None else '> 0') + ' (s)')
+    if not 0 <= args.view_port <= 65535:
+        parser.error(f'--view-port {args.view_port} is not a TCP port: valid range 1..65535 '
+                     '(0: any free port)')
+    if not (math.isfinite(args.view_rate) and 0.0 < args.view_rate <= 1e4):
+        parser.error(f'--view-rate {args.view_rate} is out of range: valid range 0 < HZ <= '
+                     '10000 (messages per topic and second)')
     try:
         summary = run(args)
     except GraphError as exc:
