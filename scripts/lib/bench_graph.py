@@ -187,6 +187,10 @@ def bench(ns: argparse.Namespace) -> dict[str, Any]:
         print(f'[bench_graph] {name}: {fig}', file=sys.stderr)
     out.update(transport(200 if ns.quick else 5000, timeout))
     out['view_effect'] = view_effect(out)
+    # a realtime run that FAILED (the arm diverged when the loop starved) has no figures
+    out['view_effect']['realtime_status'] = {
+        'without': summaries['realtime'].get('status'),
+        'with': summaries['realtime_view'].get('status'), 'ratio': None}
     out['load_average_1min_end'] = round(os.getloadavg()[0], 2)
     out['targets_met'] = {k: _met(out.get(k), *t) for k, t in TARGETS.items()}
     out['failures'] = failures
@@ -195,9 +199,9 @@ def bench(ns: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
-def view_effect(r: dict[str, Any]) -> dict[str, dict[str, float | None]]:
+def view_effect(r: dict[str, Any]) -> dict[str, dict[str, Any]]:
     """Return each :data:`VIEW_PAIRS` figure without and with the view, and with / without."""
-    out: dict[str, dict[str, float | None]] = {}
+    out: dict[str, dict[str, Any]] = {}
     for label, (without_key, with_key) in VIEW_PAIRS.items():
         if with_key not in r:
             continue  # not run (--quick: no lockstep run with the view)

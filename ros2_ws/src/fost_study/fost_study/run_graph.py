@@ -429,8 +429,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     url = ''
     try:
         # all at once: the plant holds state 0 until run_graph's own "go" subscription
-        for c in children:
-            c.start(env, not args.quiet, args.rt_priority if c.name != 'recorder' else 0)
+        for c in children:  # the recorder and the view never compete with the loop
+            c.start(env, not args.quiet,
+                    args.rt_priority if c.name not in ('recorder', 'viz') else 0)
         # ---- wait until every node is constructed (its latched ~/counters arrived)
         waiting = list(node_names)
         deadline = time.monotonic() + args.startup_timeout
