@@ -470,7 +470,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 url = view_url(next(c for c in children if c.name == 'viz'), args.view_port,
                                monitor, 5.0)
                 print(f'run_graph: live view: open {url} in Foxglove (Open connection -> '
-                      'Foxglove WebSocket)', file=sys.stderr, flush=True)
+                      'Foxglove WebSocket)' if url else 'run_graph: live view: viz_node did '
+                      'not announce its port (see its output)', file=sys.stderr, flush=True)
             monitor.spin(0.2)  # let the participants match each other too
             monitor.go()  # the plant's last awaited subscriber: it publishes state 0
         t_go = time.monotonic()
