@@ -7,8 +7,8 @@ from the installed executable (``ros2_ws/install/<pkg>/lib/<pkg>/<exe>``, exactl
 (``--intra-process``: in-process delivery on the data path). ``--record BAG`` adds a
 ``recorder_node`` process (it is running and subscribed before the plant starts, and stopped
 last so that it drains). ``--view`` adds a ``viz_node`` process (a Foxglove WebSocket server on
-``--view-port``, forwarding at ``--view-rate`` Hz per topic; :func:`viz_spec`): run_graph
-prints its ``ws://`` URL once it listens and stops it with the graph.
+``--view-port``, forwarding at ``--view-rate`` Hz per topic; :mod:`fost_study.live_view`):
+run_graph prints its ``ws://`` URL once it listens and stops it with the graph.
 
 Sequence: every process is started at once, each in its own process group, with
 ``PR_SET_PDEATHSIG`` so that no child outlives this process. run_graph waits until every node
@@ -30,10 +30,8 @@ import dataclasses
 import json
 import math
 import os
-import re
 import shlex
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -45,9 +43,6 @@ from typing import Any
 
 _PR_SET_PDEATHSIG = 1
 _STATE_NAMES = {0: 'RUNNING', 1: 'FINISHED', 2: 'FAILED'}
-#: Address the live view's WebSocket server binds to (this computer only).
-VIEW_HOST = '127.0.0.1'
-_VIEW_URL = re.compile(r'ws://[^\s,]+')
 
 
 class GraphError(RuntimeError):
@@ -253,6 +248,8 @@ def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list
     specs = plan_graph(opts, composed=args.composed, intra_process=args.intra_process)
     extra = [recorder_spec(opts)] if opts.record else []
     if getattr(args, 'view', False):
+        from fost_study.live_view import viz_spec
+
         extra.append(viz_spec(specs, args.view_port, args.view_rate))
     from fost_ros.input_guard import write_private
 
@@ -289,56 +286,16 @@ def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list
     return children, specs + extra
 
 
-def viz_spec(specs: list[Any], port: int, rate_hz: float) -> Any:
-    """Return the live view node of the plan ``specs`` (its own process, never composed).
-
-    Parameters
-    ----------
-    specs : list of NodeSpec
-        The graph's nodes: the view forwards those of its default topics that they publish
-        (and ``/plant/status``, ``/robot_description``), under the same absolute names.
-    port : int
-        TCP port of the WebSocket server (0: any free port).
-    rate_hz : float
-        Display rate (Hz): per topic at most one message every ``1 / rate_hz`` s of wall time.
-
-    """
-    from fost_study.graph_container import NodeSpec
-    from fost_study.viz_node import DEFAULT_VIZ_TOPICS
-
-    produced = {t for s in specs for t in s.outputs.values()} | {'/plant/status',
-                                                                  '/robot_description'}
-    topics = [t for t in DEFAULT_VIZ_TOPICS if t in produced]
-    return NodeSpec('viz', 'fost_study', 'viz_node', 'fost_study.viz_node', 'VizNode',
-                    {'host': VIEW_HOST, 'port': int(port), 'rate_hz': float(rate_hz),
-                     'topics': topics},
-                    inputs={t.lstrip('/'): t for t in topics if t != '/robot_description'})
-
-
-def check_view_port(port: int) -> None:
-    """Raise :class:`GraphError` when ``port`` is taken on :data:`VIEW_HOST` (0: any port)."""
-    if port == 0:
-        return
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            sock.bind((VIEW_HOST, port))
-        except OSError as exc:
-            raise GraphError(f'--view-port {port}: cannot listen on {VIEW_HOST}:{port} '
-                             f'({exc.strerror}); choose another port (0: any free one)') from None
-
-
 def view_url(child: Child, port: int, monitor: Monitor, wait: float) -> str:
     """Return the URL the viz child announced (waiting up to ``wait`` s for its log line)."""
+    from fost_study.live_view import VIEW_HOST, announced_url
+
     end = time.monotonic() + wait
-    while True:
-        for line in child.tail:
-            m = _VIEW_URL.search(line)
-            if m:
-                return m.group(0)
+    while (url := announced_url(child.tail)) is None:
         if time.monotonic() > end or not child.alive():
             return f'ws://{VIEW_HOST}:{port}' if port else ''
         monitor.spin(0.05)
+    return url
 
 
 def container_args(args: argparse.Namespace, extra_subscribers: int) -> list[str]:
@@ -403,7 +360,12 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     if args.record and Path(args.record).exists():
         raise GraphError(f'--record {args.record} exists already; choose a new path')
     if view and not args.dry_run:
-        check_view_port(args.view_port)
+        from fost_study.live_view import check_port
+
+        try:
+            check_port(args.view_port)
+        except ValueError as exc:
+            raise GraphError(str(exc)) from None
     tmpdir = tempfile.TemporaryDirectory(prefix='run_graph_')
     tmp = Path(tmpdir.name)
     children, specs = build_children(args, opts, tmp)
