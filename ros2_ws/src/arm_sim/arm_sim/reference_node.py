@@ -8,15 +8,20 @@ the node publishes ``/reference`` (``sensor_msgs/JointState``) stamped ``t_k``: 
 fed to the core is ``k * h``, exactly as in the offline simulator; a stamp off the ``h`` grid is
 answered at its own time and counted (``offgrid``).
 A repeated stamp (the plant's start-up re-publish of state 0) is answered again (the reference
-is a pure function of time). The states, not ``/clock``, drive it: the plant publishes
+is a pure function of time), with everything its first arrival produced: ``r_k`` and, ahead,
+``r_{k+1}``. The states, not ``/clock``, drive it: the plant publishes
 ``/clock`` only every ``clock_period``, and a state is what every consumer of ``r_k`` pairs
 it with.
 
-``publish_ahead`` (default true): on state ``k`` the node also publishes ``r_{k+1}`` (once),
-so the consumers (noise node, controller) hold the reference of the next step before its state
-arrives and the reference hop leaves the loop's critical path; the messages are the same, one
-step earlier (r is known in advance, like a planned trajectory). Consumers pair by stamp, so
-the result is bit-identical either way.
+``publish_ahead`` (default true): on state ``k`` the node also publishes ``r_{k+1}`` (once
+per arrival of state ``k``), so the consumers (noise node, controller) hold the reference of
+the next step before its state arrives and the reference hop leaves the loop's critical path;
+the messages are the same, one step earlier (r is known in advance, like a planned trajectory).
+Consumers pair by stamp, so the result is bit-identical either way. A repeated state ``k`` sends
+``r_{k+1}`` again: the plant re-publishes state 0 because some reader missed the first
+messages after discovery (reliable, volatile: a reader matched too late never gets them), and
+such a reader lost ``r_1``, sent with ``r_0``, as well; without it that consumer would wait
+for ``r_1`` at step 1 until the plant's ``lockstep_timeout``.
 
 Parameters: ``joints`` (read-only), ``h`` (s, read-only), ``publish_ahead`` (read-only),
 ``amplitude`` (rad, >= 0), ``frequency_hz`` (Hz, >= 0), ``phases`` (rad, 3 values); the last
@@ -168,8 +173,9 @@ class ReferenceNode(GraphNode):
             self._counters.reject(exc.key, str(exc))
             return
         last = self._last_ns
+        repeated = ns == last
         if last is not None:
-            if ns == last:
+            if repeated:
                 self._counters.inc('repeated_stamps')
             elif ns < last:
                 self._counters.inc('backwards_stamps')
@@ -181,6 +187,10 @@ class ReferenceNode(GraphNode):
             nxt = step_ns(k + 1, self._h)
             if step_ns(k, self._h) == ns and (self._ahead_ns is None or nxt > self._ahead_ns):
                 self._ahead_ns = nxt
+                self._publish(nxt)
+            elif repeated and nxt == self._ahead_ns:
+                # a repeated state is answered with everything its first arrival sent: a reader
+                # that matched late lost r_{k+1} together with r_k, and needs it at step k+1
                 self._publish(nxt)
 
     def _publish(self, ns: int) -> None:

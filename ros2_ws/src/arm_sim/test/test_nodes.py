@@ -14,7 +14,8 @@
   per step also at ``per = 0``, repeated stamps re-send the same draw, two nodes with one seed
   agree.
 * Reference: plant states in, ``A sin(2 pi f t + phi)`` and its derivative out (math.sin), the
-  next step's reference ahead once; ``config/<node>.yaml`` lists every parameter at its default.
+  next step's reference ahead (again on a repeated state); ``config/<node>.yaml`` lists every
+  parameter at its default.
 * Plant ``/clock``: at state 0, every ``clock_period`` and at the final state.
 
 The handlers take CDR bytes or message objects; DDS tests go through the real subscriptions
@@ -537,7 +538,7 @@ def test_noise_repeated_stamp_resends_the_same_draw(harness: Harness) -> None:
 
 # ------------------------------------------------------------------------------ reference
 def test_reference_answers_plant_states(harness: Harness) -> None:
-    """State t_k gives r(t_k), r'(t_k) (math.sin/cos) and r(t_k+1) ahead once; repeats answered."""
+    """State t_k gives r(t_k), r'(t_k) (math.sin/cos) and r(t_k+1) ahead; a repeat, both again."""
     node = harness.add(ReferenceNode, {'amplitude': 0.5, 'frequency_hz': 0.25})
     refs: list[JointState] = []
     harness.helper.create_subscription(JointState, '/reference', refs.append, RELIABLE)
@@ -545,11 +546,11 @@ def test_reference_answers_plant_states(harness: Harness) -> None:
     assert harness.spin_until(lambda: states.get_subscription_count() >= 1
                               and node.reference_out.publisher.get_subscription_count() >= 1)
     ticks = [0, 0, 1, 2, 1500]
-    for k, total in zip(ticks, (2, 3, 4, 5, 7), strict=True):
+    for k, total in zip(ticks, (2, 4, 5, 6, 8), strict=True):
         states.publish(joint_state(k * H_NS, [9.0, 9.0, 9.0]))  # only the stamp matters
         assert harness.spin_until(lambda n=total: node.counters['published'] >= n)
-    # r0 r1 | r0 (repeat; r1 went out already) | r2 (r1 was ahead) | r3 | r1500 r1501
-    expected = [0, 1, 0, 2, 3, 1500, 1501]
+    # r0 r1 | r0 r1 (repeat: what the first state 0 sent) | r2 (r1 was ahead) | r3 | r1500 r1501
+    expected = [0, 1, 0, 1, 2, 3, 1500, 1501]
     assert harness.spin_until(lambda: len(refs) >= len(expected))
     harness.spin_until(lambda: False, 0.2)  # nothing more arrives
     assert [stamp_to_ns(m.header.stamp) // H_NS for m in refs] == expected
