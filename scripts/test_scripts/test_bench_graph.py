@@ -29,7 +29,6 @@ FIGURES = (
 
 @pytest.mark.slow
 @pytest.mark.graph
-@pytest.mark.flaky(reruns=1)  # an intermittent stall at step 1 (closing note); once more
 def test_bench_graph_quick_json() -> None:
     """`scripts/bench_graph --quick --json` exits 0; its last line has every figure."""
     proc = subprocess.run([str(ROOT / 'scripts' / 'bench_graph'), '--quick', '--json'],

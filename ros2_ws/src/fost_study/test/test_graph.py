@@ -196,7 +196,6 @@ def run_graph(*args: str, timeout: float = 180.0) -> tuple[int, dict[str, Any], 
     ('output_disturbance', 0.5, 1.05, ('--composed',)),
     ('input_disturbance', 5.0, 2.02, ('--composed', '--intra-process')),
 ])
-@pytest.mark.flaky(reruns=1)  # an intermittent stall at step 1 (closing note); once more
 def test_graph_processes_equal_simulator(study: str, magnitude: float, duration: float,
                                          extra: tuple[str, ...]) -> None:
     """scripts/run_graph in lockstep records /joint_states equal to the simulator (1e-9)."""
@@ -213,7 +212,9 @@ def test_graph_processes_equal_simulator(study: str, magnitude: float, duration:
     compare(cap.states, StudyCase(study, magnitude, 2, duration))
     plant = summary['nodes']['plant']['counters']
     assert plant['accepted'] == summary['steps']
-    assert plant['rejected_stale'] == plant['rejected_untagged'] == 0
+    # each re-publish of state 0 (a reader matched late) may be answered once more
+    assert plant['rejected_stale'] <= plant['republished_state0']
+    assert plant['rejected_untagged'] == 0
 
 
 @needs_install
