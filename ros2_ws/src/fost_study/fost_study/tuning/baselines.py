@@ -29,28 +29,9 @@ from fost_controller.params_file import ControllerParams, write_params_file
 from fost_study.cuckoo_search import Bounds, CuckooSearch, CuckooSettings
 from fost_study.differential_evolution import DESettings, DifferentialEvolution
 from fost_study.provenance import machine, revision
+from fost_study.tuning.space import BASELINE_BOUNDS, BASELINE_RATIONALE
 
 __all__ = ['BASELINE_BOUNDS', 'BASELINE_RATIONALE', 'main', 'tune_baseline']
-
-#: Search box per field in natural units (log10-searched), the same for every joint.
-BASELINE_BOUNDS: dict[str, dict[str, tuple[float, float]]] = {
-    'pid': {'kp': (1.0, 1e5), 'ki': (0.1, 1e6), 'kd': (1e-3, 1e3), 'tf': (1e-3, 0.1)},
-    'computed_torque': {'kp': (1.0, 1e6), 'ki': (0.1, 1e6), 'kd': (0.1, 3e3)},
-}
-BASELINE_RATIONALE: dict[str, dict[str, str]] = {
-    'pid': {
-        'kp': 'torque per rad: 200 N*m at 2 rad (1e2) up to at 2 mrad (1e5); 1 N*m/rad is a '
-              'loop far below the 3.3 N*m joint-1 gravity load',
-        'ki': 'integral gain up to kp^2/(4 kd)-scale values of a fast loop; 0.1 is no integral',
-        'kd': 'damping per rad/s; kd/kp spans the 1 ms sample time to 1 s',
-        'tf': 'derivative filter time constant from the sample time (1 ms) to 0.1 s',
-    },
-    'computed_torque': {
-        'kp': 'closed-loop (s + a)^3 has kp = 3 a^2: a from 0.6 to 600 rad/s (h = 1 ms)',
-        'ki': 'ki = a^3: a from 0.5 to 100 rad/s (1e6 is the core\'s gain limit)',
-        'kd': 'kd = 3 a: a from 0.03 to 1000 rad/s',
-    },
-}
 
 
 def _space(controller: str) -> tuple[Bounds, list[str]]:

@@ -74,17 +74,27 @@ BOUNDS_RATIONALE = {
 IOSTFPID_FIXED = {'mu': 1.0, 'lam': 1.0}
 
 #: Default search bounds of the baselines (natural units, every joint; all searched as log10).
+#: The baselines' search box per field, natural units, log10-searched, the same for every
+#: joint: the one box of ``scripts/tune`` (:mod:`.baselines`, the shipped records) and the
+#: campaign.
 BASELINE_BOUNDS: dict[str, dict[str, tuple[float, float]]] = {
-    'pid': {'kp': (1.0, 1e5), 'ki': (0.1, 1e6), 'kd': (1e-3, 1e3), 'tf': (1e-4, 0.1)},
-    'computed_torque': {'kp': (1.0, 1e6), 'ki': (0.1, 1e6), 'kd': (0.1, 1e4)},
+    'pid': {'kp': (1.0, 1e5), 'ki': (0.1, 1e6), 'kd': (1e-3, 1e3), 'tf': (1e-3, 0.1)},
+    'computed_torque': {'kp': (1.0, 1e6), 'ki': (0.1, 1e6), 'kd': (0.1, 3e3)},
 }
-BASELINE_RATIONALE = {
-    'pid': 'u = kp e + ki I[e] + kd D_f[e] (N*m): kp up to 1e5 N*m/rad saturates the 200 N*m '
-           'limit at 2 mrad, down to 1 (a soft loop); ki and kd over the decades around '
-           'kp / T and kp T for loop times T = 1 ms ... 1 s; tf from h/10 to 100 h',
-    'computed_torque': 'tau = M (rdd + kp e + kd ed + ki I[e]) + b: per-joint error dynamics '
-                       'with natural frequency wn = sqrt(kp) from 1 to 1000 rad/s, kd ~ 2 zeta '
-                       'wn, ki up to 1e6 (the valid gain range)',
+#: Why each baseline bound is where it is (per controller and field).
+BASELINE_RATIONALE: dict[str, dict[str, str]] = {
+    'pid': {
+        'kp': 'torque per rad: 200 N*m at 2 rad (1e2) up to at 2 mrad (1e5); 1 N*m/rad is a '
+              'loop far below the 3.3 N*m joint-1 gravity load',
+        'ki': 'integral gain up to kp^2/(4 kd)-scale values of a fast loop; 0.1 is no integral',
+        'kd': 'damping per rad/s; kd/kp spans the 1 ms sample time to 1 s',
+        'tf': 'derivative filter time constant from the sample time (1 ms) to 0.1 s',
+    },
+    'computed_torque': {
+        'kp': 'closed-loop (s + a)^3 has kp = 3 a^2: a from 0.6 to 600 rad/s (h = 1 ms)',
+        'ki': 'ki = a^3: a from 0.5 to 100 rad/s (1e6 is the core\'s gain limit)',
+        'kd': 'kd = 3 a: a from 0.03 to 1000 rad/s',
+    },
 }
 
 
@@ -251,8 +261,9 @@ class SearchSpace:
                 entries[n] = {'lower': lo, 'upper': hi,
                               'scale': 'log10' if self.is_log(n) else 'linear',
                               'unit': units[field]}
+                if self.controller in BASELINES:
+                    entries[n]['reason'] = BASELINE_RATIONALE[self.controller][field]
         return entries
-
 
 
 def build_space(controller: str, overrides: Sequence[tuple[str, float, float]] = (),
