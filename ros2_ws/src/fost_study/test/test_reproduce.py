@@ -215,3 +215,19 @@ def test_baselines_join_when_the_simulator_and_tuner_accept_them() -> None:
     assert tuning_reading(r, 'pid') == {'initial_state': 'zero'}
     assert tuning_reading(r, 'fofpid') == {'gl_memory': 1000, 'alpha_integral': 'outside',
                                            'initial_state': 'zero'}
+
+
+def test_a_tune_unit_is_keyed_by_its_search_box(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Another search box is another tune unit (a stored tuning is never reused for it)."""
+    from fost_study.readings import AS_PRINTED
+    from fost_study.reproduction.campaign import tune_spec
+    from fost_study.reproduction.plan import CampaignSettings, spec_hash
+    from fost_study.tuning import space
+
+    st = CampaignSettings()
+    before = {c: spec_hash(tune_spec(st, AS_PRINTED, c)) for c in ('fostfpid', 'pid')}
+    monkeypatch.setitem(space.DEFAULT_BOUNDS, 'kp', (20.0, 1e5))
+    monkeypatch.setitem(space.BASELINE_BOUNDS, 'pid', {**space.BASELINE_BOUNDS['pid'],
+                                                       'tf': (1e-4, 0.1)})
+    for c in ('fostfpid', 'pid'):
+        assert spec_hash(tune_spec(st, AS_PRINTED, c)) != before[c], c

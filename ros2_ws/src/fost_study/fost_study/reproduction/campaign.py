@@ -44,11 +44,20 @@ def fmt_duration(s: float) -> str:
 
 
 def tune_spec(settings: CampaignSettings, reading: Reading, controller: str) -> dict[str, Any]:
-    """Return the spec of the tune unit of ``controller`` under ``reading``."""
+    """Return the spec of the tune unit of ``controller`` under ``reading``.
+
+    The spec holds everything the tuning depends on, the search box included, so that a
+    stored unit is reused only for the same question.
+    """
+    from fost_study.tuning.space import build_space
+
+    box = build_space(controller).csa_bounds()
     return {'kind': 'tune', 'controller': controller,
             'reading': tuning_reading(reading, controller),
             'duration': settings.duration, 'optimizer': settings.optimizer_dict(),
-            'seeds': list(settings.seeds)}
+            'seeds': list(settings.seeds),
+            'bounds': {'names': list(box.names), 'lower': list(box.lower),
+                       'upper': list(box.upper)}}
 
 
 def tune_episodes(settings: CampaignSettings, controller: str) -> float:
