@@ -6,9 +6,13 @@ Foxglove WebSocket server (``foxglove.start_server``, protocol ``foxglove.sdk.v1
 (:func:`fost_study.analysis.typestore.project_typestore`): Foxglove decodes them exactly as
 it decodes a recorded bag, so the same layout (``config/foxglove_layout.json``) serves both.
 
-* Decimation to a display rate: per topic at most one message every ``1 / rate_hz`` s of
-  wall time is forwarded (the graph runs at 1 kHz; a display needs ~30 Hz); the others are
-  counted ``decimated``.
+* Decimation to a display rate without a callback per message: the 1 kHz topics are read by
+  polling. Their subscriptions (best effort, keep last 1) belong to a second node that no
+  executor spins, so DDS keeps only the newest sample of each and no Python runs when one
+  arrives; a timer of the main node takes the newest of each topic every ``1 / rate_hz`` s and
+  forwards it if it is new (the graph runs at 1 kHz; a display needs ~30 Hz). A best-effort
+  reader costs the graph's reliable writers no acknowledgements and no repairs. The latched
+  ``/robot_description`` and ``/plant/status`` keep ordinary subscriptions.
 * ``/tf`` (``tf2_msgs/msg/TFMessage``): the link frames of every forwarded ``/joint_states``,
   from the latest ``/robot_description`` (before one arrives: ``robot_description_file``,
   default the URDF installed with arm_sim), by :class:`fost_study.derived_tf.DerivedTf`;
@@ -19,7 +23,7 @@ it decodes a recorded bag, so the same layout (``config/foxglove_layout.json``) 
 Parameters: ``host`` (default ``127.0.0.1``), ``port`` (default 8765; 0 = any free port, see
 :attr:`VizNode.port`), ``rate_hz`` (> 0, default 30), ``topics`` (names of
 :data:`fost_study.recorder_node.KNOWN_TYPES`), ``robot_description_file``; all read-only.
-Counters: ``forwarded``, ``decimated``, ``tf_forwarded``, ``subscribers``.
+Counters: ``forwarded``, ``polls`` (timer ticks), ``tf_forwarded``, ``subscribers``.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import foxglove
+import rclpy
 from arm_sim.kinematics import default_urdf_path
 from fost_ros.cdr import header_stamp_ns
 from fost_ros.graph_node import GraphNode
@@ -38,7 +43,7 @@ from fost_ros.params import descriptor
 from fost_ros.qos import QOS_LATCHED
 from fost_ros.runtime import node_main
 from fost_ros.validation import Rejected
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from fost_study.analysis.typestore import project_typestore
 from fost_study.derived_tf import DerivedTf
@@ -52,6 +57,11 @@ DEFAULT_VIZ_TOPICS = ['/joint_states', '/reference', '/joint_states/measured',
 _STAMPED = ('sensor_msgs/msg/JointState', 'fost_msgs/msg/ControllerState')
 _TF_TYPE = 'tf2_msgs/msg/TFMessage'
 _DESCRIPTION = '/robot_description'
+_LATCHED = (_DESCRIPTION, '/plant/status')
+#: Polled readers: the newest sample only, no acknowledgements owed to the graph's writers.
+POLL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 class _Listener(foxglove.ServerListener):
@@ -68,7 +78,7 @@ class VizNode(GraphNode):
     """Forwards decimated graph topics and derived ``/tf`` to a Foxglove WebSocket server."""
 
     default_name = 'viz'
-    counter_names = ('forwarded', 'decimated', 'tf_forwarded', 'subscribers')
+    counter_names = ('forwarded', 'polls', 'tf_forwarded', 'subscribers')
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__(**node_kwargs)
@@ -100,8 +110,6 @@ class VizNode(GraphNode):
         except ValueError:
             self.destroy_node()
             raise
-        self._period_ns = int(1e9 / rate)
-        self._last: dict[str, int] = {}
         self._tf = DerivedTf()
         self._description = _string_cdr(urdf)
         self._tf.on_description(self._description)
@@ -117,12 +125,20 @@ class VizNode(GraphNode):
         self.server = foxglove.start_server(
             name='fost arm graph', host=str(host), port=int(port), context=self._fox,
             server_listener=_Listener(self))
+        # the polled readers: a node of their own that no executor spins
+        self._reader = rclpy.create_node(f'{self.get_name()}_reader', context=self.context,
+                                         start_parameter_services=False, enable_rosout=False)
+        self._polled: dict[str, Any] = {}
         for topic in topics:
-            qos = (QOS_LATCHED if topic in (_DESCRIPTION, '/plant/status')
-                   else QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-            self.create_subscription(_import_msg_class(KNOWN_TYPES[topic]), topic,
-                                     lambda data, t=topic: self.on_message(t, data), qos,
-                                     raw=True)
+            cls = _import_msg_class(KNOWN_TYPES[topic])
+            if topic in _LATCHED:
+                self.create_subscription(cls, topic,
+                                         lambda data, t=topic: self.on_message(t, data),
+                                         QOS_LATCHED, raw=True)
+            else:
+                self._polled[topic] = self._reader.create_subscription(
+                    cls, topic, _unused, POLL_QOS, raw=True)
+        self.create_timer(1.0 / rate, self.poll)
         self.start_counters()
         self.get_logger().info(f'Foxglove WebSocket server on ws://{host}:{self.port}, '
                                f'{rate:g} Hz: {", ".join(topics)} and /tf')
@@ -138,19 +154,23 @@ class VizNode(GraphNode):
         if topic == _DESCRIPTION:
             self._channels[_DESCRIPTION].log(self._description, log_time=time.time_ns())
 
+    def poll(self) -> None:
+        """Take the newest sample of every polled topic and forward the new ones."""
+        self._counters.inc('polls')
+        for topic, sub in self._polled.items():
+            with sub.handle:
+                got = sub.handle.take_message(sub.msg_type, True)
+            if got is not None:
+                self.on_message(topic, got[0])
+
     def on_message(self, topic: str, data: bytes) -> None:
-        """Forward ``data`` (CDR) unless its topic was forwarded less than 1/rate_hz ago."""
+        """Forward ``data`` (CDR) on its channel (``/joint_states``: with its ``/tf``)."""
         if topic == _DESCRIPTION:
             self._description = bytes(data)
             self._tf.on_description(self._description)
             self._channels[topic].log(self._description, log_time=time.time_ns())
             self._counters.inc('forwarded')
             return
-        now = time.monotonic_ns()
-        if now - self._last.get(topic, -self._period_ns) < self._period_ns:
-            self._counters.inc('decimated')
-            return
-        self._last[topic] = now
         stamp = self._stamp(topic, data)
         self._channels[topic].log(bytes(data), log_time=stamp)
         self._counters.inc('forwarded')
@@ -172,6 +192,18 @@ class VizNode(GraphNode):
         """Stop the WebSocket server, then publish the final counters."""
         self.server.stop()
         super().close()
+
+    def destroy_node(self) -> None:
+        """Destroy the polled readers' node with this one."""
+        reader = getattr(self, '_reader', None)
+        if reader is not None:
+            reader.destroy_node()
+            self._reader = None
+        super().destroy_node()
+
+
+def _unused(_data: bytes) -> None:
+    """Do nothing: the polled subscriptions are never spun, so this is never called."""
 
 
 def _import_msg_class(msgtype: str) -> Any:

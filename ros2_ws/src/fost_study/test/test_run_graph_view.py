@@ -189,7 +189,7 @@ def test_view_run_serves_the_arm_and_stops_with_the_graph() -> None:
     assert summary['view_url'] == client.url
     viz = summary['nodes']['viz']
     assert viz['exit_code'] == 0 and not viz['killed']
-    assert viz['counters']['forwarded'] > 0 and viz['counters']['decimated'] > 0
+    assert viz['counters']['forwarded'] > 0 and viz['counters']['polls'] > 0
     with pytest.raises(ProcessLookupError):  # stopped with the graph
         os.kill(viz['pid'], 0)
     states = client.received.get('/joint_states', [])
@@ -198,6 +198,7 @@ def test_view_run_serves_the_arm_and_stops_with_the_graph() -> None:
     ref = simulate(DEFAULT_GAINS, StudyCase('tracking', 0.0, 2, duration), engine='classes')
     steps = sorted({round(stamp / 1e6) for stamp, _m in states})  # state k is stamped k ms
     assert steps[0] < ref.theta.shape[0], steps
+    assert len(states) < ref.theta.shape[0] / 5  # decimated to the display rate
     for stamp, msg in states:
         k = round(stamp / 1e6)
         assert list(msg.name) == ['joint1', 'joint2', 'joint3']

@@ -87,7 +87,7 @@ class Client:
 
 
 def test_client_receives_decimated_states_and_matching_frames() -> None:
-    """300 states at ~200 Hz, rate_hz = 20: <= 20 per s forwarded, each /tf at the link tips."""
+    """300 states at ~200 Hz, rate_hz = 20: <= 20 per s, the newest, each /tf at the link tips."""
     h = NodeHarness()
     client = None
     try:
@@ -118,7 +118,9 @@ def test_client_receives_decimated_states_and_matching_frames() -> None:
     states = client.received.get('/joint_states', [])
     tfs = client.received.get('/tf', [])
     assert 0.5 * 20 * elapsed <= len(states) <= 20 * elapsed + 2, (len(states), elapsed)
-    assert counters['forwarded'] >= len(states) and counters['decimated'] >= sent - len(states) - 5
+    assert counters['forwarded'] >= len(states) and counters['polls'] <= 20 * (elapsed + 2)
+    ks = [round(t / 1e6) for t, _c, _d in states]
+    assert ks == sorted(set(ks)) and ks[-1] >= sent - 1 - 300 * 2 / 20  # newest, in order
     assert [d.data for _t, _c, d in client.received['/robot_description']][:1] == [
         URDF.read_text()]
     by_stamp = {t: np.asarray(d.position) for t, _c, d in states}
