@@ -285,6 +285,13 @@ _BAD_CLI = [
      'duration'),
     ('tune', ['--controller', 'fostfpid', '--out', '/nonexistent/t.yaml', '--iterations', '-1'],
      '--iterations'),
+    ('tune', ['--controller', 'pid', '--out', '/tmp/t.yaml', '--duration', 'nan'], '--duration'),
+    ('tune', ['--controller', 'pid', '--out', '/tmp/t.yaml', '--duration', '0.0105'],
+     'duration'),
+    ('tune', ['--controller', 'pid', '--out', '/tmp/t.yaml', '--seed', '-1'], '--seed'),
+    ('tune', ['--controller', 'pid', '--out', '/tmp/t.yaml', '--workers', '0'], '--workers'),
+    ('tune', ['--controller', 'pid', '--out', '/tmp/t.yaml', '--generations', '0'], 'maxiter'),
+    ('tune', ['--controller', 'computed_torque', '--out', '/proc/x/t.yaml'], 'cannot create'),
 ]
 
 

@@ -150,6 +150,19 @@ def test_unknown_topic_refused() -> None:
         h.close()
 
 
+@pytest.mark.parametrize(('overrides', 'needle'), [
+    ({'rate_hz': 0.0}, 'rate_hz'), ({'rate_hz': 1e9}, 'rate_hz'), ({'port': 70000}, 'port'),
+    ({'robot_description_file': '/nonexistent/arm.urdf'}, 'robot_description_file')])
+def test_bad_parameters_refused(overrides: dict, needle: str) -> None:
+    """An out-of-range rate or port, or an unreadable URDF, fails construction by name."""
+    h = NodeHarness()
+    try:
+        with pytest.raises(Exception, match=needle):
+            h.add(VizNode, {'port': 0, **overrides})
+    finally:
+        h.close()
+
+
 def test_layout_names_panels_and_served_topics() -> None:
     """The Foxglove layout's tree uses only configured panels and topics the node serves."""
     from fost_study.recorder_node import KNOWN_TYPES

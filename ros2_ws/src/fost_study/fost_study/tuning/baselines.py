@@ -169,8 +169,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         de = DESettings(popsize=args.popsize, maxiter=args.generations)
         cuckoo = CuckooSettings(max_iter=args.iterations)
+        if not (math.isfinite(args.duration) and args.duration > 0):
+            raise ValueError(f'--duration {args.duration}: must be finite > 0 (s)')
+        if args.seed < 0:
+            raise ValueError(f'--seed {args.seed}: must be an integer >= 0')
+        if args.workers is not None and args.workers < 1:
+            raise ValueError(f'--workers {args.workers}: must be >= 1')
+        from fost_study.simulator import StudyCase
+
+        StudyCase('tracking', duration=args.duration)  # a whole number of steps
+        args.out.parent.mkdir(parents=True, exist_ok=True)
     except ValueError as exc:
         print(f'tune: error: {exc}', file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f'tune: error: --out {str(args.out)!r}: cannot create its directory '
+              f'({exc.strerror})', file=sys.stderr)
         return 2
     t0 = time.perf_counter()
 
