@@ -15,12 +15,10 @@ import json
 import os
 import re
 import socket
-import struct
 import subprocess
 import threading
 import time
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -107,56 +105,9 @@ def test_port_in_use_is_refused_before_starting(capsys: pytest.CaptureFixture[st
     assert f'--view-port {port}' in err and 'another port' in err
 
 
-class ViewClient:
-    """A Foxglove WebSocket client in a thread: decoded messages of ``topics`` by topic."""
-
-    def __init__(self, url: str, topics: list[str]) -> None:
-        self.url = url
-        self.topics = topics
-        self.received: dict[str, list[tuple[int, Any]]] = {}
-        self.error = ''
-        self.stop = threading.Event()
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
-
-    def _run(self) -> None:
-        channels: dict[int, dict[str, Any]] = {}
-        subs: dict[int, dict[str, Any]] = {}
-        try:
-            with websockets_sync.connect(self.url, subprotocols=['foxglove.sdk.v1'],
-                                         open_timeout=10) as ws:
-                while not self.stop.is_set():
-                    try:
-                        frame = ws.recv(timeout=0.2)
-                    except TimeoutError:
-                        continue
-                    if isinstance(frame, str):
-                        msg = json.loads(frame)
-                        if msg['op'] == 'advertise':
-                            channels.update({c['id']: c for c in msg['channels']})
-                            wanted = [c for c in channels.values() if c['topic'] in self.topics]
-                            if len(wanted) == len(self.topics) and not subs:
-                                subs = {i + 1: c for i, c in enumerate(wanted)}
-                                ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
-                                    {'id': i, 'channelId': c['id']} for i, c in subs.items()]}))
-                    elif frame[0] == 1:  # message data: subscription id, log time, payload
-                        sub_id, log_time = struct.unpack_from('<IQ', frame, 1)
-                        ch = subs[sub_id]
-                        self.received.setdefault(ch['topic'], []).append(
-                            (log_time, TS.deserialize_cdr(frame[13:], ch['schemaName'])))
-        except Exception as exc:  # noqa: BLE001 - the server went away with the graph
-            self.error = repr(exc)
-
-    def close(self) -> None:
-        """Stop reading and join the thread."""
-        self.stop.set()
-        self.thread.join(timeout=5)
-
-
 @needs_install
 @pytest.mark.graph
-@pytest.mark.flaky(reruns=1)  # an intermittent stall at step 1 (closing note); once more
-def test_view_run_serves_the_arm_and_stops_with_the_graph() -> None:
+def test_view_run_serves_the_arm_and_stops_with_the_graph(foxglove_client: type) -> None:
     """A 3 s lockstep run with --view: a client decodes the simulator's states and frames."""
     duration = 3.0
     proc = subprocess.Popen([str(RUN_GRAPH), '--json', '--quiet', '--view', '--view-port', '0',
@@ -171,7 +122,7 @@ def test_view_run_serves_the_arm_and_stops_with_the_graph() -> None:
             err.append(line)
             m = re.search(r'live view: open (ws://\S+)', line)
             if m:
-                client = ViewClient(m.group(1), ['/joint_states', '/tf'])
+                client = foxglove_client(m.group(1), ['/joint_states', '/tf'])
                 break
         assert client is not None, ''.join(err[-30:])
         rest = threading.Thread(target=lambda: err.extend(proc.stderr), daemon=True)
@@ -196,14 +147,14 @@ def test_view_run_serves_the_arm_and_stops_with_the_graph() -> None:
     frames = client.received.get('/tf', [])
     assert states and frames, (client.error, viz['counters'])
     ref = simulate(DEFAULT_GAINS, StudyCase('tracking', 0.0, 2, duration), engine='classes')
-    steps = sorted({round(stamp / 1e6) for stamp, _m in states})  # state k is stamped k ms
+    steps = sorted({round(stamp / 1e6) for stamp, _c, _m in states})  # state k is stamped k ms
     assert steps[0] < ref.theta.shape[0], steps
     assert len(states) < ref.theta.shape[0] / 5  # decimated to the display rate
-    for stamp, msg in states:
+    for stamp, _c, msg in states:
         k = round(stamp / 1e6)
         assert list(msg.name) == ['joint1', 'joint2', 'joint3']
         if k < ref.theta.shape[0]:
             np.testing.assert_allclose(msg.position, ref.theta[k], rtol=0, atol=1e-9)
     print(f'view: {len(states)} states (steps {steps[0]}..{steps[-1]}), {len(frames)} frames')
-    assert {t.child_frame_id for t in frames[0][1].transforms} >= {'link1', 'link2', 'link3',
+    assert {t.child_frame_id for t in frames[0][2].transforms} >= {'link1', 'link2', 'link3',
                                                                  'tool0'}

@@ -10,8 +10,6 @@ subscription id, log time, payload) with the rosbags typestore from the advertis
 from __future__ import annotations
 
 import json
-import struct
-import threading
 import time
 from pathlib import Path
 
@@ -33,60 +31,7 @@ URDF = Path(__file__).resolve().parents[2] / 'arm_sim' / 'urdf' / 'three_link_ar
 TS = get_typestore(Stores.ROS2_JAZZY)
 
 
-class Client:
-    """A Foxglove WebSocket client in a thread: channels, then decoded messages by topic."""
-
-    def __init__(self, port: int, topics: list[str]) -> None:
-        self.url = f'ws://127.0.0.1:{port}'
-        self.stop = threading.Event()
-        self.channels: dict[int, dict] = {}
-        self.received: dict[str, list] = {}
-        self.subscribed = threading.Event()
-        self.topics = topics
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
-
-    def _run(self) -> None:
-        with websockets_sync.connect(self.url, subprotocols=['foxglove.sdk.v1'],
-                                     open_timeout=10) as ws:
-            self._read(ws)
-
-    def _read(self, ws) -> None:
-        subs: dict[int, dict] = {}
-        try:
-            while not self.stop.is_set():
-                try:
-                    frame = ws.recv(timeout=0.2)
-                except TimeoutError:
-                    continue
-                if isinstance(frame, str):
-                    msg = json.loads(frame)
-                    if msg['op'] == 'advertise':
-                        for ch in msg['channels']:
-                            self.channels[ch['id']] = ch
-                        wanted = [c for c in self.channels.values() if c['topic'] in self.topics]
-                        if len(wanted) == len(self.topics) and not subs:
-                            subs = {i + 1: c for i, c in enumerate(wanted)}
-                            ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
-                                {'id': i, 'channelId': c['id']} for i, c in subs.items()]}))
-                            self.subscribed.set()
-                    continue
-                if frame[0] != 1:
-                    continue
-                sub_id, log_time = struct.unpack_from('<IQ', frame, 1)
-                ch = subs[sub_id]
-                decoded = TS.deserialize_cdr(frame[13:], ch['schemaName'])
-                self.received.setdefault(ch['topic'], []).append((log_time, ch, decoded))
-        except Exception:  # noqa: BLE001 - closed by the test or timed out: stop reading
-            return
-
-    def close(self) -> None:
-        """Close the connection and join the reader thread."""
-        self.stop.set()
-        self.thread.join(timeout=5)
-
-
-def test_client_receives_decimated_states_and_matching_frames() -> None:
+def test_client_receives_decimated_states_and_matching_frames(foxglove_client: type) -> None:
     """300 states at ~200 Hz, rate_hz = 20: <= 20 per s, the newest, each /tf at the link tips."""
     h = NodeHarness()
     client = None
@@ -95,7 +40,8 @@ def test_client_receives_decimated_states_and_matching_frames() -> None:
         pub = h.helper.create_publisher(JointState, '/joint_states',
                                         QoSProfile(depth=100,
                                                    reliability=ReliabilityPolicy.RELIABLE))
-        client = Client(node.port, ['/tf', '/joint_states', '/robot_description'])
+        client = foxglove_client(f'ws://127.0.0.1:{node.port}',
+                                 ['/tf', '/joint_states', '/robot_description'])
         assert h.spin_until(client.subscribed.is_set, 10.0), 'no advertise/subscribe'
         h.spin_until(lambda: pub.get_subscription_count() > 0, 5.0)
         h.spin_for(0.3)
