@@ -33,3 +33,24 @@ def test_tiny_baseline_tuning_round_trip(controller: str, tmp_path: Path) -> Non
     assert rec['best_f'] == rec['best']['obf'] == min(rec['history'])
     assert set(rec['bounds']) == set(params.gains[0])
     assert rec['sensitivity'] >= 0.0 and len(rec['chatter']['tv_ratio']) == 3
+
+
+def test_baseline_tuning_takes_the_reading(tmp_path: Path) -> None:
+    """--set initial_state=zero tunes from rest at zero: the record says so and re-simulates."""
+    from fost_study.readings import AS_PRINTED, simulation_config
+
+    out = tmp_path / 'pid.yaml'
+    code = tune.main(['--controller', 'pid', '--out', str(out), '--popsize', '1',
+                      '--generations', '1', '--duration', '0.3', '--executor', 'serial',
+                      '--quiet', '--set', 'initial_state=zero'])
+    assert code == 0
+    rec = json.loads(out.with_suffix('.json').read_text())
+    assert rec['reading']['initial_state'] == 'zero'
+    params = read_params_file(out, 'pid')
+    gains = np.array([[g[f] for f in params.gains[0]] for g in params.gains])
+    case = StudyCase('tracking', 0.0, 0, 0.3)
+    zero = AS_PRINTED.with_values(initial_state='zero')
+    ep = simulate(gains, case, simulation_config(zero, study='tracking', duration=0.3,
+                                                 controller='pid'), controller_type='pid')
+    plain = simulate(gains, case, controller_type='pid')
+    assert float(ep.metrics.obf) == rec['best']['obf'] != float(plain.metrics.obf)

@@ -64,7 +64,7 @@ class _LogObjective:
 def tune_baseline(controller: str, *, seed: int = 0, optimizer: str = 'de',
                   de: DESettings | None = None, cuckoo: CuckooSettings | None = None,
                   duration: float = 10.0, executor: Any = None, chunks: int = 1,
-                  progress: Any = None) -> dict[str, Any]:
+                  progress: Any = None, reading: Any = None) -> dict[str, Any]:
     """Tune one baseline on the tracking case; return the record (JSON-ready dict).
 
     Parameters
@@ -85,20 +85,27 @@ def tune_baseline(controller: str, *, seed: int = 0, optimizer: str = 'de',
         Where population blocks are evaluated (:mod:`fost_study.executors`).
     progress : callable, optional
         ``progress(k, best_f, best_x)`` after each iteration.
+    reading : Reading, optional
+        The reading of the paper (default as printed; the fuzzy-only keys do not act on a
+        baseline), recorded in the result.
 
     """
     from fost_study.chatter import chatter_figures
+    from fost_study.readings import AS_PRINTED, simulation_config
     from fost_study.simulator import StudyCase, make_objective, simulate
     from fost_study.tuning.sensitivity import SENSITIVITY_REL
 
     if controller not in BASELINES:
         raise ValueError(f'controller {controller!r} is not a baseline {BASELINES}')
+    reading = AS_PRINTED if reading is None else reading
     case = StudyCase('tracking', 0.0, 0, duration)
+    config = simulation_config(reading, study='tracking', duration=duration, h=case.h,
+                               controller=controller)
     bounds, names = _space(controller)
     box = BASELINE_BOUNDS[controller]
     lo = np.array([box[n.rstrip('0123456789')][0] for n in names])
     hi = np.array([box[n.rstrip('0123456789')][1] for n in names])
-    objective = _LogObjective(make_objective(controller, case), lo, hi)
+    objective = _LogObjective(make_objective(controller, case, config), lo, hi)
     t0 = time.perf_counter()
     if optimizer == 'de':
         settings: Any = de or DESettings()
@@ -114,12 +121,13 @@ def tune_baseline(controller: str, *, seed: int = 0, optimizer: str = 'de',
     wall = time.perf_counter() - t0
     x = objective.natural(np.asarray(result.best_x)[None, :])[0]
     gains = x.reshape(len(JOINTS), -1)
-    ep = simulate(gains, case, controller_type=controller, engine='kernel', record=True)
+    ep = simulate(gains, case, config, controller_type=controller, engine='kernel',
+                  record=True)
     m = ep.metrics
     rng = np.random.default_rng(0)
     X = np.vstack([x, x * (1.0 + SENSITIVITY_REL * rng.choice([-1.0, 1.0], size=(4, x.size)))])
     X = np.clip(X, 0.0, hi)
-    obfs = make_objective(controller, case)(X)
+    obfs = make_objective(controller, case, config)(X)
     sens = max(abs(float(v) - float(obfs[0])) / float(obfs[0]) for v in obfs[1:])
     return {
         'controller': controller, 'optimizer': optimizer, 'seed': seed,
@@ -135,6 +143,7 @@ def tune_baseline(controller: str, *, seed: int = 0, optimizer: str = 'de',
                  'iacco': [float(v) for v in m.iacco],
                  'diverged': not math.isfinite(float(m.obf))},
         'chatter': chatter_figures(ep.tau, ep.r, case.h),
+        'reading': reading.to_dict(),
         'sensitivity': sens, 'evaluations': int(result.n_evaluations),
         'iterations': int(result.iterations), 'wall_time_s': wall, 'machine': machine(),
         'revision': revision(),
@@ -157,6 +166,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--duration', type=float, default=10.0)
     p.add_argument('--quiet', action='store_true')
     add_executor_arguments(p)
+    from fost_study.readings import add_reading_arguments
+
+    add_reading_arguments(p)
     return p
 
 
@@ -178,6 +190,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         from fost_study.simulator import StudyCase
 
         StudyCase('tracking', duration=args.duration)  # a whole number of steps
+        from fost_study.readings import reading_from_args
+
+        reading = reading_from_args(args)
         args.out.parent.mkdir(parents=True, exist_ok=True)
     except ValueError as exc:
         print(f'tune: error: {exc}', file=sys.stderr)
@@ -195,7 +210,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     with open_executor(args.executor, args.workers, args.scheduler) as ex:
         rec = tune_baseline(args.controller, seed=args.seed, optimizer=args.optimizer, de=de,
-                            cuckoo=cuckoo, duration=args.duration, executor=ex,
+                            cuckoo=cuckoo, duration=args.duration, executor=ex, reading=reading,
                             chunks=args.workers or 2, progress=progress)
     rec['command'] = 'scripts/tune ' + shlex.join(argv)
     gains = tuple(rec['best_gains'][j] for j in JOINTS)
