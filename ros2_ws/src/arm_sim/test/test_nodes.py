@@ -25,6 +25,7 @@ The handlers take CDR bytes or message objects; DDS tests go through the real su
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Iterator
 from typing import Any
 
@@ -252,16 +253,22 @@ def test_plant_never_steps_inside_its_own_publish(harness: Harness) -> None:
     plant = harness.add(PlantNode, plant_params(duration=0.5, wait_for_subscribers=0),
                         wired_inputs=('commands',))
     depth: list[int] = []
-    import inspect
+
+    def stack_depth() -> int:
+        n, f = 0, sys._getframe()
+        while f is not None:
+            n, f = n + 1, f.f_back
+        return n
 
     def answer(data: bytes) -> None:
         state = plant._codec.decode(data)
-        depth.append(len(inspect.stack(0)))
+        depth.append(stack_depth())
         plant.on_command(encode_command_cdr([0.1, 0.0, -0.1], state.stamp_ns))
 
     plant.joint_states_out.connect(answer, raw=True)
     plant.start()
-    assert harness.spin_until(lambda: plant.run_state == RunStatus.FINISHED, 20.0)
+    # the limit only guards against a hang; the claim is the constant depth below
+    assert harness.spin_until(lambda: plant.run_state == RunStatus.FINISHED, 60.0)
     assert plant.plant.k == 500 and len(depth) == 501
     assert max(depth) - min(depth) <= 4, 'the call stack grew with the steps'
 

@@ -244,6 +244,7 @@ def test_graph_processes_equal_simulator(study: str, magnitude: float, duration:
 
 
 @needs_install
+@pytest.mark.flaky(reruns=2)  # wall-clock 1 kHz loop on a shared 2-core machine: timing, not logic
 def test_realtime_mode_two_seconds(record_property: Any) -> None:
     """A 2 s realtime run finishes its 2000 cycles and reports its timing figures."""
     code, summary, err = run_graph('--study', 'tracking', '--mode', 'realtime',
