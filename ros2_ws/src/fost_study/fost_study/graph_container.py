@@ -8,7 +8,13 @@ one process under one executor::
 
     graph_container --study noise --magnitude 0.01 --controller fostfpid [--params-file F]
         [--mode lockstep|realtime] [--duration S] [--seed N] [--all-stages] [--intra-process]
+        [--nodes reference,disturbance,noise,plant] [--auth-key-file KEY]
         [--executor events|single] [--ros-args ...]
+
+``--nodes`` holds only some nodes of the plan (the plant's process of ``scripts/run_graph
+--deployment split``, :mod:`fost_study.deployment`): with ``--intra-process`` they are wired
+among themselves and reach the others over DDS; ``--auth-key-file`` gives them the run key of
+the graph they belong to (else the container writes a key of its own).
 
 With ``--intra-process`` the lockstep data path is wired directly: every node is created with
 ``wired_inputs`` naming the inputs another node of the process produces (no subscription is
@@ -41,7 +47,7 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -79,6 +85,9 @@ NOISE_PER_MAX = 1e6
 REALTIME_MAX_GAP = 1000
 #: Lockstep with a recorder: steps the plant may run ahead of the recorder's progress.
 RECORDER_WINDOW = 200
+#: Every node a plan may hold (the recorder and the live view are never planned).
+KNOWN_NODES = ('reference', 'disturbance', 'noise', 'fost_controller', 'state_publisher',
+               'plant')
 
 
 @dataclass(frozen=True)
@@ -204,12 +213,14 @@ class NodeSpec:
         return args
 
 
-def plan_graph(opts: GraphOptions, *, composed: bool = False,
-               intra_process: bool = False) -> list[NodeSpec]:
+def plan_graph(opts: GraphOptions, *, composed: bool = False, intra_process: bool = False,
+               wired: Collection[str] | None = None) -> list[NodeSpec]:
     """Return the nodes of ``opts``'s graph, the plant last (it starts the clock).
 
-    ``intra_process`` (composed only) fills :attr:`NodeSpec.wired_inputs` with the inputs
-    produced by another node of the process.
+    ``wired`` names the nodes that share one process with in-process delivery (the plant's
+    process of the ``split`` deployment, :mod:`fost_study.deployment`): each of them gets in
+    :attr:`NodeSpec.wired_inputs` the inputs another of them produces; every other input goes
+    over DDS. ``intra_process`` (composed only) wires all the nodes (``wired`` = every node).
     """
     if intra_process and not composed:
         raise ValueError('intra_process needs composed')
@@ -299,9 +310,15 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False,
                      outputs={'clock_out': '/clock', 'joint_states_out': '/joint_states'})
     specs.append(plant)
 
-    if intra_process:
-        produced = {t for s in specs for t in s.outputs.values()}
-        for s in specs:
+    names = [s.name for s in specs]
+    held = set(names if intra_process and wired is None else (wired or ()))
+    unknown = held - set(KNOWN_NODES)
+    if unknown:
+        raise ValueError(f'wired = {sorted(unknown)} are not nodes of a graph; valid: '
+                         f'{list(KNOWN_NODES)}')
+    produced = {t for s in specs if s.name in held for t in s.outputs.values()}
+    for s in specs:
+        if s.name in held:
             s.wired_inputs = tuple(r for r, t in s.inputs.items() if t in produced)
     # subscribers of /joint_states the plant waits for before it publishes state 0
     subs = sum(1 for s in specs if '/joint_states' in
@@ -435,16 +452,37 @@ def main(args: list[str] | None = None) -> int:
     parser.add_argument('--intra-process', action='store_true',
                         help='deliver the data path in-process (Outlet.connect)')
     parser.add_argument('--executor', choices=('events', 'single'), default=None)
+    parser.add_argument('--nodes', default=None, metavar='NAME,...',
+                        help='hold only these nodes of the plan (comma separated; one the study '
+                             'does not plan is skipped): in-process wiring only among them, DDS '
+                             f'for the others; names: {",".join(KNOWN_NODES)} (default: all)')
+    parser.add_argument('--auth-key-file', default=None, metavar='FILE',
+                        help="the graph's run key (run_graph's, mode 0600) shared with the "
+                             'nodes of other processes; default: a new key for this process')
     ns = parser.parse_args(ours)
+    held: tuple[str, ...] | None = None
+    if ns.nodes is not None:
+        held = tuple(n.strip() for n in ns.nodes.split(',') if n.strip())
+        bad = [n for n in held if n not in KNOWN_NODES]
+        if bad or not held:
+            parser.error(f'--nodes {ns.nodes!r}: {bad or "no node"} not in {list(KNOWN_NODES)}')
     try:
         opts = options_from_args(ns)
+        plan = plan_graph(opts, composed=True, intra_process=ns.intra_process and held is None,
+                          wired=held if ns.intra_process and held is not None else None)
     except ValueError as exc:
         parser.error(str(exc))
-    specs = plan_graph(opts, composed=True, intra_process=ns.intra_process)
-    from fost_study.security import write_run_key
+    specs = [s for s in plan if held is None or s.name in held]
+    if not specs:
+        parser.error(f'--nodes {ns.nodes!r}: none of them is in the plan '
+                     f'{[s.name for s in plan]}')
+    from fost_study.security import use_run_key, write_run_key
 
     key_dir = tempfile.mkdtemp(prefix='graph_container_')  # mode 0700
-    write_run_key(specs, Path(key_dir))  # the nodes' auth_key_file (0600)
+    if ns.auth_key_file:
+        use_run_key(specs, Path(ns.auth_key_file).resolve())
+    else:
+        write_run_key(specs, Path(key_dir))  # the nodes' auth_key_file (0600)
     fd, path = tempfile.mkstemp(prefix='graph_container_', suffix='.yaml')  # mode 0600
     with os.fdopen(fd, 'w') as f:
         f.write(params_yaml(specs))
@@ -462,6 +500,10 @@ def main(args: list[str] | None = None) -> int:
         nodes = build_nodes(specs, context)
         wiring = ({s.name: s.wired_inputs for s in specs} if ns.intra_process
                   else 'none (DDS between the nodes)')
+        if held is not None:
+            wiring = ({s.name: s.wired_inputs for s in specs} if ns.intra_process
+                      else 'none (DDS between the nodes)')
+            wiring = f'{wiring}, DDS to {[s.name for s in plan if s.name not in held]}'
         nodes[0].get_logger().info(f'graph_container: {[s.name for s in specs]} in one '
                                    f'process; in-process wiring {wiring}')
         code = run_nodes(nodes, executor=make_executor(ns.executor, context=context))

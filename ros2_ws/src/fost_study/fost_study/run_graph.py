@@ -35,119 +35,13 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-_PR_SET_PDEATHSIG = 1
+from fost_study.graph_processes import Child, GraphError, executable
+
 _STATE_NAMES = {0: 'RUNNING', 1: 'FINISHED', 2: 'FAILED'}
-
-
-class GraphError(RuntimeError):
-    """A failure to report as one line (no traceback)."""
-
-
-def executable(package: str, exe: str) -> Path:
-    """Path of an installed console script, where ``ros2 run`` looks for it."""
-    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
-
-    try:
-        prefix = Path(get_package_prefix(package))
-    except PackageNotFoundError:
-        raise GraphError(f'package {package} is not installed (no ament index entry): '
-                         'run scripts/setup, or source the workspace') from None
-    path = prefix / 'lib' / package / exe
-    if not path.is_file():
-        raise GraphError(f'{path} does not exist: run scripts/setup')
-    return path
-
-
-def _libc_prctl() -> Any:
-    if not sys.platform.startswith('linux'):
-        return None
-    import ctypes
-
-    try:
-        return ctypes.CDLL(None).prctl
-    except (OSError, AttributeError):
-        return None
-
-
-_PRCTL = _libc_prctl()
-
-
-def _child_setup(rt_priority: int = 0) -> Any:
-    """Return the pre-exec hook of a child: die with run_graph, optionally SCHED_FIFO."""
-    param = os.sched_param(rt_priority) if rt_priority > 0 else None
-
-    def setup() -> None:  # runs in the child between fork and exec: no imports, no locks
-        if _PRCTL is not None:
-            _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
-        if param is not None:
-            os.sched_setscheduler(0, os.SCHED_FIFO, param)  # inherited by all its threads
-
-    return setup
-
-
-@dataclass
-class Child:
-    """A started node process (its own process group)."""
-
-    name: str
-    nodes: list[str]
-    cmd: list[str]
-    proc: subprocess.Popen[bytes] | None = None
-    reader: threading.Thread | None = None
-    cpu0: float = 0.0
-    cpu1: float | None = None
-    killed: str = ''
-    tail: list[str] = field(default_factory=list)
-
-    def start(self, env: dict[str, str], echo: bool, rt_priority: int = 0) -> None:
-        """Start the process (own process group), its output prefixed ``[name]`` on stderr."""
-        self.proc = subprocess.Popen(self.cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, env=env, start_new_session=True,
-                                     preexec_fn=_child_setup(rt_priority))
-        self.reader = threading.Thread(target=self._pump, args=(echo,), daemon=True)
-        self.reader.start()
-
-    def _pump(self, echo: bool) -> None:
-        assert self.proc is not None and self.proc.stdout is not None
-        for raw in self.proc.stdout:
-            line = raw.decode('utf8', 'replace').rstrip()
-            self.tail = (self.tail + [line])[-30:]
-            if echo:
-                print(f'[{self.name}] {line}', file=sys.stderr, flush=True)
-
-    @property
-    def pid(self) -> int:
-        """Process id (also the process group id)."""
-        assert self.proc is not None
-        return self.proc.pid
-
-    def alive(self) -> bool:
-        """Return True while the process runs."""
-        return self.proc is not None and self.proc.poll() is None
-
-    def signal(self, sig: int) -> None:
-        """Send ``sig`` to the child's process group."""
-        if self.alive():
-            try:
-                os.killpg(self.pid, sig)
-            except ProcessLookupError:
-                pass
-
-    def cpu_seconds(self) -> float | None:
-        """User + system CPU time of the child so far (psutil), None if gone."""
-        try:
-            import psutil
-
-            t = psutil.Process(self.pid).cpu_times()
-            return float(t.user + t.system)
-        except Exception:  # noqa: BLE001 - gone or psutil missing
-            return None
 
 
 class Monitor:
@@ -238,14 +132,17 @@ class _Interrupted:
 def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list[Child],
                                                                              list[Any]]:
     """Return the processes to start (recorder first, plant last) and the node specs."""
+    from fost_study.deployment import PLANT_PROCESS, process_groups, wired_nodes
     from fost_study.graph_container import (
+        KNOWN_NODES,
         RECORDER_WINDOW,
         params_yaml,
         plan_graph,
         recorder_spec,
     )
 
-    specs = plan_graph(opts, composed=args.composed, intra_process=args.intra_process)
+    deployment, intra = deployment_of(args)
+    specs = plan_graph(opts, wired=wired_nodes(KNOWN_NODES, deployment, intra))
     extra = [recorder_spec(opts)] if opts.record else []
     if getattr(args, 'view', False):
         from fost_study.live_view import viz_spec
@@ -255,25 +152,30 @@ def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list
 
     from fost_study.security import write_run_key
 
-    write_run_key(specs + extra, tmp)  # per-run key, 0600 in the 0700 temp dir
+    key = write_run_key(specs + extra, tmp)  # per-run key, 0600 in the 0700 temp dir
     params = tmp / 'params.yaml'
     write_private(params, params_yaml(specs + extra))
     children: list[Child] = []
-    for s in extra:
-        children.append(Child(s.name, [s.name], [str(executable(s.package, s.executable)),
-                                                  *s.ros_args(str(params))]))
-    if args.composed:
-        cmd = [str(executable('fost_study', 'graph_container')),
-               *container_args(args, opts.extra_subscribers + (1 if opts.record else 0))]
-        if opts.record:
-            cmd += ['--recorder-window', str(RECORDER_WINDOW)]
-        if args.intra_process:
-            cmd.append('--intra-process')
-        if args.executor:
-            cmd += ['--executor', args.executor]
-        children.append(Child('graph_container', [s.name for s in specs], cmd))
-    else:
-        for s in specs:
+    by_name = {s.name: s for s in specs + extra}
+    for group in [(s.name,) for s in extra] + process_groups([s.name for s in specs],
+                                                              deployment):
+        if deployment == 'composed' or (deployment == 'split' and 'plant' in group):
+            # one graph_container: it plans the same graph and holds this group's nodes,
+            # wired among themselves, pointed at this run's key (one key per run)
+            cmd = [str(executable('fost_study', 'graph_container')),
+                   *container_args(args, opts.extra_subscribers + (1 if opts.record else 0)),
+                   '--auth-key-file', str(key)]
+            if deployment == 'split':
+                cmd += ['--nodes', ','.join(n for n in group if n in PLANT_PROCESS)]
+            if opts.record:
+                cmd += ['--recorder-window', str(RECORDER_WINDOW)]
+            if intra:
+                cmd.append('--intra-process')
+            if args.executor:
+                cmd += ['--executor', args.executor]
+            children.append(Child('graph_container', list(group), cmd))
+        else:
+            s = by_name[group[0]]
             children.append(Child(s.name, [s.name], [str(executable(s.package, s.executable)),
                                                       *s.ros_args(str(params))]))
     for item in args.exe or []:  # experiments: run a node through another command line
@@ -284,6 +186,18 @@ def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list
                              f'{[c.name for c in children]}')
         match[0].cmd = [*shlex.split(command), *match[0].cmd[1:]]
     return children, specs + extra
+
+
+def deployment_of(args: argparse.Namespace) -> tuple[str, bool]:
+    """Return ``(deployment, intra_process)`` of run_graph's options (GraphError if they clash)."""
+    from fost_study.deployment import resolve_deployment
+
+    try:
+        return resolve_deployment(getattr(args, 'deployment', None),
+                                  bool(getattr(args, 'composed', False)),
+                                  bool(getattr(args, 'intra_process', False)))
+    except ValueError as exc:
+        raise GraphError(str(exc)) from None
 
 
 def view_url(child: Child, port: int, monitor: Monitor, wait: float) -> str:
@@ -357,8 +271,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     # the live view is one more (it sees the run from state 0)
     view = bool(getattr(args, 'view', False))
     opts = dataclasses.replace(opts, extra_subscribers=opts.extra_subscribers + 1 + int(view))
-    if args.intra_process and not args.composed:
-        raise GraphError('--intra-process needs --composed')
+    deployment, intra = deployment_of(args)
     if not 0 <= args.rt_priority <= 99:
         raise GraphError(f'--rt-priority {args.rt_priority} is not in 0..99')
     if args.record and Path(args.record).exists():
@@ -508,8 +421,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         'run_s': t_end - t_go, 'stop_s': t_stopped - t_end,
         'rtf': sim_time / wall if wall > 0 else 0.0,
         'study': opts.study, 'magnitude': opts.magnitude, 'controller': opts.controller,
-        'mode': opts.mode, 'composed': bool(args.composed),
-        'intra_process': bool(args.intra_process), 'all_stages': opts.all_stages,
+        'mode': opts.mode, 'deployment': deployment, 'composed': deployment == 'composed',
+        'intra_process': intra, 'all_stages': opts.all_stages,
         'record': opts.record, 'nodes': nodes,
         'interrupted': interrupted.signum is not None,
     }
@@ -520,8 +433,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
 def print_summary(s: dict[str, Any], file: Any = sys.stdout) -> None:
     """Human-readable summary: the run line, then one line per node."""
-    how = 'composed' + (' intra-process' if s['intra_process'] else '') if s['composed'] else (
-        'separate processes')
+    how = {'split': 'split (plant process + controller process)',
+           'separate': 'separate processes'}.get(s.get('deployment', ''), 'composed')
+    if s.get('deployment') == 'composed' and s['intra_process']:
+        how += ' intra-process'
     print(f"run_graph: {s['status']} {s['study']} (magnitude {s['magnitude']:g}) "
           f"{s['controller']} {s['mode']}, {how}: {s['steps']} steps, {s['sim_time']:.3f} s "
           f"simulated in {s['wall_s']:.3f} s wall, real-time factor {s['rtf']:.3f}", file=file)
@@ -546,14 +461,21 @@ def print_summary(s: dict[str, Any], file: Any = sys.stdout) -> None:
 
 def make_parser() -> argparse.ArgumentParser:
     """Return the command-line parser of scripts/run_graph."""
+    from fost_study.deployment import DEFAULT_DEPLOYMENT, DEPLOYMENTS
     from fost_study.graph_container import add_graph_arguments
 
     p = argparse.ArgumentParser(prog='run_graph', description=__doc__.split('\n')[0])
     add_graph_arguments(p)
+    p.add_argument('--deployment', choices=DEPLOYMENTS, default=None,
+                   help=f'which nodes share a process (default {DEFAULT_DEPLOYMENT}): split = '
+                        'the plant with the reference, disturbance and noise stages in one '
+                        'graph_container (wired in-process), the controller its own process; '
+                        'separate = every node its own process; composed = all in one process')
     p.add_argument('--composed', action='store_true',
-                   help='all nodes in one graph_container process')
+                   help='alias of --deployment composed')
     p.add_argument('--intra-process', action='store_true',
-                   help='with --composed: in-process delivery on the data path')
+                   help='composed: in-process delivery on the data path (alone: implies '
+                        '--deployment composed; split always wires its plant process)')
     p.add_argument('--record', default=None, metavar='BAG',
                    help='record the run to this (new) bag directory with recorder_node')
     p.add_argument('--view', action='store_true',

@@ -4,7 +4,8 @@
   inputs (:func:`fost_study.graph_container.plan_graph` calls it): the writers of the topics in
   :attr:`NodeSpec.inputs`, plus ``recorder`` for a plant with a ``recorder_window``.
 * :func:`write_run_key` writes a fresh run key (mode 0600) next to the graph's parameters file
-  and points every node's ``auth_key_file`` at it (``scripts/run_graph``, ``graph_container``).
+  and points every node's ``auth_key_file`` at it (``scripts/run_graph``, ``graph_container``);
+  :func:`use_run_key` points the nodes of another process of the same graph at that key.
 * :func:`sros2_policy` is the SROS2 access-control policy of a plan: one enclave per node
   (``/fost/<node>``), publish and subscribe rights exactly as the wiring, plus what every rclpy
   node needs (``rosout``, parameters, ``/clock``). ``python -m fost_study.security DIR`` writes
@@ -24,8 +25,8 @@ from xml.sax.saxutils import escape
 from fost_ros.command_auth import new_run_key
 from fost_ros.input_guard import LOCKSTEP_INPUT_DEPTH, write_private
 
-__all__ = ['ENCLAVE_ROOT', 'GOVERNANCE', 'POLICY_GRAPHS', 'sros2_policy', 'wire_writers',
-           'write_run_key']
+__all__ = ['ENCLAVE_ROOT', 'GOVERNANCE', 'POLICY_GRAPHS', 'sros2_policy', 'use_run_key',
+           'wire_writers', 'write_run_key']
 
 #: Enclave of node ``n``: ``/fost/n``.
 ENCLAVE_ROOT = '/fost'
@@ -74,10 +75,19 @@ def write_run_key(specs: Sequence[Any], directory: Path) -> Path:
     """Write a new run key to ``directory/run.key`` (0600); point the specs' nodes at it."""
     path = Path(directory) / 'run.key'
     write_private(path, new_run_key() + '\n')
+    use_run_key(specs, path)
+    return path
+
+
+def use_run_key(specs: Sequence[Any], path: Path) -> None:
+    """Point the guarded nodes of ``specs`` at the run key ``path`` (their ``auth_key_file``).
+
+    A graph whose nodes run in several processes shares one key: each process's nodes are
+    pointed at the file its launcher wrote (``graph_container --auth-key-file``).
+    """
     for s in specs:
         if s.name in GUARDED:
             s.parameters['auth_key_file'] = str(path)
-    return path
 
 
 def _topic(name: str) -> str:

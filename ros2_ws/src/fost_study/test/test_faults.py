@@ -128,7 +128,7 @@ def _wait_sim_time(t_s: float, timeout: float) -> None:
 def test_sigkilled_noise_stage_ends_run_naming_it() -> None:
     """SIGKILL of the noise node mid-run: run_graph exits 1 within 30 s, names it, no orphans."""
     proc = _run_graph_popen('--study', 'noise', '--magnitude', '0.01', '--duration', '60',
-                            '--grace', '2')
+                            '--grace', '2', '--deployment', 'separate')
     kids: list[Any] = []
     try:
         parent = psutil.Process(proc.pid)

@@ -6,9 +6,10 @@ core classes the nodes adapt). A lockstep run of the graph must equal it to 1e-9
 
 * in-process: the nodes of :func:`fost_study.graph_container.plan_graph` built in this
   process with ``--intra-process`` wiring (``build_nodes``), captured through an Outlet sink;
-* across processes: ``scripts/run_graph`` (each node its own process, or ``--composed``), with
-  ``/joint_states`` captured by a subscriber in this process (``--extra-subscribers 1`` makes
-  the plant wait for it).
+* across processes: ``scripts/run_graph`` in each deployment (``split``, the default: the
+  plant and its stages in one process wired in-process, the controller in another;
+  ``separate``: each node its own process; ``composed``), with ``/joint_states`` captured by a
+  subscriber in this process (``--extra-subscribers 1`` makes the plant wait for it).
 
 Cases: tracking, an input disturbance (t >= 2 s, so that run is 2.1 s), an output disturbance
 (t >= 1 s), sensor noise, and the mass study. The real-time mode runs 2 s and reports its
@@ -216,14 +217,16 @@ def run_graph(*args: str, timeout: float = 180.0) -> tuple[int, dict[str, Any], 
 
 
 @needs_install
-@pytest.mark.parametrize(('study', 'magnitude', 'duration', 'extra'), [
-    ('tracking', 0.0, 0.5, ()),
-    ('noise', 0.01, 0.5, ('--all-stages',)),
-    ('output_disturbance', 0.5, 1.05, ('--composed',)),
-    ('input_disturbance', 5.0, 2.02, ('--composed', '--intra-process')),
+@pytest.mark.parametrize(('study', 'magnitude', 'duration', 'extra', 'deployment'), [
+    ('tracking', 0.0, 0.5, (), 'split'),
+    ('tracking', 0.0, 0.5, ('--deployment', 'separate'), 'separate'),
+    ('noise', 0.01, 0.5, ('--all-stages', '--deployment', 'separate'), 'separate'),
+    ('input_disturbance', 5.0, 2.02, ('--all-stages', '--deployment', 'split'), 'split'),
+    ('output_disturbance', 0.5, 1.05, ('--composed',), 'composed'),
+    ('input_disturbance', 5.0, 2.02, ('--composed', '--intra-process'), 'composed'),
 ])
 def test_graph_processes_equal_simulator(study: str, magnitude: float, duration: float,
-                                         extra: tuple[str, ...]) -> None:
+                                         extra: tuple[str, ...], deployment: str) -> None:
     """scripts/run_graph in lockstep records /joint_states equal to the simulator (1e-9)."""
     cap = Capture()
     try:
@@ -235,6 +238,12 @@ def test_graph_processes_equal_simulator(study: str, magnitude: float, duration:
         cap.close()
     assert code == 0, err
     assert summary['status'] == 'FINISHED' and summary['steps'] == round(duration / 1e-3)
+    assert summary['deployment'] == deployment  # split is the default
+    processes = {n['process'] for n in summary['nodes'].values()}
+    if deployment == 'split':  # the plant's process holds the stages, the controller its own
+        assert summary['nodes']['plant']['process'] == 'graph_container'
+        assert summary['nodes']['fost_controller']['process'] == 'fost_controller'
+        assert processes == {'graph_container', 'fost_controller'}
     compare(cap.states, StudyCase(study, magnitude, 2, duration))
     plant = summary['nodes']['plant']['counters']
     assert plant['accepted'] == summary['steps']
@@ -274,20 +283,22 @@ def test_run_graph_fails_when_a_node_fails(tmp_path: Path) -> None:
 
 
 @needs_install
-def test_run_graph_sigint_stops_every_child() -> None:
+@pytest.mark.parametrize(('deployment', 'processes'), [('split', 2), ('separate', 3)])
+def test_run_graph_sigint_stops_every_child(deployment: str, processes: int) -> None:
     """SIGINT during a run stops all children (no orphans) and exits 130."""
     proc = subprocess.Popen([str(RUN_GRAPH), '--json', '--quiet', '--study', 'tracking',
-                             '--duration', '0'], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=os.environ)
+                             '--duration', '0', '--deployment', deployment],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=os.environ)
     try:
         deadline = time.monotonic() + 90
         kids: list[int] = []
-        while time.monotonic() < deadline and len(kids) < 3:
+        while time.monotonic() < deadline and len(kids) < processes:
             time.sleep(0.5)
             out = subprocess.run(['pgrep', '-P', str(proc.pid)], capture_output=True,
                                  text=True).stdout
             kids = [int(p) for p in out.split()]
-        assert len(kids) == 3, kids
+        assert len(kids) == processes, kids
         time.sleep(2.0)
         proc.send_signal(signal.SIGINT)
         stdout, _ = proc.communicate(timeout=60)

@@ -59,7 +59,8 @@ def test_run_key_and_params_file_are_private(tmp_path: Path) -> None:
     """run_graph's parameters file and run key are mode 0600; every node points at the key."""
     from fost_study.run_graph import build_children
 
-    args = argparse.Namespace(composed=False, intra_process=False, exe=None)
+    args = argparse.Namespace(composed=False, intra_process=False, exe=None,
+                              deployment='separate')
     _, specs = build_children(args, GraphOptions(study='tracking'), tmp_path)
     for name in ('params.yaml', 'run.key'):
         assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o600, name

@@ -1,0 +1,90 @@
+"""Where the nodes of a plan run: the deployments of ``scripts/run_graph``.
+
+A deployment groups the nodes of :func:`fost_study.graph_container.plan_graph` into processes:
+
+``split`` (the default)
+    The arm's side and the controller's side, as an arm driver and a controller would be
+    deployed: one ``graph_container`` process holds the plant and the signal stages of
+    :data:`PLANT_PROCESS` (reference, disturbance, noise), wired in-process among themselves;
+    the controller (and the state publisher of a recording) run as processes of their own. Each
+    lockstep step crosses DDS twice: the measured state and the reference to the controller,
+    the command back.
+``separate``
+    Every node its own process (each hop is a DDS message).
+``composed``
+    Every node in one ``graph_container`` process; with ``intra_process`` the data path is
+    delivered in-process, else the nodes talk over DDS inside the process.
+
+The recorder and the live view are always processes of their own (they are started beside the
+plan, never grouped).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+__all__ = [
+    'DEFAULT_DEPLOYMENT',
+    'DEPLOYMENTS',
+    'PLANT_PROCESS',
+    'process_groups',
+    'resolve_deployment',
+    'wired_nodes',
+]
+
+#: Every deployment, the default first.
+DEPLOYMENTS = ('split', 'separate', 'composed')
+DEFAULT_DEPLOYMENT = 'split'
+#: ``split``: the nodes of the plant's process (those of them the plan has), wired in-process.
+PLANT_PROCESS = ('reference', 'disturbance', 'noise', 'plant')
+
+
+def resolve_deployment(deployment: str | None, composed: bool,
+                       intra_process: bool) -> tuple[str, bool]:
+    """Return ``(deployment, intra_process)`` from run_graph's options.
+
+    ``--composed`` is an alias of ``--deployment composed``; ``--intra-process`` wires the
+    composed process in-process and is implied by ``split`` (its plant process is always wired).
+    No deployment given: :data:`DEFAULT_DEPLOYMENT` (``composed`` with ``--composed`` or
+    ``--intra-process``). ValueError naming the conflict.
+    """
+    if deployment is not None and deployment not in DEPLOYMENTS:
+        raise ValueError(f'deployment = {deployment!r} is not one of {DEPLOYMENTS}')
+    if composed:
+        if deployment not in (None, 'composed'):
+            raise ValueError(f'--composed conflicts with --deployment {deployment}')
+        deployment = 'composed'
+    if deployment is None:
+        deployment = 'composed' if intra_process else DEFAULT_DEPLOYMENT
+    if intra_process and deployment == 'separate':
+        raise ValueError('--intra-process needs --deployment composed or split (separate '
+                         'processes cannot deliver in-process)')
+    return deployment, intra_process or deployment == 'split'
+
+
+def wired_nodes(names: Sequence[str], deployment: str, intra_process: bool) -> tuple[str, ...]:
+    """Return the nodes of ``names`` that share a process with in-process wiring."""
+    if deployment == 'split':
+        return tuple(n for n in names if n in PLANT_PROCESS)
+    if deployment == 'composed' and intra_process:
+        return tuple(names)
+    return ()
+
+
+def process_groups(names: Sequence[str], deployment: str) -> list[tuple[str, ...]]:
+    """Return the processes of a plan (node names, in plan order), the plant's group last.
+
+    Examples
+    --------
+    >>> process_groups(['reference', 'fost_controller', 'plant'], 'split')
+    [('fost_controller',), ('reference', 'plant')]
+
+    """
+    if deployment not in DEPLOYMENTS:
+        raise ValueError(f'deployment = {deployment!r} is not one of {DEPLOYMENTS}')
+    if deployment == 'separate':
+        return [(n,) for n in names]
+    if deployment == 'composed':
+        return [tuple(names)]
+    held = tuple(n for n in names if n in PLANT_PROCESS)
+    return [(n,) for n in names if n not in PLANT_PROCESS] + ([held] if held else [])

@@ -1,0 +1,153 @@
+"""The deployments of ``scripts/run_graph``: which nodes share a process, and how they are wired.
+
+Checked without starting anything (the plan and ``run_graph``'s children): the ``split``
+default puts the plant and its stages in one ``graph_container`` wired only among themselves,
+the controller in a process of its own; the plant waits for exactly the ``/joint_states``
+readers that read it over DDS; every process of a run points at the one run key; the old
+``--composed`` / ``--intra-process`` options keep their meaning. That the deployments run and
+equal the simulator is ``test_graph.py``'s business.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip('rclpy')
+from fost_study.deployment import (  # noqa: E402
+    PLANT_PROCESS,
+    process_groups,
+    resolve_deployment,
+    wired_nodes,
+)
+from fost_study.graph_container import KNOWN_NODES, GraphOptions, plan_graph  # noqa: E402
+from fost_study.run_graph import GraphError, build_children, make_parser  # noqa: E402
+
+FULL = GraphOptions('noise', 0.01, all_stages=True)
+
+
+def _split(opts: GraphOptions) -> dict[str, object]:
+    return {s.name: s for s in plan_graph(opts, wired=PLANT_PROCESS)}
+
+
+def test_resolve_deployment_defaults_and_aliases() -> None:
+    """No option is split; --composed and --intra-process alone mean composed; clashes fail."""
+    assert resolve_deployment(None, False, False) == ('split', True)
+    assert resolve_deployment('separate', False, False) == ('separate', False)
+    assert resolve_deployment(None, True, False) == ('composed', False)
+    assert resolve_deployment(None, True, True) == ('composed', True)
+    assert resolve_deployment(None, False, True) == ('composed', True)
+    assert resolve_deployment('composed', True, False) == ('composed', False)
+    with pytest.raises(ValueError, match='conflicts'):
+        resolve_deployment('split', True, False)
+    with pytest.raises(ValueError, match='intra-process'):
+        resolve_deployment('separate', False, True)
+    with pytest.raises(ValueError, match='not one of'):
+        resolve_deployment('cluster', False, False)
+
+
+def test_process_groups() -> None:
+    """split: the controller and the state publisher alone, the plant's group last."""
+    names = ['reference', 'disturbance', 'noise', 'fost_controller', 'state_publisher', 'plant']
+    assert process_groups(names, 'split') == [('fost_controller',), ('state_publisher',),
+                                              ('reference', 'disturbance', 'noise', 'plant')]
+    assert process_groups(names, 'separate') == [(n,) for n in names]
+    assert process_groups(names, 'composed') == [tuple(names)]
+    assert wired_nodes(names, 'composed', False) == ()
+    assert wired_nodes(names, 'separate', False) == ()
+    assert wired_nodes(names, 'split', True) == ('reference', 'disturbance', 'noise', 'plant')
+
+
+def test_split_full_graph_wiring() -> None:
+    """Full graph, split: the stages are wired to each other; the controller's edges are DDS."""
+    g = _split(FULL)
+    assert g['reference'].wired_inputs == ('joint_states',)
+    assert set(g['disturbance'].wired_inputs) == {'joint_states'}  # commands come over DDS
+    assert set(g['noise'].wired_inputs) == {'joint_states', 'reference'}
+    assert g['fost_controller'].wired_inputs == ()
+    assert g['plant'].wired_inputs == ('commands',)  # the disturbed command, in-process
+    # /joint_states readers over DDS: none of the graph's nodes (the stages are wired)
+    assert g['plant'].parameters['wait_for_subscribers'] == 0
+
+
+def test_split_tracking_and_recording_subscribers() -> None:
+    """Tracking, split: the controller reads /joint_states over DDS; a recording adds two."""
+    g = _split(GraphOptions('tracking'))
+    assert g['reference'].wired_inputs == ('joint_states',)
+    assert g['fost_controller'].wired_inputs == ()
+    assert g['plant'].wired_inputs == ()
+    assert g['plant'].parameters['wait_for_subscribers'] == 1
+    g = _split(GraphOptions('tracking', record='/tmp/never_written', extra_subscribers=1))
+    # controller, state publisher (its own process; it reads the states when it derives /tf
+    # itself), recorder, the one extra
+    assert g['state_publisher'].wired_inputs == ()
+    readers = 3 + int('joint_states' in g['state_publisher'].inputs)
+    assert g['plant'].parameters['wait_for_subscribers'] == readers
+    # the container's plan (recorder elsewhere: recorder_window) waits for the same readers
+    c = _split(GraphOptions('tracking', recorder_window=200, extra_subscribers=2))
+    assert c['plant'].parameters['wait_for_subscribers'] == readers
+    assert c['plant'].parameters['recorder_window'] == g['plant'].parameters['recorder_window']
+
+
+def test_plan_rejects_unknown_wired_nodes() -> None:
+    """A wired name that is no node of any graph is a ValueError naming the valid ones."""
+    with pytest.raises(ValueError, match='not nodes of a graph'):
+        plan_graph(FULL, wired=('plant', 'controller'))
+    assert set(PLANT_PROCESS) <= set(KNOWN_NODES)
+
+
+def _children(tmp_path: Path, *argv: str) -> tuple[list, list]:
+    args = make_parser().parse_args(['--study', 'noise', '--magnitude', '0.01', *argv])
+    from fost_study.graph_container import options_from_args
+
+    return build_children(args, options_from_args(args, record=args.record), tmp_path)
+
+
+def test_split_children_share_run_graphs_key(tmp_path: Path) -> None:
+    """split: a container of reference+noise+plant and the controller, both on run.key."""
+    children, specs = _children(tmp_path, '--all-stages')
+    assert [c.name for c in children] == ['fost_controller', 'graph_container']
+    ctrl, box = children
+    assert box.nodes == ['reference', 'disturbance', 'noise', 'plant']
+    cmd = box.cmd
+    key = tmp_path / 'run.key'
+    assert cmd[cmd.index('--auth-key-file') + 1] == str(key)
+    assert cmd[cmd.index('--nodes') + 1] == 'reference,disturbance,noise,plant'
+    assert '--intra-process' in cmd and '--all-stages' in cmd
+    assert stat.S_IMODE(key.stat().st_mode) == 0o600
+    # the controller's own process reads run_graph's parameters file, which names the key
+    params = Path(ctrl.cmd[ctrl.cmd.index('--params-file') + 1])
+    assert f'auth_key_file: {key}' in params.read_text()
+    assert {s.parameters['auth_key_file'] for s in specs if 'auth_key_file' in s.parameters} \
+        == {str(key)}
+
+
+def test_composed_and_separate_children(tmp_path: Path) -> None:
+    """--composed is one container (all nodes, run's key); separate is one process a node."""
+    (tmp_path / 'a').mkdir()
+    (tmp_path / 'b').mkdir()
+    children, _ = _children(tmp_path / 'a', '--composed', '--intra-process')
+    assert [c.name for c in children] == ['graph_container']
+    assert '--nodes' not in children[0].cmd and '--intra-process' in children[0].cmd
+    assert str(tmp_path / 'a' / 'run.key') in children[0].cmd
+    children, _ = _children(tmp_path / 'b', '--deployment', 'separate')
+    assert [c.name for c in children] == ['reference', 'noise', 'fost_controller', 'plant']
+    assert all(os.path.basename(c.cmd[0]).endswith('_node') for c in children)
+
+
+def test_split_with_recorder_and_view(tmp_path: Path) -> None:
+    """--record and --view stay processes of their own beside the split deployment."""
+    children, _ = _children(tmp_path, '--record', str(tmp_path / 'bag'), '--view')
+    names = [c.name for c in children]
+    assert names == ['recorder', 'viz', 'fost_controller', 'state_publisher', 'graph_container']
+    box = children[-1].cmd
+    assert box[box.index('--recorder-window') + 1] == '200'
+
+
+def test_clashing_options_are_a_usage_error(tmp_path: Path) -> None:
+    """--composed with --deployment split is reported as one line (GraphError)."""
+    with pytest.raises(GraphError, match='conflicts'):
+        _children(tmp_path, '--composed', '--deployment', 'split')
