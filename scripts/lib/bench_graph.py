@@ -1,16 +1,24 @@
 """Benchmark the ROS 2 node graph (``scripts/bench_graph``).
 
-Every figure comes from ``scripts/run_graph --json`` runs (the same launcher as the studies):
+Every figure comes from ``scripts/run_graph --json`` runs (the same launcher as the studies),
+each arrangement run ``--repeats`` times (default 3, 1 with ``--quick``): a figure's key holds
+the median of the repeats, ``<key>_worst`` the worst (the lowest rate or real-time factor, the
+highest late share, latency, jitter or stale share), ``repeat_values`` every repeat's value.
 
-* ``lockstep_rtf_tracking``: plant + controller (+ the reference node), separate processes;
-  ``lockstep_rtf_full``: all five nodes (``--all-stages``: disturbance on both paths and noise,
-  here with ``per = 0.005``), separate processes; the same ``_composed`` (one process, DDS
-  between the nodes) and ``_intra`` (``--composed --intra-process``). Real-time factor =
-  simulated time / wall time from the first answered state to FINISHED.
-* realtime (tracking graph, separate processes): ``realtime_rate_hz`` (cycles / wall),
-  ``realtime_late_pct`` (cycles started more than 0.5 ms after their slot),
-  ``period_jitter_us_p99`` (|period - 1 ms|), ``latency_us_p50`` / ``latency_us_p99`` (wall time
-  from publishing state k to receiving the command tagged t_k at the plant).
+* ``lockstep_rtf_tracking``: plant + controller (+ the reference node), separate processes
+  (``--deployment separate``); ``lockstep_rtf_full``: all five nodes (``--all-stages``:
+  disturbance on both paths and noise, here with ``per = 0.005``), separate processes; the same
+  ``_split`` (run_graph's default deployment: the plant, reference, disturbance and noise in one
+  process wired in-process, the controller in its own; two DDS hops a step), ``_composed`` (one
+  process, DDS between the nodes) and ``_intra`` (``--composed --intra-process``). Real-time
+  factor = simulated time / wall time from the first answered state to FINISHED.
+* realtime (tracking graph, separate processes; ``--realtime-duration``, default 30 s):
+  ``realtime_rate_hz`` (cycles / wall), ``realtime_late_pct`` (cycles started more than 0.5 ms
+  after their slot), ``realtime_stale_commands_pct`` (cycles whose command did not answer the
+  latest state), ``period_jitter_us_p99`` (|period - 1 ms|), ``latency_us_p50`` /
+  ``latency_us_p99`` (wall time from publishing state k to receiving the command tagged t_k at
+  the plant). The same figures ``realtime_split_*`` for the tracking graph and (except with
+  ``--quick``) ``realtime_full_split_*`` for the full graph in the split deployment.
 * the live view's cost (``run_graph --view``: ``viz_node``, a Foxglove WebSocket server on any
   free port, decimated to 30 Hz per topic, no client connected): the realtime run again with
   the view (``realtime_view_*``, the same figures) and, except with ``--quick``, the lockstep
@@ -38,6 +46,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -71,10 +80,48 @@ TARGETS = {
     'lockstep_rtf_full_composed': ('>=', 1.0),
     'lockstep_rtf_tracking_intra': ('>=', 1.0),
     'lockstep_rtf_full_intra': ('>=', 1.0),
+    'lockstep_rtf_tracking_split': ('>=', 1.0),
+    'lockstep_rtf_full_split': ('>=', 1.0),
     'realtime_rate_hz': ('>=', 990.0),
     'realtime_late_pct': ('<=', 1.0),
     'latency_us_p99': ('<=', 1000.0),
+    'realtime_split_rate_hz': ('>=', 990.0),
+    'realtime_split_late_pct': ('<=', 1.0),
+    'realtime_split_latency_us_p99': ('<=', 1000.0),
+    'realtime_full_split_rate_hz': ('>=', 990.0),
+    'realtime_full_split_late_pct': ('<=', 1.0),
+    'realtime_full_split_latency_us_p99': ('<=', 1000.0),
 }
+#: Figures where more is better (the worst repeat is the lowest); for all others the highest.
+HIGHER_IS_BETTER = ('rtf', 'rate_hz')
+
+
+def higher_is_better(key: str) -> bool:
+    """Return True for a figure whose worst repeat is its lowest value (rates, rtf)."""
+    return any(part in key for part in HIGHER_IS_BETTER)
+
+
+def aggregate(values: dict[str, list[float | None]]) -> dict[str, Any]:
+    """Return each figure's median over its repeats, ``<key>_worst`` and ``repeat_values``.
+
+    A repeat without a value (a failed run) is left out; a figure no repeat measured is None.
+    The median of an even number of repeats is the mean of the middle two.
+    """
+    import statistics
+
+    out: dict[str, Any] = {'repeat_values': {}}
+    for key, vals in values.items():
+        got = [v for v in vals if v is not None]
+        out['repeat_values'][key] = vals
+        if not got:
+            out[key] = out[f'{key}_worst'] = None
+            continue
+        median = statistics.median(got)
+        worst = min(got) if higher_is_better(key) else max(got)
+        exact = all(isinstance(v, int) for v in got) and median == int(median)
+        out[key] = int(median) if exact else round(float(median), 4)
+        out[f'{key}_worst'] = worst if isinstance(worst, int) else round(float(worst), 4)
+    return out
 
 
 def run_graph(args: list[str], timeout: float, rt_priority: int) -> dict[str, Any]:
@@ -109,82 +156,125 @@ def _cpu(summary: dict[str, Any]) -> dict[str, float | None]:
     return out
 
 
-def bench(ns: argparse.Namespace) -> dict[str, Any]:
-    """Run the variants; return the result object (figures, summaries, failures)."""
-    d = ns.duration if ns.duration is not None else (0.3 if ns.quick else 3.0)
-    rd = ns.realtime_duration if ns.realtime_duration is not None else (
-        1.0 if ns.quick else 5.0)
-    timeout = 120.0 + 60.0 * max(d, rd)
+def lockstep_figures(name: str, s: dict[str, Any]) -> dict[str, float | None]:
+    """Return the figures of one lockstep run of arrangement ``name``."""
+    fig: dict[str, float | None] = {
+        f'lockstep_rtf_{name}': round(s['rtf'], 4) if s.get('ok') else None}
+    if name == 'full':
+        plant = s.get('nodes', {}).get('plant', {}).get('counters', {}) if s.get('ok') else {}
+        fig['lockstep_round_trip_us_p50'] = plant.get('latency_us_p50')
+        fig['lockstep_round_trip_us_p99'] = plant.get('latency_us_p99')
+    return fig
+
+
+def realtime_figures(name: str, s: dict[str, Any]) -> dict[str, float | None]:
+    """Return the figures of one realtime run of arrangement ``name`` (None where it failed)."""
+    c = s.get('nodes', {}).get('plant', {}).get('counters', {})
+    ok = bool(s.get('ok')) and c.get('cycles', 0) > 0
+    rate = c['cycles'] / (c['wall_us'] / 1e6) if ok and c.get('wall_us') else None
+    fig: dict[str, float | None] = {
+        f'{name}_rate_hz': None if rate is None else round(rate, 1),
+        f'{name}_late_pct': round(100.0 * c['late_cycles'] / c['cycles'], 3) if ok else None,
+        f'{name}_overruns': c.get('overruns') if ok else None,
+        f'{name}_stale_commands_pct': (round(100.0 * c['stale_commands'] / c['cycles'], 2)
+                                       if ok else None),
+    }
+    # the separate-process tracking run keeps its historical key names
+    jitter, p50, p99 = (('period_jitter_us_p99', 'latency_us_p50', 'latency_us_p99')
+                        if name == 'realtime' else (f'{name}_jitter_us_p99',
+                                                    f'{name}_latency_us_p50',
+                                                    f'{name}_latency_us_p99'))
+    fig.update({jitter: c.get('jitter_us_p99') if ok else None,
+                p50: c.get('latency_us_p50') if ok else None,
+                p99: c.get('latency_us_p99') if ok else None})
+    return fig
+
+
+def arrangements(ns: argparse.Namespace, d: float,
+                 rd: float) -> tuple[dict[str, list[str]], dict[str, list[str]]]:
+    """Return the lockstep and the realtime arrangements: name -> run_graph options."""
+    sep, split = ['--deployment', 'separate'], ['--deployment', 'split']
     track = ['--study', 'tracking', '--duration', repr(d)]
     full = ['--study', 'noise', '--magnitude', '0.005', '--all-stages', '--duration', repr(d)]
-    variants: dict[str, list[str]] = {'tracking': track}
+    lock: dict[str, list[str]] = {'tracking': [*track, *sep]}
     if not ns.quick:  # right after the run it is compared with (--quick: realtime only)
-        variants['tracking_view'] = [*track, *VIEW_ARGS]
-    variants.update({
-        'full': full,
+        lock['tracking_view'] = [*track, *sep, *VIEW_ARGS]
+    lock.update({
+        'full': [*full, *sep],
+        'tracking_split': [*track, *split], 'full_split': [*full, *split],
         'tracking_composed': [*track, '--composed'], 'full_composed': [*full, '--composed'],
         'tracking_intra': [*track, '--composed', '--intra-process'],
         'full_intra': [*full, '--composed', '--intra-process'],
     })
     if ns.variants:
-        variants['full_single_executor'] = [*full, '--executor', 'single']
-        variants['full_no_sim_time'] = [*full, '--no-sim-time']
+        lock['full_single_executor'] = [*full, *sep, '--executor', 'single']
+        lock['full_no_sim_time'] = [*full, *sep, '--no-sim-time']
+    rt_track = ['--study', 'tracking', '--mode', 'realtime', '--duration', repr(rd)]
+    rt_full = ['--study', 'noise', '--magnitude', '0.005', '--all-stages', '--mode', 'realtime',
+               '--duration', repr(rd)]
+    rt: dict[str, list[str]] = {'realtime': [*rt_track, *sep],
+                                'realtime_view': [*rt_track, *sep, *VIEW_ARGS],
+                                'realtime_split': [*rt_track, *split]}
+    if not ns.quick:
+        rt['realtime_full_split'] = [*rt_full, *split]
+    if ns.variants:
+        rt['realtime_full'] = [*rt_full, *sep]
+        rt['realtime_timer_loop'] = [*rt_track, *sep, '--realtime-loop', 'timer']
+        rt['realtime_intra'] = [*rt_track, '--composed', '--intra-process']
+    return lock, rt
+
+
+#: Result key of the CPU split -> the arrangement it is taken from (its last good repeat).
+CPU_KEYS = {'cpu_pct_per_node': 'full', 'cpu_pct_per_node_split': 'full_split',
+            'cpu_pct_per_node_realtime': 'realtime',
+            'cpu_pct_per_node_realtime_split': 'realtime_split',
+            'cpu_pct_per_node_realtime_view': 'realtime_view'}
+
+
+def bench(ns: argparse.Namespace) -> dict[str, Any]:
+    """Run the arrangements ``repeats`` times; return the result object (figures, failures)."""
+    d = ns.duration if ns.duration is not None else (0.3 if ns.quick else 3.0)
+    rd = ns.realtime_duration if ns.realtime_duration is not None else (
+        1.0 if ns.quick else 30.0)
+    repeats = ns.repeats if ns.repeats is not None else (1 if ns.quick else 3)
+    timeout = 120.0 + 60.0 * max(d, rd)
+    lock, rt = arrangements(ns, d, rd)
     out: dict[str, Any] = {
         'quick': bool(ns.quick), 'lockstep_duration_s': d, 'realtime_duration_s': rd,
-        'cpu_count': os.cpu_count(), 'load_average_1min_start': round(os.getloadavg()[0], 2),
-        'rt_priority': ns.rt_priority,
+        'repeats': repeats, 'cpu_count': os.cpu_count(),
+        'load_average_1min_start': round(os.getloadavg()[0], 2), 'rt_priority': ns.rt_priority,
     }
     failures: dict[str, str] = {}
     summaries: dict[str, Any] = {}
-    for name, args in variants.items():
-        s = run_graph(args, timeout, ns.rt_priority)
-        summaries[name] = s
-        print(f'[bench_graph] lockstep {name}: '
-              + (f"rtf {s['rtf']:.3f} ({s['steps']} steps in {s['wall_s']:.2f} s)"
-                 if s.get('ok') else f"FAILED {s.get('failure', '')[:300]}"), file=sys.stderr)
-        if not s.get('ok'):
-            failures[name] = s.get('failure', 'failed')
-        out[f'lockstep_rtf_{name}'] = round(s['rtf'], 4) if s.get('ok') else None
-        if name == 'full':
-            out['cpu_pct_per_node'] = _cpu(s)
-            plant = s.get('nodes', {}).get('plant', {}).get('counters', {})
-            out['lockstep_round_trip_us_p50'] = plant.get('latency_us_p50')
-            out['lockstep_round_trip_us_p99'] = plant.get('latency_us_p99')
-    rt_runs = {'realtime': ['--study', 'tracking', '--mode', 'realtime', '--duration', repr(rd)]}
-    rt_runs['realtime_view'] = [*rt_runs['realtime'], *VIEW_ARGS]
-    if ns.variants:
-        rt_runs['realtime_timer_loop'] = [*rt_runs['realtime'], '--realtime-loop', 'timer']
-        rt_runs['realtime_intra'] = [*rt_runs['realtime'], '--composed', '--intra-process']
-    for name, args in rt_runs.items():
-        s = run_graph(args, timeout, ns.rt_priority)
-        summaries[name] = s
-        c = s.get('nodes', {}).get('plant', {}).get('counters', {})
-        ok = bool(s.get('ok')) and c.get('cycles', 0) > 0
-        if not ok:
-            failures[name] = s.get('failure', 'no cycles')
-        prefix = 'realtime' if name == 'realtime' else name
-        rate = c['cycles'] / (c['wall_us'] / 1e6) if ok and c.get('wall_us') else None
-        late = 100.0 * c['late_cycles'] / c['cycles'] if ok else None
-        fig = {
-            f'{prefix}_rate_hz': None if rate is None else round(rate, 1),
-            f'{prefix}_late_pct': None if late is None else round(late, 3),
-            f'{prefix}_overruns': c.get('overruns') if ok else None,
-            f'{prefix}_stale_commands_pct': (round(100.0 * c['stale_commands'] / c['cycles'], 2)
-                                             if ok else None),
-        }
-        if name == 'realtime':
-            fig.update({'period_jitter_us_p99': c.get('jitter_us_p99') if ok else None,
-                        'latency_us_p50': c.get('latency_us_p50') if ok else None,
-                        'latency_us_p99': c.get('latency_us_p99') if ok else None})
-            out['cpu_pct_per_node_realtime'] = _cpu(s)
-        else:
-            if name == 'realtime_view':
-                out['cpu_pct_per_node_realtime_view'] = _cpu(s)
-            fig.update({f'{prefix}_jitter_us_p99': c.get('jitter_us_p99') if ok else None,
-                        f'{prefix}_latency_us_p50': c.get('latency_us_p50') if ok else None,
-                        f'{prefix}_latency_us_p99': c.get('latency_us_p99') if ok else None})
-        out.update(fig)
-        print(f'[bench_graph] {name}: {fig}', file=sys.stderr)
+    values: dict[str, list[float | None]] = {}
+    cpus: dict[str, Any] = {}
+    # repeat after repeat (not all repeats of one arrangement in a row): a load that comes and
+    # goes spreads over all the arrangements instead of spoiling one
+    for r in range(repeats):
+        tag = f' (repeat {r + 1}/{repeats})' if repeats > 1 else ''
+        for name, args in [*lock.items(), *rt.items()]:
+            s = run_graph(args, timeout, ns.rt_priority)
+            summaries[name] = s
+            realtime = name in rt
+            fig = realtime_figures(name, s) if realtime else lockstep_figures(name, s)
+            ok = fig[f'{name}_rate_hz'] is not None if realtime else bool(s.get('ok'))
+            if ok:
+                cpus[name] = _cpu(s)
+            else:
+                failures[f'{name}#{r + 1}' if repeats > 1 else name] = s.get('failure',
+                                                                            'no cycles')
+            for k, v in fig.items():
+                values.setdefault(k, []).append(v)
+            if realtime:
+                line = str(fig)
+            elif ok:
+                line = f"rtf {s['rtf']:.3f} ({s['steps']} steps in {s['wall_s']:.2f} s)"
+            else:
+                line = f"FAILED {s.get('failure', '')[:300]}"
+            print(f"[bench_graph] {'realtime' if realtime else 'lockstep'} {name}{tag}: {line}",
+                  file=sys.stderr)
+    out.update(aggregate(values))
+    out.update({key: cpus[name] for key, name in CPU_KEYS.items() if name in cpus})
     out.update(transport(200 if ns.quick else 5000, timeout))
     out['view_effect'] = view_effect(out)
     # a realtime run that FAILED (the arm diverged when the loop starved) has no figures
@@ -193,6 +283,7 @@ def bench(ns: argparse.Namespace) -> dict[str, Any]:
         'with': summaries['realtime_view'].get('status'), 'ratio': None}
     out['load_average_1min_end'] = round(os.getloadavg()[0], 2)
     out['targets_met'] = {k: _met(out.get(k), *t) for k, t in TARGETS.items()}
+    out['targets_met_worst'] = {k: _met(out.get(f'{k}_worst'), *t) for k, t in TARGETS.items()}
     out['failures'] = failures
     out['runs'] = {k: {'cmd': v.get('cmd'), 'elapsed_s': round(v.get('elapsed_s', 0.0), 2),
                        'detail': v.get('detail', '')} for k, v in summaries.items()}
@@ -219,36 +310,49 @@ def _met(value: Any, op: str, target: float) -> bool | None:
     return value >= target if op == '>=' else value <= target
 
 
+def _cell(v: Any) -> str:
+    return '-' if v is None else (f'{v:.3f}' if isinstance(v, float) else str(v))
+
+
+def _verdict(met: bool | None) -> str:
+    return 'ok' if met else ('MISSED' if met is False else '-')
+
+
 def print_table(r: dict[str, Any], file: Any = sys.stdout) -> None:
-    """Print the figures as a table, with the targets."""
+    """Print the figures as a table (median and worst of the repeats), with the targets."""
     quick = 'quick, ' if r['quick'] else ''
     print(f"node graph benchmark ({quick}lockstep {r['lockstep_duration_s']:g} s, "
-          f"realtime {r['realtime_duration_s']:g} s; {r['cpu_count']} CPUs, load average "
+          f"realtime {r['realtime_duration_s']:g} s, {r['repeats']} repeat(s); "
+          f"{r['cpu_count']} CPUs, load average "
           f"{r['load_average_1min_start']} -> {r['load_average_1min_end']}"
           f"{', SCHED_FIFO ' + str(r['rt_priority']) if r['rt_priority'] else ''})", file=file)
-    print(f"  {'figure':40s} {'value':>12s}  target", file=file)
+    print(f"  {'figure':40s} {'median':>10s} {'worst':>10s}  target: median; worst",
+          file=file)
+    prefixes = ('lockstep_', 'realtime', 'period_', 'latency_', 'transport_')
     for k, v in r.items():
-        prefixes = ('lockstep_', 'realtime', 'period_', 'latency_', 'transport_')
-        if k.startswith(prefixes) and not isinstance(v, (dict, list)) and k not in (
-                'lockstep_duration_s', 'realtime_duration_s'):
-            t = TARGETS.get(k)
-            target = ''
-            if t is not None:
-                met = r['targets_met'][k]
-                target = f"{t[0]} {t[1]:g}  {'ok' if met else ('MISSED' if met is False else '-')}"
-            val = '-' if v is None else (f'{v:.3f}' if isinstance(v, float) else str(v))
-            print(f'  {k:40s} {val:>12s}  {target}', file=file)
+        if (not k.startswith(prefixes) or isinstance(v, (dict, list)) or k.endswith('_worst')
+                or k in ('lockstep_duration_s', 'realtime_duration_s')):
+            continue
+        t = TARGETS.get(k)
+        target = ''
+        if t is not None:
+            target = (f"{t[0]} {t[1]:g}  {_verdict(r['targets_met'][k])}; "
+                      f"{_verdict(r['targets_met_worst'][k])}")
+        worst = _cell(r[f'{k}_worst']) if f'{k}_worst' in r else ''
+        print(f'  {k:40s} {_cell(v):>10s} {worst:>10s}  {target}', file=file)
     if r.get('view_effect'):
         print('  live view (run_graph --view, no client) on the tracking graph, separate '
-              'processes:', file=file)
+              'processes (medians):', file=file)
         print(f"    {'figure':30s} {'without':>10s} {'with view':>10s} {'with/without':>13s}",
               file=file)
         for k, v in r['view_effect'].items():
-            cells = ['-' if v[c] is None else f'{v[c]:.3f}' if isinstance(v[c], float)
-                     else str(v[c]) for c in ('without', 'with', 'ratio')]
+            cells = [_cell(v[c]) for c in ('without', 'with', 'ratio')]
             print(f'    {k:30s} {cells[0]:>10s} {cells[1]:>10s} {cells[2]:>13s}', file=file)
-    for label, key in (('CPU % per node (lockstep full)', 'cpu_pct_per_node'),
-                       ('CPU % per node (realtime)', 'cpu_pct_per_node_realtime'),
+    for label, key in (('CPU % per node (lockstep full, separate)', 'cpu_pct_per_node'),
+                       ('CPU % per process (lockstep full, split)', 'cpu_pct_per_node_split'),
+                       ('CPU % per node (realtime, separate)', 'cpu_pct_per_node_realtime'),
+                       ('CPU % per process (realtime, split)',
+                        'cpu_pct_per_node_realtime_split'),
                        ('CPU % per node (realtime with the view)',
                         'cpu_pct_per_node_realtime_view')):
         if r.get(key):
@@ -403,13 +507,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--json', action='store_true', help='one JSON object on the last line')
     p.add_argument('--duration', type=float, default=None, help='lockstep run length (s)')
     p.add_argument('--realtime-duration', type=float, default=None,
-                   help='realtime run length (s)')
+                   help='realtime run length (s; default 30, 1 with --quick)')
+    p.add_argument('--repeats', type=int, default=None, metavar='N',
+                   help='runs of each arrangement (default 3, 1 with --quick): the median and '
+                        'the worst are reported')
     p.add_argument('--rt-priority', type=int, default=0,
                    help='SCHED_FIFO priority of the graph processes (0: normal scheduling)')
     p.add_argument('--variants', action='store_true',
                    help='also: single-threaded executor, no use_sim_time, realtime timer loop '
                         'and realtime intra-process')
     ns = p.parse_args(argv)
+    if ns.repeats is not None and not 1 <= ns.repeats <= 100:
+        p.error(f'--repeats {ns.repeats} is out of range: valid range 1..100')
+    for flag, value in (('--duration', ns.duration), ('--realtime-duration',
+                                                      ns.realtime_duration)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            p.error(f'{flag} {value} must be finite and > 0 (s)')
     result = bench(ns)
     print_table(result, sys.stdout if not ns.json else sys.stderr)
     if ns.json:

@@ -1,29 +1,45 @@
 """Smoke tests of ``scripts/bench_graph`` and ``scripts/run_graph``'s command line.
 
 The bench's quick run must succeed and its JSON must hold every figure (positive finite
-numbers), the realtime figures again with the live view (``run_graph --view``) side by side,
-and the CPU of every node; whether the targets are met is the benchmark's business,
-never a unit test's. ``run_graph --dry-run`` shows the commands: installed executables, one
-parameters file, the remaps of the study.
+numbers) of every deployment (separate, split, composed), each with its worst repeat, the
+realtime figures again with the live view (``run_graph --view``) side by side, and the CPU of
+every node; whether the targets are met is the benchmark's business, never a unit test's. The
+median and worst of the repeats are checked on values worked out by hand. ``run_graph
+--dry-run`` shows the commands: installed executables, one parameters file, the remaps of the
+study, in the split deployment (the default) and with every node its own process.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import os
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 
+
+def _bench_module() -> Any:
+    spec = importlib.util.spec_from_file_location('bench_graph',
+                                                  ROOT / 'scripts' / 'lib' / 'bench_graph.py')
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
 FIGURES = (
     'lockstep_rtf_tracking', 'lockstep_rtf_full',
     'lockstep_rtf_tracking_composed', 'lockstep_rtf_full_composed',
     'lockstep_rtf_tracking_intra', 'lockstep_rtf_full_intra',
+    'lockstep_rtf_tracking_split', 'lockstep_rtf_full_split',
     'realtime_rate_hz', 'period_jitter_us_p99', 'latency_us_p50', 'latency_us_p99',
+    'realtime_split_rate_hz', 'realtime_split_jitter_us_p99', 'realtime_split_latency_us_p50',
+    'realtime_split_latency_us_p99',
     'lockstep_round_trip_us_p50',
     'realtime_view_rate_hz', 'realtime_view_jitter_us_p99', 'realtime_view_latency_us_p50',
     'realtime_view_latency_us_p99',
@@ -39,12 +55,19 @@ def test_bench_graph_quick_json() -> None:
                           env=os.environ)
     assert proc.returncode == 0, proc.stderr[-3000:]
     data = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert data['repeats'] == 1  # --quick: one run of each arrangement
     for key in FIGURES:
         value = data[key]
         assert isinstance(value, (int, float)) and not isinstance(value, bool), key
         assert math.isfinite(value) and value > 0, (key, value)
-    late = data['realtime_late_pct']
-    assert isinstance(late, (int, float)) and 0.0 <= late <= 100.0
+        assert data[f'{key}_worst'] == value, key  # one repeat: its worst is its median
+        assert data['repeat_values'][key] == [value], key
+    for prefix in ('realtime', 'realtime_split'):
+        for figure in ('late_pct', 'stale_commands_pct'):
+            share = data[f'{prefix}_{figure}']
+            assert isinstance(share, (int, float)) and 0.0 <= share <= 100.0, (prefix, figure)
+    assert set(data['cpu_pct_per_node_split']) == {'graph_container', 'fost_controller'}
+    assert set(data['targets_met_worst']) == set(data['targets_met'])
     assert set(data['cpu_pct_per_node']) == {'plant', 'reference', 'disturbance', 'noise',
                                              'fost_controller'}
     assert all(v is not None and v >= 0 for v in data['cpu_pct_per_node'].values())
@@ -62,14 +85,42 @@ def test_bench_graph_quick_json() -> None:
     assert data['failures'] == {}
 
 
+def test_bench_aggregate_median_and_worst() -> None:
+    """Median and worst of the repeats: lowest rtf/rate, highest latency; failures left out."""
+    agg = _bench_module().aggregate({
+        'lockstep_rtf_full_split': [1.2, 0.9, 1.5],
+        'realtime_split_rate_hz': [999.0, 990.5, None, 1000.0],
+        'realtime_split_latency_us_p99': [700, 1200, 800, 650],
+        'realtime_split_late_pct': [None, None]})
+    assert agg['lockstep_rtf_full_split'] == 1.2 and agg['lockstep_rtf_full_split_worst'] == 0.9
+    assert agg['realtime_split_rate_hz'] == 999.0
+    assert agg['realtime_split_rate_hz_worst'] == 990.5
+    assert agg['realtime_split_latency_us_p99'] == 750  # (700 + 800) / 2
+    assert agg['realtime_split_latency_us_p99_worst'] == 1200
+    assert agg['realtime_split_late_pct'] is None and agg['realtime_split_late_pct_worst'] is None
+    assert agg['repeat_values']['realtime_split_rate_hz'] == [999.0, 990.5, None, 1000.0]
+
+
 def test_run_graph_dry_run_shows_the_processes() -> None:
-    """--dry-run prints one installed executable per node with the study's params and remaps."""
-    proc = subprocess.run([str(ROOT / 'scripts' / 'run_graph'), '--dry-run', '--study', 'noise',
-                           '--magnitude', '0.004', '--record', '/tmp/never_written_bag'],
-                          capture_output=True, text=True, timeout=120, check=False, cwd=ROOT,
-                          env=os.environ)
-    assert proc.returncode == 0, proc.stderr
-    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith('/')]
+    """--dry-run prints one installed executable per process with the study's params and remaps."""
+    def dry(*extra: str) -> tuple[list[str], str]:
+        proc = subprocess.run([str(ROOT / 'scripts' / 'run_graph'), '--dry-run', '--study',
+                               'noise', '--magnitude', '0.004', '--record',
+                               '/tmp/never_written_bag', *extra],
+                              capture_output=True, text=True, timeout=120, check=False,
+                              cwd=ROOT, env=os.environ)
+        assert proc.returncode == 0, proc.stderr
+        return [ln for ln in proc.stdout.splitlines() if ln.startswith('/')], proc.stdout
+
+    lines, _ = dry()  # split, the default: the plant's process holds the stages
+    assert [Path(ln.split()[0]).name for ln in lines] == [
+        'recorder_node', 'controller_node', 'state_publisher_node', 'graph_container']
+    box = lines[-1].split()
+    assert box[box.index('--nodes') + 1] == 'reference,noise,plant' and '--intra-process' in box
+    key = box[box.index('--auth-key-file') + 1]
+    assert Path(key).name == 'run.key' and Path(key).parent == Path(
+        lines[0].split()[lines[0].split().index('--params-file') + 1]).parent
+    lines, stdout = dry('--deployment', 'separate')
     exes = [Path(ln.split()[0]) for ln in lines]
     assert [e.name for e in exes] == ['recorder_node', 'reference_node', 'noise_node',
                                       'controller_node', 'state_publisher_node', 'plant_node']
@@ -82,14 +133,15 @@ def test_run_graph_dry_run_shows_the_processes() -> None:
     assert '-r /joint_states:=/joint_states/measured' in ctrl
     assert all('--params-file' in ln for ln in lines)
     # /joint_states readers the plant waits for: reference, noise, recorder, run_graph's "go"
-    assert 'per: 0.004' in proc.stdout and 'wait_for_subscribers: 4' in proc.stdout
+    assert 'per: 0.004' in stdout and 'wait_for_subscribers: 4' in stdout
 
 
 def test_run_graph_rejects_bad_options() -> None:
-    """A bad magnitude, --intra-process alone or a negative recorder window exit 2 (usage)."""
+    """A bad magnitude, clashing deployments or a negative recorder window exit 2 (usage)."""
     for args in (['--study', 'tracking', '--magnitude', '1.0'],
                  ['--study', 'noise', '--magnitude', '-0.1'],
-                 ['--intra-process'], ['--recorder-window', '-1']):
+                 ['--intra-process', '--deployment', 'separate'],
+                 ['--composed', '--deployment', 'split'], ['--recorder-window', '-1']):
         proc = subprocess.run([str(ROOT / 'scripts' / 'run_graph'), *args], capture_output=True,
                               text=True, timeout=120, check=False, cwd=ROOT, env=os.environ)
         assert proc.returncode == 2, (args, proc.stderr)

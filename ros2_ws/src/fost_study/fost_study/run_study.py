@@ -5,7 +5,10 @@ every controller runs through the lockstep node graph, one bag per run::
 
     scripts/run_graph --study S --magnitude X --controller C --params-file F --record BAG
 
-into ``OUT/bags/<case_id>__<controller>``. A run is finished when its bag has a complete
+into ``OUT/bags/<case_id>__<controller>``, in run_graph's default deployment (``split``: the
+plant and its stages in one process, the controller in another; ``--graph-arg=--deployment``
+``--graph-arg=separate`` or ``--graph-arg=--composed --graph-arg=--intra-process`` choose
+another, :mod:`fost_study.deployment`). A run is finished when its bag has a complete
 ``metadata.yaml`` and the marker ``OUT/bags/<case_id>__<controller>.done`` exists (written after
 ``run_graph`` exited 0 and the bag read back as a FINISHED run); finished runs are skipped, so
 an interrupted study resumes where it stopped (an unfinished bag of the interrupted run is
@@ -333,7 +336,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                     help='also write a GIF of the arm, the controllers side by side (figures/)')
     ap.add_argument('--timeout', type=float, default=900.0, help='per-run timeout (s)')
     ap.add_argument('--graph-arg', action='append', default=[],
-                    help='extra argument passed to scripts/run_graph (repeatable)')
+                    help='extra argument passed to scripts/run_graph (repeatable), e.g. '
+                         '--graph-arg=--deployment --graph-arg=separate (default: split)')
     add_reading_arguments(ap)
     return ap.parse_args(argv)
 

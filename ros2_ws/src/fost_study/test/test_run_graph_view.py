@@ -63,7 +63,7 @@ def test_plan_contains_the_view(capsys: pytest.CaptureFixture[str]) -> None:
     out = dry_run(capsys, '--study', 'tracking', '--view', '--view-port', '9123',
                   '--view-rate', '12.5')
     exes = [Path(ln.split()[0]).name for ln in out.splitlines() if ln.startswith('/')]
-    assert exes == ['viz_node', 'reference_node', 'controller_node', 'plant_node']
+    assert exes == ['viz_node', 'controller_node', 'graph_container']  # split, the default
     viz_line = next(ln for ln in out.splitlines() if 'viz_node' in ln)
     assert '--ros-args --params-file' in viz_line
     viz = node_params(out, 'viz')
