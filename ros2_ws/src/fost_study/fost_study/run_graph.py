@@ -157,9 +157,11 @@ def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list
     write_private(params, params_yaml(specs + extra))
     children: list[Child] = []
     by_name = {s.name: s for s in specs + extra}
+    extra_names = {s.name for s in extra}  # the recorder and the view: always their own
     for group in [(s.name,) for s in extra] + process_groups([s.name for s in specs],
                                                               deployment):
-        if deployment == 'composed' or (deployment == 'split' and 'plant' in group):
+        if group[0] not in extra_names and (deployment == 'composed' or (
+                deployment == 'split' and 'plant' in group)):
             # one graph_container: it plans the same graph and holds this group's nodes,
             # wired among themselves, pointed at this run's key (one key per run)
             cmd = [str(executable('fost_study', 'graph_container')),

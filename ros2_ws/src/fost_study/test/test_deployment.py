@@ -147,6 +147,15 @@ def test_split_with_recorder_and_view(tmp_path: Path) -> None:
     assert box[box.index('--recorder-window') + 1] == '200'
 
 
+def test_composed_with_recorder_and_view(tmp_path: Path) -> None:
+    """--composed --record --view: the recorder and the view beside one container."""
+    children, _ = _children(tmp_path, '--composed', '--intra-process', '--record',
+                            str(tmp_path / 'bag'), '--view')
+    assert [c.name for c in children] == ['recorder', 'viz', 'graph_container']
+    assert [os.path.basename(c.cmd[0]) for c in children] == ['recorder_node', 'viz_node',
+                                                              'graph_container']
+
+
 def test_clashing_options_are_a_usage_error(tmp_path: Path) -> None:
     """--composed with --deployment split is reported as one line (GraphError)."""
     with pytest.raises(GraphError, match='conflicts'):
