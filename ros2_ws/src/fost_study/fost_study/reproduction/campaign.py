@@ -60,6 +60,16 @@ def tune_spec(settings: CampaignSettings, reading: Reading, controller: str) -> 
                        'upper': list(box.upper)}}
 
 
+def tune_label(controller: str, digest: str) -> str:
+    """File label of the tune unit of ``controller`` with spec hash ``digest``."""
+    return f'tune-{controller}-{digest}'
+
+
+def eval_label(reading: Reading, controller: str, study: str) -> str:
+    """File label of the eval unit of ``controller`` in ``study`` under ``reading``."""
+    return f'eval-{reading.name}-{controller}-{study}'
+
+
 def tune_episodes(settings: CampaignSettings, controller: str) -> float:
     """Return the upper bound of the episodes of one tune unit (every seed)."""
     from fost_study.reproduction.units import optimizer_spec
@@ -212,7 +222,7 @@ class Campaign:
         digest = spec_hash(spec)
         if digest in self.tuned:
             return self.tuned[digest]
-        label = f'tune-{controller}-{digest}'
+        label = tune_label(controller, digest)
         doc = self.store.load(label, digest)
         episodes = self.tune_episodes(controller)
         what = f'tune {controller} ({reading.name})'
@@ -256,7 +266,7 @@ class Campaign:
             for st in s.studies:
                 spec = self.eval_spec(reading, c, st, tuned[c])
                 digest = spec_hash(spec)
-                label = f'eval-{reading.name}-{c}-{st}'
+                label = eval_label(reading, c, st)
                 doc = self.store.load(label, digest)
                 fut = None if doc is not None else self.executor.submit(run_eval_unit, spec)
                 jobs.append((c, st, spec, digest, label, doc, fut))
@@ -328,15 +338,15 @@ class Campaign:
         for c in s.controllers:
             spec = self.tune_spec(reading, c)
             digest = spec_hash(spec)
-            label = f'tune-{c}-{digest}'
+            label = tune_label(c, digest)
             tuned = self.store.load(label, digest)
             if tuned is None:
                 missing.append(label)
-                missing += [f'eval-{reading.name}-{c}-{st}' for st in s.studies]
+                missing += [eval_label(reading, c, st) for st in s.studies]
                 continue
             for st in s.studies:
                 e = self.eval_spec(reading, c, st, tuned)
-                e_label = f'eval-{reading.name}-{c}-{st}'
+                e_label = eval_label(reading, c, st)
                 if self.store.load(e_label, spec_hash(e)) is None:
                     missing.append(e_label)
         return missing
