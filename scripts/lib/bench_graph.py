@@ -18,7 +18,9 @@ highest late share, latency, jitter or stale share), ``repeat_values`` every rep
   latest state), ``period_jitter_us_p99`` (|period - 1 ms|), ``latency_us_p50`` /
   ``latency_us_p99`` (wall time from publishing state k to receiving the command tagged t_k at
   the plant). The same figures ``realtime_split_*`` for the tracking graph and (except with
-  ``--quick``) ``realtime_full_split_*`` for the full graph in the split deployment.
+  ``--quick``) ``realtime_full_split_*`` for the full graph in the split deployment, and
+  (except with ``--quick``) both again with ``run_graph --pin-cpus`` (each of the two
+  processes on a CPU of its own): ``realtime_split_pinned_*``, ``realtime_full_split_pinned_*``.
 * the live view's cost (``run_graph --view``: ``viz_node``, a Foxglove WebSocket server on any
   free port, decimated to 30 Hz per topic, no client connected): the realtime run again with
   the view (``realtime_view_*``, the same figures) and, except with ``--quick``, the lockstep
@@ -217,6 +219,9 @@ def arrangements(ns: argparse.Namespace, d: float,
                                 'realtime_split': [*rt_track, *split]}
     if not ns.quick:
         rt['realtime_full_split'] = [*rt_full, *split]
+        # the same two runs with each process on a CPU of its own (run_graph --pin-cpus)
+        rt['realtime_split_pinned'] = [*rt_track, *split, '--pin-cpus']
+        rt['realtime_full_split_pinned'] = [*rt_full, *split, '--pin-cpus']
     if ns.variants:
         rt['realtime_full'] = [*rt_full, *sep]
         rt['realtime_timer_loop'] = [*rt_track, *sep, '--realtime-loop', 'timer']

@@ -208,20 +208,20 @@ class DisturbanceNode(GraphNode):
             return
         try:
             values, tag = decode_command(msg)
-            u = np.array(check_values(values, len(self._joints)))
+            u = check_values(values, len(self._joints))
         except Rejected as exc:
             self._counters.reject(exc.key, f'command: {exc}')
             return
         if tag is None:
             self._counters.inc('untagged')
-            d = self._input.value(self.get_clock().now().nanoseconds / NS_PER_S)
+            d = self._input.scalar(self.get_clock().now().nanoseconds / NS_PER_S)
         else:
             k = round(tag / (self._h * NS_PER_S))
-            d = self._input.at_step(k, self._h)
+            d = self._input.scalar(k * self._h)  # t_k as InputDisturbance.at_step takes it
         self._counters.inc('commands')
-        c = (u + d).tolist()
-        self.commands_out.publish_cdr(self._guard.signer.command(encode_command_cdr(c, tag)),
-                                      lambda: encode_command(c, tag))
+        c = [ui + d for ui in u]
+        self.commands_out.publish_cdr(encode_command_cdr(c, tag), lambda: encode_command(c, tag),
+                                      sign=self._guard.signer.command)
 
     # ------------------------------------------------------------------ measurement path
     def on_joint_state(self, msg: JointState | bytes) -> None:
@@ -253,8 +253,9 @@ class DisturbanceNode(GraphNode):
                              (np.asarray(data.position, dtype=np.float64) + od).tolist(),
                              data.velocity, data.effort)
         codec = joint_state_codec(out.name, len(out.velocity), len(out.effort))
-        self.joint_states_out.publish_cdr(self._guard.signer.joint_state(
-            codec.encode(out.stamp_ns, out.position, out.velocity, out.effort)), out.to_msg)
+        self.joint_states_out.publish_cdr(
+            codec.encode(out.stamp_ns, out.position, out.velocity, out.effort), out.to_msg,
+            sign=self._guard.signer.joint_state)
 
     # ------------------------------------------------------------------ diagnostics
     def outlets(self) -> tuple[Any, ...]:

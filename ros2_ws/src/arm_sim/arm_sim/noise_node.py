@@ -223,8 +223,9 @@ class NoiseNode(GraphNode):
                              msg.effort)
         self._counters.inc('states')
         codec = joint_state_codec(out.name, len(out.velocity), len(out.effort))
-        self.joint_states_out.publish_cdr(self._guard.signer.joint_state(
-            codec.encode(out.stamp_ns, out.position, out.velocity, out.effort)), out.to_msg)
+        self.joint_states_out.publish_cdr(
+            codec.encode(out.stamp_ns, out.position, out.velocity, out.effort), out.to_msg,
+            sign=self._guard.signer.joint_state)
 
     # ------------------------------------------------------------------ diagnostics
     def outlets(self) -> tuple[Any, ...]:

@@ -338,8 +338,9 @@ class PlantNode(LockstepMixin, TimingMixin, RunStatusMixin, GraphNode):
         if k % self._clock_every == 0 or k == 0 or (self._n_steps and k >= self._n_steps):
             self.clock_out.publish_cdr(encode_clock(ns), lambda: self._clock_msg(ns))
         self.joint_states_out.publish_cdr(
-            self._guard.signer.joint_state(self._codec.encode(ns, pos, vel, eff)),
-            lambda: JointStateData(ns, self._joints, pos, vel, eff).to_msg())
+            self._codec.encode(ns, pos, vel, eff),
+            lambda: JointStateData(ns, self._joints, pos, vel, eff).to_msg(),
+            sign=self._guard.signer.joint_state)
 
     @staticmethod
     def _clock_msg(ns: int) -> Clock:

@@ -9,11 +9,14 @@ a failure once the latched status had time to reach the subscribers).
 from __future__ import annotations
 
 import math
+import os
 import threading
 import time
 
 from fost_msgs.msg import RunStatus
 from fost_ros.stamps import ns_to_stamp, step_ns
+
+from arm_sim.plant_timing import not_held
 
 __all__ = ['RunStatusMixin']
 
@@ -41,6 +44,14 @@ class RunStatusMixin:
                        f'(> {self._late_threshold * 1e6:.0f} us), overruns {s["overruns"]}, '
                        f'jitter p99 {s["jitter_us_p99"]} us, latency p50 {s["latency_us_p50"]} '
                        f'/ p99 {s["latency_us_p99"]} us, stale commands {s["stale_commands"]}')
+            missed = not_held(s)
+            if missed:
+                load = os.getloadavg()[0] if hasattr(os, 'getloadavg') else math.nan
+                self.get_logger().warning(
+                    'real time not held: ' + '; '.join(missed) + f' (load average {load:.2f} on '
+                    f'{os.cpu_count()} CPUs: the loop was starved of CPU or of its GIL; '
+                    'scripts/run_graph --pin-cpus, fewer other processes, or --rt-priority)')
+                detail += '; not held: ' + '; '.join(missed)
         if self._t_first_state is not None and self._wall_run_start is not None:
             detail += (f'; state 0 answered {self._wall_run_start - self._t_first_state:.3f} s '
                        'after it was first published')

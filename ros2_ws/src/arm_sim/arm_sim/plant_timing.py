@@ -22,9 +22,12 @@ from fost_ros.runtime import steady_clock
 from fost_ros.stamps import NS_PER_S, step_ns
 from fost_ros.validation import Rejected, check_values
 
-__all__ = ['FUTURE_SLACK', 'RING', 'TimingMixin', 'percentile_us']
+__all__ = ['BUDGET', 'FUTURE_SLACK', 'RING', 'TimingMixin', 'not_held', 'percentile_us']
 
 RING = 1 << 16  # wall publish times kept for the latency measurement (states)
+#: What a realtime run must hold (the README's targets): late cycles (%), latency p99 (us),
+#: commands applied to a later step than the one they answer (%).
+BUDGET = {'late_pct': 1.0, 'latency_us_p99': 1000.0, 'stale_pct': 1.0}
 FUTURE_SLACK = 100  # realtime: tags up to this many steps beyond the latest state pass
 _PR_SET_TIMERSLACK = 29
 
@@ -43,6 +46,23 @@ def percentile_us(values: np.ndarray, q: float) -> int:
     return int(round(float(np.percentile(values, q)) * 1e6)) if values.size else 0
 
 
+def not_held(stats: dict[str, Any]) -> list[str]:
+    """Return what a realtime run did not hold of :data:`BUDGET`, one phrase each ([]: held)."""
+    out = []
+    cycles = stats['cycles']
+    stale_pct = 100.0 * stats['stale_commands'] / cycles if cycles else 0.0
+    if stats['late_pct'] > BUDGET['late_pct']:
+        out.append(f'{stats["late_pct"]:.2f} % late cycles (budget {BUDGET["late_pct"]:g} %; '
+                   f'worst {stats["worst_late_us"]} us late, {stats["resyncs"]} re-anchored)')
+    if stats['latency_us_p99'] > BUDGET['latency_us_p99']:
+        out.append(f'latency p99 {stats["latency_us_p99"]} us (budget '
+                   f'{BUDGET["latency_us_p99"]:g} us)')
+    if stale_pct > BUDGET['stale_pct']:
+        out.append(f'{stale_pct:.2f} % of the cycles applied a stale command (budget '
+                   f'{BUDGET["stale_pct"]:g} %)')
+    return out
+
+
 class TimingMixin:
     """Real-time loop, zero-order hold and timing statistics of the plant node (a mixin)."""
 
@@ -59,6 +79,7 @@ class TimingMixin:
         self._rt_n = 0
         self._rt_prev_start: float | None = None
         self._rt_t0 = 0.0
+        self._rt_worst = 0.0  # the worst lateness of a cycle (s)
 
     def _mark_published(self, k: int) -> None:
         """Remember the wall time state ``k`` is published at (for the latency)."""
@@ -143,6 +164,8 @@ class TimingMixin:
         h = self._h
         n = self._rt_n
         lateness = now - (self._rt_t0 + n * h)
+        if lateness > self._rt_worst:
+            self._rt_worst = lateness
         if lateness > self._late_threshold:
             self._counters.inc('late_cycles')
         if lateness > h:
@@ -197,6 +220,8 @@ class TimingMixin:
             'late_cycles': late,
             'late_pct': 100.0 * late / cycles if cycles else 0.0,
             'overruns': self._counters.get('overruns'),
+            'resyncs': self._counters.get('resyncs'),
+            'worst_late_us': int(round(self._rt_worst * 1e6)),
             'stale_commands': self._counters.get('stale_commands'),
             'jitter_us_p99': percentile_us(jit, 99.0),
             'latency_us_p50': percentile_us(lat, 50.0),

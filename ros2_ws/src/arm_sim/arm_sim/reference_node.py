@@ -200,8 +200,9 @@ class ReferenceNode(GraphNode):
         pos, vel = r.tolist(), rdot.tolist()
         self._counters.inc('published')
         self.reference_out.publish_cdr(
-            self._guard.signer.joint_state(self._codec.encode(ns, pos, vel)),
-            lambda: JointStateData(ns, self._joints, pos, vel, ()).to_msg())
+            self._codec.encode(ns, pos, vel),
+            lambda: JointStateData(ns, self._joints, pos, vel, ()).to_msg(),
+            sign=self._guard.signer.joint_state)
 
     def outlets(self) -> tuple[Any, ...]:
         """Return the outlets whose readers :meth:`close` waits for."""

@@ -219,6 +219,15 @@ class InputDisturbance:
         """Disturbance torque (N·m) at ``t = k * h``."""
         return self.value(np.asarray(k) * h)
 
+    def scalar(self, t: float) -> float:
+        """Return the torque of :meth:`value` at one time ``t`` (s), on every joint (N·m).
+
+        Equal to every element of ``value(t)``; the per-message path of the disturbance node
+        (no array per command).
+        """
+        c = self.config
+        return float(c.amplitude) if c.t_on <= t < c.t_off else 0.0
+
 
 # ---------------------------------------------------------------------------------------------
 # Output disturbance (eq. 49)

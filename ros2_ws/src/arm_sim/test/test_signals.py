@@ -87,6 +87,17 @@ def test_input_disturbance_on_off_exact_steps():
     np.testing.assert_array_equal(dist.value(np.nextafter(6.0, 0.0)), [-3.5] * 3)
 
 
+def test_input_disturbance_scalar_equals_array_path():
+    """scalar(k * h) equals every joint of at_step(k, h) at each step and at the switch times."""
+    dist = InputDisturbance(amplitude=-3.5)
+    k = np.arange(10_001)
+    d = dist.at_step(k, H)
+    got = np.array([dist.scalar(int(i) * H) for i in k])
+    np.testing.assert_array_equal(got[:, None] * np.ones(3), d)
+    for t in (2.0, np.nextafter(2.0, 0.0), 6.0, np.nextafter(6.0, 0.0)):
+        assert dist.scalar(float(t)) == dist.value(t)[0]
+
+
 def test_input_disturbance_zero_amplitude_transparent():
     """Amplitude 0 gives exact zeros at every step."""
     d = InputDisturbance(0.0).at_step(np.arange(10_001), H)

@@ -294,8 +294,8 @@ class ControllerNode(InputLossMixin, GraphNode):
                    else self._last_ns + self._h_ns)
             zero = [0.0] * len(self._joints)
             self._cmd = None
-        self.commands_out.publish_cdr(self._guard.signer.command(encode_command_cdr(zero, tag)),
-                                      lambda: encode_command(zero, tag))
+        self.commands_out.publish_cdr(encode_command_cdr(zero, tag),
+                                      lambda: encode_command(zero, tag), sign=self._sign)
         self.exit_request.request(1, reason)
 
     # ------------------------------------------------------------------ properties
@@ -417,8 +417,7 @@ class ControllerNode(InputLossMixin, GraphNode):
         u = np.clip(u_unsat, -lim, lim, out=self._u)
         values = u.tolist()
         tag = ns if self._lockstep else None
-        cmd = self._cmd = (self._guard.signer.command(encode_command_cdr(values, tag)), values,
-                           tag)
+        cmd = self._cmd = (encode_command_cdr(values, tag), values, tag)
         prev = self._prev_cycle_ns
         if prev is not None and abs(ns - prev - self._h_ns) > max(1, self._h_ns // 100):
             self._counters.inc('irregular_intervals')
@@ -454,7 +453,8 @@ class ControllerNode(InputLossMixin, GraphNode):
             self.state_out.publish(state)
         if cmd is not None:
             data, values, tag = cmd
-            self.commands_out.publish_cdr(data, lambda: encode_command(values, tag))
+            self.commands_out.publish_cdr(data, lambda: encode_command(values, tag),
+                                          sign=self._sign)
 
     def _apply_staged(self) -> None:
         for i, g in self._pending_gains.items():

@@ -81,7 +81,7 @@ class InputLossMixin:
             if values is not None:
                 self._trip_sent += 1
                 self._counters.inc('timeout_commands')
-                cdr = self._sign(encode_command_cdr(values, None))
+                cdr = encode_command_cdr(values, None)
                 out = (self._loss_state(values), (cdr, values, None))
         if log is not None:
             self.get_logger().warning(log)
@@ -113,7 +113,7 @@ class InputLossMixin:
             values = [0.0] * len(self._joints)
             if self.context.ok():
                 try:
-                    cdr = self._sign(encode_command_cdr(values, None))
+                    cdr = encode_command_cdr(values, None)
                     self._emit((None, (cdr, values, None)))
                     self.get_logger().info('stopping: published a final zero command')
                 except Exception as exc:  # noqa: BLE001 - context torn down meanwhile
@@ -121,6 +121,10 @@ class InputLossMixin:
         super().close()
 
     def _sign(self, data: bytes) -> bytes:
-        """Return the command CDR with this node's authentication tag, when it signs."""
+        """Return the command CDR with this node's authentication tag, when it signs.
+
+        Applied by the commands outlet to what it writes on the topic only: in-process sinks
+        get the untagged CDR (nothing outside the process can inject a function call).
+        """
         guard = getattr(self, '_guard', None)
         return data if guard is None else guard.signer.command(data)

@@ -26,6 +26,10 @@ class Outlet:
     rclpy's message conversion costs several times the DDS write). Sinks connected with
     ``raw=True`` accept CDR bytes *or* message objects and get what was published; the others
     get a message object (built once per publish by the ``build`` callable, or deserialized).
+    A ``sign`` callable (the node's authentication tag, :mod:`fost_ros.command_auth`) applies
+    to the topic's copy only, and only when it is written: an in-process sink is a function
+    call no other process can make, so it gets the untagged CDR and its node does not verify
+    it (:meth:`fost_ros.input_guard.InputGuard.admit`).
 
     Convention for in-process delivery: a producer never mutates a message (or a field
     object) it has published; a sink that keeps something past its call copies it unless the
@@ -52,11 +56,11 @@ class Outlet:
         self._sinks.append(sink)
         self._raw.append(bool(raw))
 
-    def _to_topic(self, msg: Any) -> None:
+    def _to_topic(self, msg: Any, sign: Callable[[bytes], bytes] | None = None) -> None:
         # With in-process sinks the DDS copy only serves other subscribers (a recorder, another
-        # process): skip the write (tens of microseconds) while there are none.
+        # process): skip the write (tens of microseconds) and its tag while there are none.
         if not self._sinks or self.publisher.get_subscription_count() > 0:
-            self.publisher.publish(msg)
+            self.publisher.publish(msg if sign is None else sign(msg))
 
     def publish(self, msg: Any) -> None:
         """Publish ``msg`` (a message object or CDR bytes) on the topic, then to the sinks."""
@@ -73,9 +77,13 @@ class Outlet:
                         obj = deserialize_message(bytes(msg), self.publisher.msg_type)
                     sink(obj)
 
-    def publish_cdr(self, data: bytes, build: Callable[[], Any] | None = None) -> None:
-        """Publish CDR bytes; raw sinks get them, the others ``build()`` (once)."""
-        self._to_topic(data)
+    def publish_cdr(self, data: bytes, build: Callable[[], Any] | None = None,
+                    sign: Callable[[bytes], bytes] | None = None) -> None:
+        """Publish CDR bytes; raw sinks get them, the others ``build()`` (once).
+
+        ``sign(data)`` is what the topic gets, computed only when the topic is written.
+        """
+        self._to_topic(data, sign)
         if self._sinks:
             obj = None
             for sink, raw in zip(self._sinks, self._raw, strict=True):

@@ -86,6 +86,7 @@ class _Input:
     topic: str
     kind: str
     watch: WriterWatch | None
+    in_process: bool = False
     unidentified_since: float | None = None
     reported: set[str] = field(default_factory=set)
 
@@ -150,7 +151,7 @@ class InputGuard:
                  else self._node.resolve_topic_name(topic))
         watch = (WriterWatch(self._node, topic, self.allowed, subscription)
                  if self.enabled else None)
-        self._inputs[role] = _Input(role, topic, kind, watch)
+        self._inputs[role] = _Input(role, topic, kind, watch, in_process=subscription is None)
 
     def describe(self) -> str:
         """One line for the node's start-up log."""
@@ -161,12 +162,19 @@ class InputGuard:
 
     # ------------------------------------------------------------------ per message
     def admit(self, role: str, msg: Any) -> Any:
-        """Return the message to act on (tagged CDR: the untagged CDR) or None (rejected)."""
+        """Return the message to act on (tagged CDR: the untagged CDR) or None (rejected).
+
+        An input delivered in-process (registered without a subscription) is a call from a node
+        of this process: it is not a topic's message, carries no tag and is admitted as is
+        (until a stop).
+        """
         if not self.enabled:
             return msg
         if self.stopped:
             return None
         inp = self._inputs[role]
+        if inp.in_process:
+            return msg
         if self.verifier is not None and inp.kind != 'other':
             if not isinstance(msg, (bytes, bytearray, memoryview)):
                 from rclpy.serialization import serialize_message

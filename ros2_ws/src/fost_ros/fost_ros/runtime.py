@@ -7,6 +7,7 @@ stop it cleanly; a node may ask to exit with a code), :func:`node_main` (the bod
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -135,6 +136,10 @@ def run_nodes(nodes: Iterable[Any], *, executor: Any = None, slice_s: float = 0.
             previous[s] = signal.signal(s, stop)
     requests = [n.exit_request for n in nodes if isinstance(getattr(n, 'exit_request', None),
                                                               ExitRequest)]
+    # what start-up built (modules, nodes, tables) lives as long as the process: move it out of
+    # the collector's generations so that no full collection walks it inside a 1 ms cycle
+    gc.collect()
+    gc.freeze()
     try:
         while stop.signum is None and context.ok():
             if any(r.requested for r in requests):

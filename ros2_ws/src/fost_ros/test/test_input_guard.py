@@ -146,3 +146,60 @@ def test_without_key_policy_reject_drops_while_rogue_present(context: Any) -> No
         assert n.stops == []
     finally:
         rclpy.shutdown(context=other)
+
+
+def test_in_process_input_admitted_untagged_topic_input_still_verified(context: Any,
+                                                                        key_file: Path) -> None:
+    """An input registered without a subscription (a container's call) skips tag checks only."""
+    n = _Node(context, [Parameter('allowed_writers', value=['ctrl']),
+                        Parameter('auth_key_file', value=str(key_file))])
+    n.guard.watch('wired', '/guard_test/wired', None, 'command')
+    assert n.guard.admit('wired', CMD) is CMD
+    assert n.guard.admit('commands', CMD) is None  # the subscribed input: untagged rejected
+    assert n.counters.get('rejected_unauthenticated') == 1
+    n.guard._stop('test')  # after a stop nothing is admitted, in-process neither
+    assert n.guard.admit('wired', CMD) is None
+
+
+class _FakePublisher:
+    """What an Outlet needs of a publisher: writes recorded, a settable subscriber count."""
+
+    msg_type = Float64MultiArray
+
+    def __init__(self, subscribers: int) -> None:
+        self.subscribers = subscribers
+        self.written: list[Any] = []
+
+    def get_subscription_count(self) -> int:
+        return self.subscribers
+
+    def publish(self, msg: Any) -> None:
+        self.written.append(msg)
+
+
+def test_outlet_signs_only_the_topic_copy(key_file: Path) -> None:
+    """publish_cdr(sign=): the topic gets the tagged CDR, raw sinks the untagged, no extra MAC."""
+    from fost_ros.command_auth import Verifier
+    from fost_ros.composition import Outlet
+
+    signer = _signer(key_file, 'ctrl')
+    calls: list[bytes] = []
+
+    def sign(data: bytes) -> bytes:
+        calls.append(data)
+        return signer.command(data)
+
+    pub = _FakePublisher(subscribers=1)
+    out = Outlet(pub)
+    got: list[Any] = []
+    out.connect(got.append, raw=True)
+    out.publish_cdr(CMD, sign=sign)
+    assert got == [CMD]
+    key = bytes.fromhex(key_file.read_text())
+    assert Verifier({'ctrl': writer_key(key, 'ctrl')}).command(pub.written[0]) == (CMD, 'ctrl')
+    pub.subscribers = 0  # sinks only: the topic copy (and its MAC) is skipped
+    out.publish_cdr(CMD, sign=sign)
+    assert len(pub.written) == 1 and len(calls) == 1 and got == [CMD, CMD]
+    alone = Outlet(_FakePublisher(subscribers=0))  # no sinks: always written, tagged
+    alone.publish_cdr(CMD, sign=sign)
+    assert alone.publisher.written == [signer.command(CMD)]

@@ -422,7 +422,11 @@ def build_nodes(specs: Sequence[NodeSpec], context: Any) -> list[Any]:
         for n in nodes.values():
             n.destroy_node()
         raise
-    for s in specs:  # consumer s, input role -> producer outlet on the same topic
+    # consumer s, input role -> producer outlet on the same topic; sinks run in the order they
+    # are connected, and the reference node answers state k with r_{k+1}, needed one step
+    # later: it is served last, after the measurement path to the controller (disturbance,
+    # noise), which is then on the wire ~0.2 ms sooner
+    for s in sorted(specs, key=lambda s: s.name == 'reference'):
         raw = bool(getattr(nodes[s.name], 'cdr_inputs', False))  # takes CDR bytes as well
         for role in s.wired_inputs:
             topic = s.inputs[role]

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ['Child', 'GraphError', 'executable']
+__all__ = ['Child', 'GraphError', 'executable', 'pin_plan']
 
 _PR_SET_PDEATHSIG = 1
 
@@ -55,8 +55,11 @@ def _libc_prctl() -> Any:
 _PRCTL = _libc_prctl()
 
 
-def _child_setup(rt_priority: int = 0) -> Any:
-    """Return the pre-exec hook of a child: die with run_graph, optionally SCHED_FIFO."""
+def _child_setup(rt_priority: int = 0, cpus: frozenset[int] = frozenset()) -> Any:
+    """Return the pre-exec hook of a child: die with run_graph, optionally SCHED_FIFO, pinned.
+
+    ``cpus``: the CPUs the child (every thread it will start) may run on; empty: inherited.
+    """
     param = os.sched_param(rt_priority) if rt_priority > 0 else None
 
     def setup() -> None:  # runs in the child between fork and exec: no imports, no locks
@@ -64,8 +67,29 @@ def _child_setup(rt_priority: int = 0) -> Any:
             _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
         if param is not None:
             os.sched_setscheduler(0, os.SCHED_FIFO, param)  # inherited by all its threads
+        if cpus:
+            os.sched_setaffinity(0, cpus)  # before exec: inherited by all its threads
 
     return setup
+
+
+def pin_plan(names: list[str], available: set[int] | None = None) -> dict[str, frozenset[int]]:
+    """CPUs for the loop's processes (``--pin-cpus``): one CPU each, in the plan's order.
+
+    ``names``: the loop's processes, the plant's first. Each gets a CPU of its own from
+    ``available`` (default: the CPUs this process may use, ``os.sched_getaffinity``), so that
+    the plant's 1 kHz thread and the controller never wait for each other's core or migrate.
+    With fewer CPUs than processes the last CPUs are shared (round robin). Empty on a platform
+    without affinity.
+    """
+    if available is None:
+        if not hasattr(os, 'sched_getaffinity'):
+            return {}
+        available = os.sched_getaffinity(0)
+    cpus = sorted(available)
+    if not cpus:
+        return {}
+    return {n: frozenset({cpus[i % len(cpus)]}) for i, n in enumerate(names)}
 
 
 @dataclass
@@ -82,11 +106,15 @@ class Child:
     killed: str = ''
     tail: list[str] = field(default_factory=list)
 
-    def start(self, env: dict[str, str], echo: bool, rt_priority: int = 0) -> None:
-        """Start the process (own process group), its output prefixed ``[name]`` on stderr."""
+    def start(self, env: dict[str, str], echo: bool, rt_priority: int = 0,
+              cpus: frozenset[int] = frozenset()) -> None:
+        """Start the process (own process group), its output prefixed ``[name]`` on stderr.
+
+        ``rt_priority`` > 0: SCHED_FIFO; ``cpus``: pinned to those CPUs (see :func:`pin_plan`).
+        """
         self.proc = subprocess.Popen(self.cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, env=env, start_new_session=True,
-                                     preexec_fn=_child_setup(rt_priority))
+                                     preexec_fn=_child_setup(rt_priority, cpus))
         self.reader = threading.Thread(target=self._pump, args=(echo,), daemon=True)
         self.reader.start()
 

@@ -39,9 +39,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from fost_study.graph_processes import Child, GraphError, executable
+from fost_study.graph_processes import Child, GraphError, executable, pin_plan
 
 _STATE_NAMES = {0: 'RUNNING', 1: 'FINISHED', 2: 'FAILED'}
+#: Processes that watch the loop and are not part of it (never SCHED_FIFO, never pinned).
+OBSERVERS = ('recorder', 'viz')
 
 
 class Monitor:
@@ -308,11 +310,16 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     cpu_wall = 0.0
     t_go = t_end = t_stopped = t_launch
     url = ''
+    pins: dict[str, frozenset[int]] = {}
     try:
         # all at once: the plant holds state 0 until run_graph's own "go" subscription
+        loop = sorted((c for c in children if c.name not in OBSERVERS),
+                      key=lambda c: 'plant' not in c.nodes)  # the plant's process first
+        pins = pin_plan([c.name for c in loop]) if getattr(args, 'pin_cpus', False) else {}
         for c in children:  # the recorder and the view never compete with the loop
             c.start(env, not args.quiet,
-                    args.rt_priority if c.name not in ('recorder', 'viz') else 0)
+                    args.rt_priority if c.name not in OBSERVERS else 0,
+                    pins.get(c.name, frozenset()))
         # ---- wait until every node is constructed (its latched ~/counters arrived)
         waiting = list(node_names)
         deadline = time.monotonic() + args.startup_timeout
@@ -427,6 +434,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         'intra_process': intra, 'all_stages': opts.all_stages,
         'record': opts.record, 'nodes': nodes,
         'interrupted': interrupted.signum is not None,
+        'pinned_cpus': {name: sorted(cpus) for name, cpus in pins.items()},
     }
     if view:
         summary['view_url'] = url
@@ -499,6 +507,10 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument('--rt-priority', type=int, default=0, metavar='P',
                    help='run the graph processes SCHED_FIFO at priority P (1-99; 0 = normal), '
                         'as a real robot would; needs the privilege')
+    p.add_argument('--pin-cpus', action='store_true',
+                   help="pin each of the loop's processes (plant side first, then the "
+                        'controller) to a CPU of its own (sched_setaffinity; no privilege '
+                        'needed); the recorder and the view stay unpinned')
     p.add_argument('--exe', action='append', metavar='NODE=COMMAND',
                    help='experiments (profiling, another executor): start NODE with COMMAND '
                         'instead of its installed executable; its --ros-args are appended')

@@ -160,3 +160,32 @@ def test_clashing_options_are_a_usage_error(tmp_path: Path) -> None:
     """--composed with --deployment split is reported as one line (GraphError)."""
     with pytest.raises(GraphError, match='conflicts'):
         _children(tmp_path, '--composed', '--deployment', 'split')
+
+
+def test_pin_plan_one_cpu_each_plant_first_round_robin() -> None:
+    """--pin-cpus: each loop process its own CPU in order; more processes than CPUs share."""
+    from fost_study.graph_processes import pin_plan
+
+    assert pin_plan(['graph_container', 'fost_controller'], {0, 1}) == {
+        'graph_container': frozenset({0}), 'fost_controller': frozenset({1})}
+    three = pin_plan(['plant', 'fost_controller', 'reference'], {2, 5})
+    assert three == {'plant': frozenset({2}), 'fost_controller': frozenset({5}),
+                     'reference': frozenset({2})}
+    assert pin_plan(['plant'], set()) == {}
+
+
+@pytest.mark.skipif(not hasattr(os, 'sched_setaffinity'), reason='no CPU affinity here')
+def test_child_pinned_before_exec() -> None:
+    """A child started with cpus runs (and reports, from inside) exactly on those CPUs."""
+    import sys
+
+    from fost_study.graph_processes import Child
+
+    cpu = min(os.sched_getaffinity(0))
+    probe = 'import os; print(sorted(os.sched_getaffinity(0)))'
+    c = Child('probe', [], [sys.executable, '-c', probe])
+    c.start(dict(os.environ), echo=False, cpus=frozenset({cpu}))
+    assert c.proc is not None and c.proc.wait(timeout=30) == 0
+    assert c.reader is not None
+    c.reader.join(timeout=10)
+    assert c.tail == [f'[{cpu}]']
