@@ -231,3 +231,22 @@ def test_a_tune_unit_is_keyed_by_its_search_box(monkeypatch: pytest.MonkeyPatch)
                                                        'tf': (1e-4, 0.1)})
     for c in ('fostfpid', 'pid'):
         assert spec_hash(tune_spec(st, AS_PRINTED, c)) != before[c], c
+
+
+def test_best_combination_takes_each_keys_closest_value() -> None:
+    """Best combination: every improving single-key ablation, per key its closest value only."""
+    from fost_study.reproduction.campaign import Campaign, CampaignOutcome
+    from fost_study.reproduction.plan import ablation
+
+    out = CampaignOutcome()
+    scores = {'as_printed': 1.56, 'noise_hold_0.01': 1.46, 'noise_hold_0.1': 1.29,
+              'alpha_integral_inside': 0.92, 'output_metric_true': 2.27}
+    for name, score in scores.items():
+        out.readings[name] = ablation(name)
+        out.stats[name] = {'median_abs_log10': score}
+    best = Campaign.best_reading(None, out)  # type: ignore[arg-type]  # uses the outcome only
+    assert best is not None and best.name == 'best_combination'
+    assert best.noise_hold == 0.1 and best.alpha_integral == 'inside'
+    assert best.output_metric == ablation('as_printed').output_metric
+    out.stats['noise_hold_0.1'] = {'median_abs_log10': 1.50}  # now 0.01 is the closer one
+    assert Campaign.best_reading(None, out).noise_hold == 0.01  # type: ignore[arg-type,union-attr]

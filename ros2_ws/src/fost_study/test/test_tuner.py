@@ -452,3 +452,19 @@ def test_levy_steps_do_not_depend_on_numpy_simd() -> None:
     out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
                          check=True, timeout=120).stdout.strip()
     assert out == here
+
+
+def test_log10_gains_correctly_rounded_on_every_cpu() -> None:
+    """pow10 (log10 point -> gain) equals the decimal pow_exact(10, z) bit for bit.
+
+    numpy's ``10.0 ** z`` differs from it in about 1 of 1,500 values here (another rounding with
+    its AVX-512 loops), which sent one seed's search elsewhere on an Intel and an AMD machine.
+    """
+    from fost_study.tuning.space import expand_population, pow10
+
+    Z = np.random.default_rng(7).uniform(-3.0, 5.3, size=(400, 18))
+    want = pow_exact(10.0, Z)
+    assert np.array_equal(pow10(Z), want)
+    X = expand_population(Z[:, :6], [0, 1, 3, 4, 2, 5], [True, True, True, True, False, False],
+                          np.zeros(18))
+    assert np.array_equal(X[:, [0, 1, 3, 4]], want[:, :4]) and np.array_equal(X[:, 2], Z[:, 4])

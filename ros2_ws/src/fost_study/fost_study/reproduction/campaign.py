@@ -311,19 +311,24 @@ class Campaign:
         return rows
 
     def best_reading(self, outcome: CampaignOutcome) -> Reading | None:
-        """Return the combination of the single-key ablations that beat the as-printed reading."""
+        """Return the combination of the single-key ablations that beat the as-printed reading.
+
+        Per key, the value whose ablation came closest (lowest median ``|log10|``): of
+        ``noise_hold = 0.01`` and ``0.1`` only the better one enters.
+        """
         base = outcome.stats.get(AS_PRINTED.name)
         if base is None or not math.isfinite(base['median_abs_log10']):
             outcome.notes.append('best combination not formed: no as-printed result')
             return None
-        changes: dict[str, Any] = {}
+        best: dict[str, tuple[float, Any]] = {}
         for name, r in outcome.readings.items():
             diff = r.changes_from(AS_PRINTED)
-            if len(diff) == 1 and outcome.stats[name]['median_abs_log10'] < \
-                    base['median_abs_log10']:
+            score = outcome.stats[name]['median_abs_log10']
+            if len(diff) == 1 and score < base['median_abs_log10']:
                 key, value = next(iter(diff.items()))
-                if key not in changes:
-                    changes[key] = value
+                if key not in best or score < best[key][0]:
+                    best[key] = (score, value)
+        changes = {k: v for k, (_, v) in best.items()}
         if len(changes) < 2:
             text = ', '.join(f'{k} = {v}' for k, v in changes.items()) or 'none'
             outcome.notes.append(f'best combination = the single improving change(s) ({text}); '

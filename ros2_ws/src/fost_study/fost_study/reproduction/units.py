@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from fost_study.provenance import machine
 from fost_study.readings import (
     AS_PRINTED,
     SIMULATOR_OPTIONS,
@@ -30,6 +31,7 @@ from fost_study.readings import (
     simulation_config,
     unsupported,
 )
+from fost_study.tuning.space import SEARCH_MAPPING
 
 __all__ = ['SeedStore', 'UnitStore', 'optimizer_spec', 'reading_of', 'run_eval_unit',
            'run_tune_unit']
@@ -78,6 +80,10 @@ def run_tune_unit(spec: Mapping[str, Any], executor: Any = None, chunks: int = 1
                          callback_for=callback_for, seed_store=seed_store)
     out = res.to_dict()
     out['wall_time_s'] = float(sum(r.result.wall_time_s for r in res.runs))
+    # provenance, not part of the spec: units stored before the CPU-independent mapping have
+    # neither key (their search used numpy's power, docs/reproduction.md)
+    out['search_mapping'] = SEARCH_MAPPING
+    out['machine'] = machine()
     return out
 
 

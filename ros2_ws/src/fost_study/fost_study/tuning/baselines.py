@@ -29,7 +29,12 @@ from fost_controller.params_file import ControllerParams, write_params_file
 from fost_study.cuckoo_search import Bounds, CuckooSearch, CuckooSettings
 from fost_study.differential_evolution import DESettings, DifferentialEvolution
 from fost_study.provenance import machine, revision
-from fost_study.tuning.space import BASELINE_BOUNDS, BASELINE_RATIONALE
+from fost_study.tuning.space import (
+    BASELINE_BOUNDS,
+    BASELINE_RATIONALE,
+    SEARCH_MAPPING,
+    pow10,
+)
 
 __all__ = ['BASELINE_BOUNDS', 'BASELINE_RATIONALE', 'main', 'tune_baseline']
 
@@ -55,7 +60,7 @@ class _LogObjective:
 
     def natural(self, Z: np.ndarray) -> np.ndarray:
         """Return the natural-unit gains of log10 points ``Z``."""
-        return np.clip(np.power(10.0, np.asarray(Z, dtype=np.float64)), self.lo, self.hi)
+        return np.clip(pow10(Z), self.lo, self.hi)
 
     def __call__(self, Z: np.ndarray) -> np.ndarray:
         return np.asarray(self.inner(self.natural(Z)))
@@ -146,7 +151,7 @@ def tune_baseline(controller: str, *, seed: int = 0, optimizer: str = 'de',
         'reading': reading.to_dict(),
         'sensitivity': sens, 'evaluations': int(result.n_evaluations),
         'iterations': int(result.iterations), 'wall_time_s': wall, 'machine': machine(),
-        'revision': revision(),
+        'revision': revision(), 'search_mapping': SEARCH_MAPPING,
     }
 
 

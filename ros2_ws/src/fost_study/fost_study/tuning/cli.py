@@ -68,6 +68,7 @@ from fost_study.tuning.space import (
     DEFAULT_BOUNDS,
     FIELDS,
     SCALE_FIELDS,
+    SEARCH_MAPPING,
     build_space,
     load_bounds_file,
     natural_vector,
@@ -369,6 +370,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                         f'; deployable: OBF + {args.chatter_weight:g} * mean_i max(0, '
                         'TV_i / TV_ref,i - 1)'),
         'objective_kind': args.objective,
+        'search_mapping': SEARCH_MAPPING,
         'seed': best_run.seed,
         'optimizer': spec.name,
         'settings': csa['settings'],

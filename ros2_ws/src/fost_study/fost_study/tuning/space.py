@@ -33,6 +33,7 @@ __all__ = [
     'FIELDS',
     'IOSTFPID_FIXED',
     'SCALE_FIELDS',
+    'SEARCH_MAPPING',
     'SearchSpace',
     'build_space',
     'expand_population',
@@ -40,6 +41,7 @@ __all__ = [
     'natural_vector',
     'param_names',
     'parse_bound',
+    'pow10',
 ]
 
 #: The gains searched as log10 with ``gain_scale='log10'`` (scale factors spanning decades).
@@ -332,17 +334,38 @@ def build_space(controller: str, overrides: Sequence[tuple[str, float, float]] =
 
 
 
+#: How a log10 coordinate becomes a gain (recorded with every tuning): ``pow10``.
+SEARCH_MAPPING = 'pow10 = pow_pos(10, z): correctly rounded, the same bits on every CPU'
+
+
+def pow10(Z: np.ndarray) -> np.ndarray:
+    """Return ``10 ** Z`` element-wise, correctly rounded and the same on every CPU.
+
+    numpy's ``power`` rounds differently with its AVX-512 loops than without, and glibc's
+    ``pow`` is not correctly rounded everywhere either; on the chaotic tuning objective one
+    ulp of one gain sends a search elsewhere, so a seed searched on an Intel and on an AMD
+    machine ended in different optima. :func:`fost_controller.core._jit.pow_pos` (double-double,
+    equal to :func:`fost_controller.core.exact.pow_exact`) gives the same bits everywhere; about
+    1 us a value (a generation of 90 x 18 values: 2 ms).
+    """
+    from fost_controller.core._jit import pow_pos
+
+    Z = np.asarray(Z, dtype=np.float64)
+    flat = [pow_pos(10.0, z) for z in Z.ravel().tolist()]
+    return np.array(flat, dtype=np.float64).reshape(Z.shape)
+
+
 def expand_population(Z: np.ndarray, columns: Sequence[int], log_mask: Sequence[bool],
                       base: Sequence[float]) -> np.ndarray:
     """Return the (P, 18) natural-unit matrix of a (P, d) CSA population.
 
-    ``X[:, columns[i]] = 10**Z[:, i]`` where ``log_mask[i]``, else ``Z[:, i]``; the other
-    entries of X are ``base`` (IOSTFPID's fixed orders).
+    ``X[:, columns[i]] = 10**Z[:, i]`` (:func:`pow10`) where ``log_mask[i]``, else ``Z[:, i]``;
+    the other entries of X are ``base`` (IOSTFPID's fixed orders).
     """
     Z = np.atleast_2d(np.asarray(Z, dtype=np.float64))
     X = np.tile(np.asarray(base, dtype=np.float64), (Z.shape[0], 1))
     mask = np.asarray(log_mask, dtype=bool)
-    vals = np.where(mask, 10.0 ** np.where(mask, Z, 0.0), Z)
+    vals = np.where(mask, pow10(np.where(mask, Z, 0.0)), Z)
     X[:, list(columns)] = vals
     return X
 
