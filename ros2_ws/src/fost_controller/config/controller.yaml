@@ -33,9 +33,10 @@ fost_controller:
     # Grunwald-Letnikov memory L (samples) of D^mu e and I^lambda U; integer >= 1 (paper: 100).
     memory: 100
     # Place of alpha on the integral path of eq. 41 (a reading of the paper, see
-    # docs/reproduction.md): outside = alpha * kupi * I^lambda[U] (as printed), inside =
-    # kupi * I^lambda[alpha * U].
-    alpha_integral: outside
+    # docs/reproduction.md): inside = kupi * I^lambda[alpha * U] (the project default, the
+    # reading closest to the paper's tables), outside = alpha * kupi * I^lambda[U] (as
+    # printed). Use the value the gains were tuned with (the shipped gains files name it).
+    alpha_integral: inside
     # GL sums: direct (L multiply-adds per step) or blocked (equal to rounding, faster for a
     # long memory, e.g. L = 10000 for the reading gl_memory = full of a 10 s run).
     gl_scheme: direct

@@ -1,32 +1,33 @@
 # Tuned gains of the fostfpid controller (scripts/tune, cuckoo search), case tracking (10 s):
-# OBF 0.0342483 (IAE 0.0341619 rad*s, IACCO 0.120588 N*m*s); deployable objective 0.0395177 (chatter penalty 5.269, weight 0.001).
-# Seed 0; 25 nests, pa 0.25, beta 1.5, 100 iterations, 5025 evaluations, 1009 s on 2 CPUs.
-# Bounds, history and per-link metrics: fostfpid.json
+# OBF 0.0164145 (IAE 0.0161833 rad*s, IACCO 0.247399 N*m*s); deployable objective 0.0276121 (chatter penalty 11.2, weight 0.001).
+# Seed 4; 25 nests, pa 0.25, beta 1.5, 100 iterations, 5025 evaluations, 43 s on 2 CPUs.
+# Bounds, history and per-link metrics: tuning/fostfpid.json
 # Load: ros2 run fost_controller controller_node --ros-args --params-file <this file>
 fost_controller:
   ros__parameters:
     controller_type: fostfpid
     h: 0.001
     memory: 100
+    alpha_integral: inside
     effort_limit: 200.0
     joint1:
-      kp: 632.8320823722663
-      kd: 29.116442430438827
-      kupd: 11.737622708920263
-      kupi: 52.85895318855271
-      mu: 0.7997190206937541
-      lambda: 0.46130104527195465
+      kp: 313.5433981657075
+      kd: 16.067548958664013
+      kupd: 36.47381342351729
+      kupi: 6.180120167835225
+      mu: 0.7442994274079717
+      lambda: 0.5123641832882349
     joint2:
-      kp: 60.04590156209674
-      kd: 25.788984960993183
-      kupd: 16.585158961903577
-      kupi: 1.319643681744041
-      mu: 0.4587006681528434
-      lambda: 0.3659786421878727
+      kp: 719.9207302326267
+      kd: 3.087753761655472
+      kupd: 6.149608618101556
+      kupi: 30.264474659728368
+      mu: 0.9558454152293789
+      lambda: 0.5047087298033432
     joint3:
-      kp: 132.474951654791
-      kd: 49.37553106461998
-      kupd: 1.374589238526585
-      kupi: 9.049778241711955
-      mu: 0.2689338604189713
-      lambda: 0.8498074282494773
+      kp: 294.36041477499293
+      kd: 2.460463481899055
+      kupd: 0.7911872952025364
+      kupi: 10.673650128518075
+      mu: 0.8429926901128932
+      lambda: 0.5181061923631868

@@ -118,7 +118,7 @@ class _ComputedTorqueLaw(ControlLaw):
 
 def make_law(controller_type: str, h: float, memory: int, joints: Sequence[str],
              gains: Sequence[dict[str, float]], effort_limit: float,
-             model: ArmModel | None = None, alpha_integral: str = 'outside',
+             model: ArmModel | None = None, alpha_integral: str = 'inside',
              gl_scheme: str = 'direct') -> ControlLaw:
     """Build the law of ``controller_type`` (``ValueError`` naming a bad value).
 

@@ -96,7 +96,7 @@ class Structure:
     joints: tuple[str, ...]
     reference_topic: str
     model: ArmModel | None  # the nominal arm (computed_torque only)
-    alpha_integral: str = 'outside'
+    alpha_integral: str = 'inside'
     gl_scheme: str = 'direct'
 
 
@@ -126,10 +126,12 @@ def declare_structure(node: Any) -> Structure:
     memory = declare(node, 'memory', 100, 'Grunwald-Letnikov memory L (samples) of D^mu e and '
                      'I^lambda U (fuzzy controllers).', read_only=True, limits=(1, _INT64_MAX),
                      constraints='integer >= 1')
-    alpha_integral = declare(node, 'alpha_integral', 'outside', 'Place of the self-tuning '
-                             'factor on the integral path of eq. 41: outside (alpha * kupi * '
-                             'I^lambda[U], as printed) or inside (kupi * I^lambda[alpha * U]); '
-                             'the reading key alpha_integral (fuzzy controllers).',
+    alpha_integral = declare(node, 'alpha_integral', 'inside', 'Place of the self-tuning '
+                             'factor on the integral path of eq. 41: inside (kupi * '
+                             'I^lambda[alpha * U], the project default, closest to the '
+                             "paper's tables) or outside (alpha * kupi * I^lambda[U], as "
+                             'printed); the reading key alpha_integral (fuzzy controllers). '
+                             'Use the value the gains were tuned with.',
                              read_only=True, constraints='one of ' + ', '.join(ALPHA_INTEGRAL))
     gl_scheme = declare(node, 'gl_scheme', 'direct', 'Evaluation of the GL sums: direct (L '
                         'multiply-adds per step) or blocked (the same sum, older samples once '

@@ -8,6 +8,7 @@ A controller parameters file configures ``controller_node`` (node name ``fost_co
         controller_type: fostfpid
         h: 0.001            # optional: sample time (s)
         memory: 100         # optional: Grunwald-Letnikov memory (samples)
+        alpha_integral: inside  # optional: place of alpha on the integral path (fuzzy)
         effort_limit: 200.0 # optional: torque limit (N*m)
         joint1:
           kp: 144.6...
@@ -31,7 +32,7 @@ from numbers import Integral, Real
 from pathlib import Path
 from typing import Any
 
-from fost_controller.core.controllers import JointGains
+from fost_controller.core.controllers import ALPHA_INTEGRAL, JointGains
 from fost_controller.core.gains import (
     CONTROLLERS,
     FUZZY_CONTROLLERS,
@@ -55,7 +56,7 @@ __all__ = [
 #: Top-level key of the files: the node name of ``controller_node``.
 NODE_NAME = 'fost_controller'
 #: Optional scalar settings, in the order they are written (after ``controller_type``).
-_SETTINGS = ('h', 'memory', 'effort_limit')
+_SETTINGS = ('h', 'memory', 'alpha_integral', 'effort_limit')
 #: Code field name of each ROS gain name (``lambda`` -> ``lam``).
 _CODE_NAMES = {ros: code for code, ros in ROS_NAMES.items()}
 
@@ -139,6 +140,10 @@ class ControllerParams:
         Sample time (s), finite > 0.
     memory : int, optional
         Grunwald-Letnikov memory (samples), >= 1.
+    alpha_integral : {'outside', 'inside'}, optional
+        Place of the self-tuning factor on the integral path that the gains were tuned with
+        (:attr:`~fost_controller.core.controllers.ControllerConfig.alpha_integral`; fuzzy
+        controllers only).
     effort_limit : float, optional
         Torque limit (N·m), finite > 0.
     header : tuple of str
@@ -157,6 +162,7 @@ class ControllerParams:
     memory: int | None = None
     effort_limit: float | None = None
     header: tuple[str, ...] = field(default=())
+    alpha_integral: str | None = None
 
     def __post_init__(self) -> None:
         gains = joint_gain_dicts(self.controller_type, self.gains)
@@ -178,6 +184,13 @@ class ControllerParams:
         m = self.memory
         if m is not None and (isinstance(m, bool) or not isinstance(m, Integral) or m < 1):
             raise ParamsFileError(f'memory = {m!r} must be an integer >= 1')
+        a = self.alpha_integral
+        if a is not None:
+            if a not in ALPHA_INTEGRAL:
+                raise ParamsFileError(f'alpha_integral = {a!r} is not one of {ALPHA_INTEGRAL}')
+            if self.controller_type not in FUZZY_CONTROLLERS:
+                raise ParamsFileError(f'alpha_integral = {a!r}: only the fuzzy controllers '
+                                      f'{FUZZY_CONTROLLERS} have it, not {self.controller_type}')
         object.__setattr__(self, 'gains', gains)
         object.__setattr__(self, 'header', tuple(str(h) for h in self.header))
 
@@ -196,7 +209,9 @@ def format_params(params: ControllerParams) -> str:
     for name in _SETTINGS:
         v = getattr(params, name)
         if v is not None:
-            lines.append(f'    {name}: {int(v) if name == "memory" else yaml_float(v)}')
+            text = (int(v) if name == 'memory' else v if name == 'alpha_integral'
+                    else yaml_float(v))
+            lines.append(f'    {name}: {text}')
     for joint, block in gains_block(params.controller_type, params.gains).items():
         lines.append(f'    {joint}:')
         lines += [f'      {key}: {yaml_float(value)}' for key, value in block.items()]
@@ -289,6 +304,7 @@ def read_params_file(path: Path, controller: str | None = None) -> ControllerPar
             header.append(line[2:] if line.startswith('# ') else line[1:])
         return ControllerParams(ctype, tuple(gains), h=params.get('h'),
                                 memory=params.get('memory'),
-                                effort_limit=params.get('effort_limit'), header=tuple(header))
+                                effort_limit=params.get('effort_limit'), header=tuple(header),
+                                alpha_integral=params.get('alpha_integral'))
     except ParamsFileError as exc:
         raise ParamsFileError(f'{path}: not a gains params file: {exc}') from None

@@ -148,18 +148,19 @@ def test_alpha_inside_equals_hand_built_eq41() -> None:
         np.testing.assert_allclose(integral[:, j], i_ref, rtol=1e-12, atol=1e-15)
         u_ref = alpha[:, j] * g.kupd * U[:, j] + g.kupi * i_ref
         np.testing.assert_allclose(u[:, j], u_ref, rtol=1e-12, atol=1e-12)
-    outside = _run(ControllerConfig(), r, y)
+    outside = _run(ControllerConfig(alpha_integral='outside'), r, y)
     assert np.max(np.abs(outside[:, 7] - u)) > 1e-3
     np.testing.assert_allclose(_run(cfg, r, y, backend='numpy'), out, rtol=1e-12, atol=1e-12)
 
 
-def test_alpha_outside_default_and_fofpid_inside_bitwise() -> None:
-    """'outside' is the default (kind code unchanged); FOFPID (alpha = 1) is the same inside."""
-    assert ControllerConfig().alpha_integral == 'outside'
-    assert ControllerConfig(controller_type='iostfpid').kind_code == 2
+def test_alpha_inside_default_and_fofpid_inside_bitwise() -> None:
+    """'inside' is the default (flag set), 'outside' the bare kind; FOFPID is the same in both."""
+    assert ControllerConfig().alpha_integral == 'inside'
+    assert ControllerConfig(controller_type='iostfpid').kind_code == 2 | FLAG_ALPHA_INSIDE
+    assert ControllerConfig(controller_type='iostfpid', alpha_integral='outside').kind_code == 2
     r, y = _signals(np.random.default_rng(9), 300)
     fo_in = _run(ControllerConfig(controller_type='fofpid', alpha_integral='inside'), r, y)
-    fo_out = _run(ControllerConfig(controller_type='fofpid'), r, y)
+    fo_out = _run(ControllerConfig(controller_type='fofpid', alpha_integral='outside'), r, y)
     np.testing.assert_array_equal(fo_in, fo_out)
     with pytest.raises(ValueError, match='alpha_integral'):
         ControllerConfig(alpha_integral='middle')

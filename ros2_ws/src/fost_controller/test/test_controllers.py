@@ -5,7 +5,9 @@ FOFPID = FOSTFPID without alpha), closed-form GL partial sums
 ``sum_{i<=n} (-1)^i binom(g, i) = (-1)^n binom(g - 1, n)`` for a constant error, direct GL sums
 over the recorded signals, the numpy reference path against the numba kernel, a plain-Python
 sequential sum against ``gl_dot`` (bit for bit), and the kernel run as plain Python
-(``NUMBA_DISABLE_JIT=1``) against the compiled one.
+(``NUMBA_DISABLE_JIT=1``) against the compiled one. The closed forms are those of eq. 41 as
+printed (``alpha_integral='outside'``, named where a test depends on it); the ``'inside'``
+variant is tested against its own hand-built form in ``test_controller_options.py``.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fost_controller.core._jit import (
+    FLAG_ALPHA_INSIDE,
     KIND_IOSTFPID,
     N_OUT,
     controller_step,
@@ -41,6 +44,8 @@ from fost_controller.core.gl import gl_weights
 from scipy.special import binom
 
 H = 1e-3
+#: eq. 41 as printed: alpha outside the integral (the closed forms below are written for it).
+PRINTED = 'outside'
 PKG_ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -91,8 +96,10 @@ def test_fofpid_is_fostfpid_without_alpha(backend: str) -> None:
     rng = np.random.default_rng(22)
     gains = _random_gains(rng, 3)
     r, y = _random_sequence(rng, 250, 3)
-    fo = _run(FostController(ControllerConfig('fofpid'), gains, backend=backend), r, y)
-    st = _run(FostController(ControllerConfig('fostfpid'), gains, backend=backend), r, y)
+    fo = _run(FostController(ControllerConfig('fofpid', alpha_integral=PRINTED), gains,
+                             backend=backend), r, y)
+    st = _run(FostController(ControllerConfig('fostfpid', alpha_integral=PRINTED), gains,
+                             backend=backend), r, y)
     np.testing.assert_array_equal(fo[:, 5], 1.0)
     np.testing.assert_array_equal(fo[:, :5], st[:, :5])
     np.testing.assert_array_equal(fo[:, 6], st[:, 6])
@@ -112,7 +119,8 @@ def test_constant_error_closed_forms(backend: str) -> None:
     """
     c, mu, lam, mem = 0.04, 0.6, 0.7, 100
     g = JointGains(kp=10.0, kd=0.0, kupd=30.0, kupi=80.0, mu=mu, lam=lam)
-    ctrl = FostController(ControllerConfig('fostfpid', memory=mem), [g], backend=backend)
+    ctrl = FostController(ControllerConfig('fostfpid', memory=mem, alpha_integral=PRINTED), [g],
+                          backend=backend)
     steps = 180
     out = _run(ctrl, np.full((steps, 1), c), np.zeros((steps, 1)))[:, :, 0]
     k = np.arange(steps)
@@ -133,7 +141,7 @@ def test_constant_error_closed_forms(backend: str) -> None:
 def test_integer_integral_of_constant_error() -> None:
     """IOSTFPID with kd = 0 and constant e: I_k = h U0 min(k + 1, L) (rectangular sum)."""
     g = JointGains(kp=5.0, kd=0.0, kupd=1.0, kupi=1.0, mu=0.5, lam=0.5)
-    ctrl = FostController(ControllerConfig('iostfpid'), [g])
+    ctrl = FostController(ControllerConfig('iostfpid', alpha_integral=PRINTED), [g])
     out = _run(ctrl, np.full((150, 1), -0.1), np.zeros((150, 1)))[:, :, 0]
     u0 = make_layer1().evaluate(-0.5, 0.0)
     np.testing.assert_allclose(out[:, 6], H * u0 * np.minimum(np.arange(150) + 1, 100), rtol=1e-12)
@@ -273,7 +281,7 @@ def test_set_gains_keeps_history(backend: str) -> None:
     g_old = _random_gains(rng, 3)
     g_new = _random_gains(rng, 3)
     r, y = _random_sequence(rng, 160, 3)
-    ctrl = FostController(ControllerConfig(), g_old, backend=backend)
+    ctrl = FostController(ControllerConfig(alpha_integral=PRINTED), g_old, backend=backend)
     before = _run(ctrl, r[:70], y[:70])
     ctrl.set_gains(1, g_new[1])
     ctrl.set_all_gains([g_old[0], g_new[1], g_new[2]])
@@ -364,7 +372,7 @@ def test_pack_layout_and_fused_loop() -> None:
         assert arr.shape == shape, name
         assert arr.dtype == (np.int64 if name in ('pos', 'fz_rul') else np.float64), name
         assert arr.flags.c_contiguous, name
-    assert p.kind == 0
+    assert p.kind == FLAG_ALPHA_INSIDE  # FOSTFPID (kind 0) with the default alpha inside
     np.testing.assert_array_equal(p.gains[:, 4], [g.mu for g in gains])
     np.testing.assert_allclose(p.hd, H ** -np.array([g.mu for g in gains]), rtol=1e-15)
     np.testing.assert_allclose(p.hi, H ** np.array([g.lam for g in gains]), rtol=1e-15)

@@ -118,3 +118,18 @@ def test_controller_mismatch_and_bad_values_refused() -> None:
         ControllerParams('fofpid', G, memory=0)
     with pytest.raises(ParamsFileError, match='h = -0.001'):
         ControllerParams('fofpid', G, h=-0.001)
+
+
+def test_alpha_integral_round_trips_and_is_checked(tmp_path: Path) -> None:
+    """alpha_integral is written as a plain string, read back, and refused when invalid."""
+    p = ControllerParams('fostfpid', G, memory=100, alpha_integral='inside')
+    out = write_params_file(tmp_path / 'a.yaml', p)
+    doc = yaml.safe_load(out.read_text())['fost_controller']['ros__parameters']
+    assert doc['alpha_integral'] == 'inside'
+    assert read_params_file(out).alpha_integral == 'inside'
+    assert read_params_file(CONFIG / 'fofpid.yaml').alpha_integral is None  # not written
+    with pytest.raises(ParamsFileError, match="alpha_integral = 'middle' is not one of"):
+        ControllerParams('fostfpid', G, alpha_integral='middle')
+    with pytest.raises(ParamsFileError, match='only the fuzzy controllers'):
+        ControllerParams('pid', tuple({'kp': 1.0, 'ki': 1.0, 'kd': 1.0, 'tf': 0.01}
+                                      for _ in G), alpha_integral='inside')

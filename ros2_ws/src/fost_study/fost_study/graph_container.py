@@ -53,7 +53,7 @@ from pathlib import Path
 from typing import Any
 
 from fost_study.readings import (
-    AS_PRINTED,
+    DEFAULT,
     Reading,
     add_reading_arguments,
     node_parameters,
@@ -145,7 +145,7 @@ class GraphOptions:
     extra_subscribers: int = 0
     realtime_loop: str = 'thread'
     recorder_window: int = 0
-    reading: Reading = AS_PRINTED
+    reading: Reading = DEFAULT
 
     def __post_init__(self) -> None:
         from fost_study.simulator import StudyCase

@@ -4,7 +4,8 @@ The paper (``paper-notes.md``, "Readings still open") fixes the plant, the contr
 metric and the protocol, but several details that decide the comparison are garbled or absent.
 A :class:`Reading` names one value for each; the simulator, the graph nodes, the tuner, the
 studies and the reproduction campaign all take it, and every result records it
-(:meth:`Reading.to_dict`). Command-line tools take ``--reading FILE.yaml`` and repeated
+(:meth:`Reading.to_dict`). The project runs :data:`DEFAULT`; :data:`AS_PRINTED` is the paper
+as printed. Command-line tools take ``--reading FILE.yaml`` and repeated
 ``--set key=value`` (:func:`add_reading_arguments`, :func:`reading_from_args`).
 """
 
@@ -21,6 +22,7 @@ from typing import Any, NamedTuple
 __all__ = [
     'ALPHA_INTEGRAL',
     'AS_PRINTED',
+    'DEFAULT',
     'NOISE_LAWS',
     'OUTPUT_METRICS',
     'READING_HELP',
@@ -149,6 +151,12 @@ class Reading:
 #: The paper as printed, with the project's settled readings (paper-notes.md).
 AS_PRINTED = Reading()
 
+#: The project's default: the reading closest to the paper's tables in the reproduction
+#: campaign (``docs/reproduction.md``: median |log10 ours/paper| 0.92 against 1.56 as printed,
+#: the only single change below 1.0), i.e. the self-tuning factor scales what the GL integral
+#: accumulates, ``kupi * I^lambda[alpha * U]``. The shipped gains are tuned under it.
+DEFAULT = AS_PRINTED.with_values(name='default', alpha_integral='inside')
+
 
 def _parse_value(key: str, text: str) -> Any:
     if key == 'gl_memory':
@@ -180,8 +188,16 @@ def _parse_sets(sets: Sequence[str]) -> dict[str, Any]:
     return out
 
 
-def load_reading(path: Path) -> Reading:
-    """Read a reading from a YAML file (a mapping of keys, optionally under ``reading:``)."""
+def load_reading(path: Path, base: Reading | None = None) -> Reading:
+    """Read a reading from a YAML file: its keys replace those of ``base`` (:data:`DEFAULT`).
+
+    The file is a mapping of keys, optionally under ``reading:``; a key it leaves out keeps
+    the value of ``base``.
+    """
+    return (DEFAULT if base is None else base).with_values(**_load_mapping(path))
+
+
+def _load_mapping(path: Path) -> dict[str, Any]:
     import yaml
 
     try:
@@ -195,15 +211,22 @@ def load_reading(path: Path) -> Reading:
         doc = doc['reading']
     if not isinstance(doc, dict):
         raise ReadingError(f'--reading {str(path)!r}: expected a mapping key: value')
-    return Reading.from_mapping(doc)
+    known = {f.name for f in dataclasses.fields(Reading)}
+    unknown = sorted(set(doc) - known)
+    if unknown:
+        raise ReadingError(f'--reading {str(path)!r}: unknown reading key(s) {unknown}; '
+                           f'known: {sorted(known)}')
+    return dict(doc)
 
 
 def add_reading_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ``--reading FILE.yaml`` and ``--set KEY=VALUE`` (with every key explained)."""
     keys = '; '.join(f'{k}: {v}' for k, v in READING_HELP.items())
     group = parser.add_argument_group(
-        'reading of the paper', 'the choices the paper leaves open (default: as printed, '
-        f'{AS_PRINTED.to_dict()}). Keys: {keys}')
+        'reading of the paper', 'the choices the paper leaves open (default: the project\'s '
+        f'reading {DEFAULT.to_dict()}, which differs from the paper as printed in '
+        f'{DEFAULT.changes_from(AS_PRINTED)}; --set alpha_integral=outside gives the paper as '
+        f'printed). Keys: {keys}')
     group.add_argument('--reading', type=Path, default=None, metavar='FILE.yaml',
                        help='a reading as a YAML mapping of the keys below')
     group.add_argument('--set', dest='reading_set', action='append', default=[],
@@ -211,14 +234,20 @@ def add_reading_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def reading_from_args(args: argparse.Namespace) -> Reading:
-    """Return the reading selected by :func:`add_reading_arguments`'s options."""
-    base = load_reading(args.reading) if getattr(args, 'reading', None) else AS_PRINTED
-    sets = _parse_sets(getattr(args, 'reading_set', []) or [])
-    if not sets:
-        return base
-    out = base.with_values(**sets)
-    if 'name' not in sets and base.name == AS_PRINTED.name and out.changes_from(AS_PRINTED):
-        out = out.with_values(name=reading_label(out))
+    """Return the reading selected by :func:`add_reading_arguments`'s options.
+
+    The file's keys, then each ``--set``, replace those of :data:`DEFAULT`. Unless a name is
+    given, the result is named ``default``, ``as_printed`` when it is the paper as printed, or
+    after its changes to the default (:func:`reading_label`).
+    """
+    values = _load_mapping(args.reading) if getattr(args, 'reading', None) else {}
+    values.update(_parse_sets(getattr(args, 'reading_set', []) or []))
+    out = DEFAULT.with_values(**values)
+    if 'name' not in values:
+        if not out.changes_from(AS_PRINTED):
+            out = out.with_values(name=AS_PRINTED.name)
+        elif out.changes_from(DEFAULT):
+            out = out.with_values(name=reading_label(out, DEFAULT))
     return out
 
 

@@ -204,6 +204,7 @@ def run_study(args: argparse.Namespace) -> int:
         reading = reading_from_args(args)
     except ReadingError as exc:
         raise StudyError(str(exc)) from None
+    changed = reading.changes_from(AS_PRINTED)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     kw: dict[str, Any] = {'seed': args.seed}
@@ -298,7 +299,8 @@ def run_study(args: argparse.Namespace) -> int:
            f'mode **{mode}** ({how}), '
            f'revision `{rev}`. Gains: ' + ', '.join(f'{c} from {sources[c]}' for c in controllers)
            + f'. Reading of the paper: **{reading.name}** '
-           + f'(`{json.dumps(reading.changes_from(AS_PRINTED)) or "as printed"}`).')
+           + (f'(changes from the paper as printed: `{json.dumps(changed)}`).' if changed
+              else '(the paper as printed).'))
     rows = analyze_runs(runs, out, title=f'{args.study} study ({mode})', figures=figures,
                         preamble=pre, extra={'study': args.study, 'mode': mode, 'revision': rev,
                                              'gains_sources': sources,

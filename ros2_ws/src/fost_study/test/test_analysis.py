@@ -383,9 +383,9 @@ def test_graph_and_offline_agree_on_one_case(tmp_path: Path) -> None:
                              engine='kernel', controller_type='fostfpid')
     off = run_from_episode(res, controller='fostfpid', case=case)
     assert graph.status == 'FINISHED' and graph.n == off.n == 500
-    from fost_study.readings import AS_PRINTED
+    from fost_study.readings import DEFAULT
 
-    assert graph.config['reading'] == AS_PRINTED.to_dict()  # the bag records its reading
+    assert graph.config['reading'] == DEFAULT.to_dict()  # the bag records its reading
     np.testing.assert_allclose(graph.t, off.t, atol=1e-12)
     np.testing.assert_allclose(graph.r, off.r, atol=1e-12)
     np.testing.assert_allclose(graph.theta, off.theta, atol=1e-9)

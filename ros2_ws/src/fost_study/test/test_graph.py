@@ -157,7 +157,7 @@ def test_in_process_graph_equals_simulator_under_each_reading(reading: str, stud
                                                               magnitude: float,
                                                               duration: float) -> None:
     """Every reading that acts on the loop reaches the nodes: graph == its offline episode."""
-    from fost_study.readings import simulation_config
+    from fost_study.readings import AS_PRINTED, simulation_config
     from fost_study.reproduction.plan import ablation
 
     r = ablation(reading)
@@ -166,8 +166,9 @@ def test_in_process_graph_equals_simulator_under_each_reading(reading: str, stud
     case = StudyCase(study, magnitude, 3, duration)
     config = simulation_config(r, study=study, duration=duration)
     ref = simulate(DEFAULT_GAINS, case, config, engine='classes')
-    plain = offline(case)
-    assert np.max(np.abs(ref.theta - plain.theta)) > 1e-6  # the reading changes the episode
+    plain = simulate(DEFAULT_GAINS, case, simulation_config(AS_PRINTED, study=study,
+                                                           duration=duration), engine='classes')
+    assert np.max(np.abs(ref.theta - plain.theta)) > 1e-6  # the ablation changes the episode
     compare(states, case, ref)
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 from fost_study.readings import (
     AS_PRINTED,
+    DEFAULT,
     READING_HELP,
     Reading,
     ReadingError,
@@ -22,12 +23,14 @@ def _parse(argv: list[str]) -> Reading:
     return reading_from_args(p.parse_args(argv))
 
 
-def test_as_printed_is_the_documented_default() -> None:
-    """The default reading is L = 100, alpha outside, IAE on y, 1 ms noise on [-1, 1]."""
+def test_as_printed_and_the_project_default() -> None:
+    """As printed: L = 100, alpha outside, IAE on y, 1 ms noise on [-1, 1]; the default: inside."""
     assert AS_PRINTED.to_dict() == {
         'gl_memory': 100, 'alpha_integral': 'outside', 'output_metric': 'plant_output',
         'noise_hold': 0.001, 'noise_law': 'uniform_pm1', 'initial_state': 'reference',
         'name': 'as_printed'}
+    assert DEFAULT.changes_from(AS_PRINTED) == {'alpha_integral': 'inside'}
+    assert DEFAULT.name == 'default' and _parse([]) == DEFAULT
 
 
 @pytest.mark.parametrize('values, match', [
@@ -62,7 +65,8 @@ def test_cli_file_then_sets(tmp_path: Path) -> None:
                                                                     'long')
     assert r.changes_from(AS_PRINTED) == {'gl_memory': 'full', 'noise_hold': 0.01,
                                           'alpha_integral': 'inside'}
-    assert _parse([]) == AS_PRINTED
+    f.write_text('gl_memory: 1000\n')  # keys the file leaves out keep the default's
+    assert _parse(['--reading', str(f)]).changes_from(DEFAULT) == {'gl_memory': 1000}
 
 
 @pytest.mark.parametrize('argv, match', [
@@ -114,7 +118,8 @@ def test_simulation_config_refuses_what_it_cannot_compute(monkeypatch: pytest.Mo
 
 
 def test_set_names_the_reading_by_its_changes() -> None:
-    """--set on the as-printed reading names it after the changed keys."""
+    """--set names the reading after its changes to the default; as printed is 'as_printed'."""
     assert _parse(['--set', 'gl_memory=1000', '--set', 'initial_state=zero']).name == \
         'gl_memory=1000+initial_state=zero'
-    assert _parse([]).name == 'as_printed'
+    assert _parse([]).name == 'default'
+    assert _parse(['--set', 'alpha_integral=outside']) == AS_PRINTED

@@ -143,12 +143,12 @@ def test_option_validation(kwargs: dict, name: str) -> None:
         SimulationConfig(**kwargs)
 
 
-def test_option_defaults_are_todays_behaviour() -> None:
-    """Defaults: IAE on theta, a U[-1, 1] draw every step, controller.memory, alpha outside."""
+def test_option_defaults_are_the_documented_ones() -> None:
+    """Defaults: IAE on theta, a U[-1, 1] draw every step, controller.memory, alpha inside."""
     cfg = SimulationConfig()
     assert (cfg.output_metric, cfg.noise_hold, cfg.noise_law, cfg.full_memory) == (
         'true', None, 'uniform_pm1', False)
-    assert (cfg.controller.alpha_integral, cfg.controller.gl_scheme) == ('outside', 'direct')
+    assert (cfg.controller.alpha_integral, cfg.controller.gl_scheme) == ('inside', 'direct')
     case = StudyCase('noise', 0.01, seed=1, duration=0.5)
     explicit = SimulationConfig(noise_hold=H, noise_law='uniform_pm1')
     np.testing.assert_array_equal(simulate(DEFAULT_GAINS, case).theta,

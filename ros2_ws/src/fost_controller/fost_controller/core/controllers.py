@@ -9,8 +9,9 @@ Per SISO loop (one per joint), with ``e = theta_r - theta_measured`` (rad):
 * ``u = alpha (kupd U + kupi I)`` (eq. 41), the unsaturated torque (N·m).
 
 Eq. 41 is garbled in the paper about where ``alpha`` acts on the integral path;
-:attr:`ControllerConfig.alpha_integral` chooses: ``'outside'`` (above, the default) or
-``'inside'``: ``I = I^lam[alpha U]`` and ``u = alpha kupd U + kupi I``.
+:attr:`ControllerConfig.alpha_integral` chooses: ``'outside'`` (above, as printed) or
+``'inside'`` (the default): ``I = I^lam[alpha U]`` and ``u = alpha kupd U + kupi I``, the
+reading closest to the paper's tables (``docs/reproduction.md``).
 
 FOFPID is the same law with ``alpha = 1`` (no layer II, eq. 36). IOSTFPID is FOSTFPID with
 ``mu = lam = 1`` (eq. 42): its orders are **forced** to 1 whatever the :class:`JointGains`
@@ -187,10 +188,10 @@ class ControllerConfig:
         ``universe_in``, ``n_terms`` and ``n_points`` (the kernel stacks their tables).
     alpha_integral : {'outside', 'inside'}
         Where the self-tuning factor acts on the integral path of eq. 41: ``'outside'``
-        (default) ``u = alpha (kupd U + kupi I^lam[U])``; ``'inside'``
-        ``u = alpha kupd U + kupi I^lam[alpha U]`` (the integrator's history holds
-        ``alpha U``, and the ``integral`` output is ``I^lam[alpha U]``). Both are the same for
-        FOFPID (alpha = 1).
+        (eq. 41 as printed) ``u = alpha (kupd U + kupi I^lam[U])``; ``'inside'`` (default,
+        the project's reading) ``u = alpha kupd U + kupi I^lam[alpha U]`` (the integrator's
+        history holds ``alpha U``, and the ``integral`` output is ``I^lam[alpha U]``). Both
+        are the same for FOFPID (alpha = 1).
     gl_scheme : {'direct', 'blocked'}
         How the kernel backend evaluates the two GL sums of eq. 20 (the numpy backend always
         sums directly). ``'direct'`` (default): one sequential sum of the ``L`` terms per step
@@ -207,7 +208,7 @@ class ControllerConfig:
     memory: int = 100
     layer1: MamdaniConfig = field(default=LAYER1_CONFIG)
     layer2: MamdaniConfig = field(default=LAYER2_CONFIG)
-    alpha_integral: str = 'outside'
+    alpha_integral: str = 'inside'
     gl_scheme: str = 'direct'
 
     def __post_init__(self) -> None:

@@ -96,13 +96,13 @@ def tune_baseline(controller: str, *, seed: int = 0, optimizer: str = 'de',
 
     """
     from fost_study.chatter import chatter_figures
-    from fost_study.readings import AS_PRINTED, simulation_config
+    from fost_study.readings import DEFAULT, simulation_config
     from fost_study.simulator import StudyCase, make_objective, simulate
     from fost_study.tuning.sensitivity import SENSITIVITY_REL
 
     if controller not in BASELINES:
         raise ValueError(f'controller {controller!r} is not a baseline {BASELINES}')
-    reading = AS_PRINTED if reading is None else reading
+    reading = DEFAULT if reading is None else reading
     case = StudyCase('tracking', 0.0, 0, duration)
     config = simulation_config(reading, study='tracking', duration=duration, h=case.h,
                                controller=controller)

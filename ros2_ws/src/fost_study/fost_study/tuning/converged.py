@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from fost_study.readings import AS_PRINTED, Reading, simulation_config
+from fost_study.readings import DEFAULT, Reading, simulation_config
 from fost_study.tuning.objective import (
     CHATTER_WEIGHT,
     make_chatter_objective,
@@ -279,7 +279,7 @@ class ConvergedResult:
         }
 
 
-def tune_converged(controller: str, case: Any, reading: Reading = AS_PRINTED,
+def tune_converged(controller: str, case: Any, reading: Reading = DEFAULT,
                    optimizer: OptimizerSpec | None = None, seeds: Sequence[int] = (0, 1, 2), *,
                    executor: Any = None, chunks: int = 1, space: SearchSpace | None = None,
                    objective: str = 'paper', chatter_weight: float = CHATTER_WEIGHT,

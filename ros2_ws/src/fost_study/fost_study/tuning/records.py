@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from fost_controller.core.gains import JOINTS
+from fost_controller.core.gains import FUZZY_CONTROLLERS, JOINTS
 from fost_controller.core.metrics import chatter_penalty, tv_ratio
 from fost_controller.params_file import ControllerParams, write_params_file
 
@@ -40,12 +40,14 @@ def write_params_yaml(path: Path, controller: str, x18: Sequence[float], config:
     """Write the ``controller_node`` params file of the gains ``x18`` (node ``fost_controller``).
 
     ``config`` is the :class:`~fost_study.simulator.SimulationConfig` the gains were tuned
-    with: its ``controller.h`` (s), ``controller.memory`` and ``effort_limit`` (N·m) are
-    written beside the gains.
+    with: its ``controller.h`` (s), ``controller.memory``, ``controller.alpha_integral``
+    (fuzzy controllers) and ``effort_limit`` (N·m) are written beside the gains.
     """
+    alpha = config.controller.alpha_integral if controller in FUZZY_CONTROLLERS else None
     params = ControllerParams(controller, vector_gains(x18), h=config.controller.h,
                               memory=int(config.controller.memory),
-                              effort_limit=config.effort_limit, header=tuple(header))
+                              effort_limit=config.effort_limit, header=tuple(header),
+                              alpha_integral=alpha)
     write_params_file(path, params)
 
 
