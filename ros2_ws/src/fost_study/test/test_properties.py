@@ -121,8 +121,9 @@ def signals(draw: st.DrawFn, steps: int, n: int) -> tuple[np.ndarray, np.ndarray
 
 @st.composite
 def controller_cases(draw: st.DrawFn, min_steps: int = 50, max_steps: int = 300) -> tuple:
-    """(ControllerConfig, gains, r, y): a controller type, 1-3 loops, h, L and a sequence."""
+    """(ControllerConfig, gains, r, y): a controller type and options, 1-3 loops, h, L, a run."""
     ctype = draw(st.sampled_from(CTYPES))
+    alpha_integral = draw(st.sampled_from(['inside', 'outside']))
     n = draw(st.integers(1, 3))
     gains = draw(st.lists(_gains(), min_size=n, max_size=n))
     # Physical sample times (10 us .. 1 s). ControllerConfig accepts any finite h > 0, but for
@@ -131,7 +132,7 @@ def controller_cases(draw: st.DrawFn, min_steps: int = 50, max_steps: int = 300)
     memory = draw(st.one_of(st.just(100), st.integers(1, 150)))
     steps = draw(st.integers(min_steps, max_steps))
     r, y = draw(signals(steps, n))
-    return ControllerConfig(ctype, h=h, memory=memory), gains, r, y
+    return ControllerConfig(ctype, h=h, memory=memory, alpha_integral=alpha_integral), gains, r, y
 
 
 def _run(ctrl: FostController, r: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -139,14 +140,14 @@ def _run(ctrl: FostController, r: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.stack([ctrl.step(r[k], y[k]).array for k in range(r.shape[0])])
 
 
-def _u_bound(ctrl: FostController) -> tuple[np.ndarray, np.ndarray]:
-    """``(h^lam sum_i |w_i|, kupd + kupi h^lam sum_i |w_i|)`` per loop, effective lam."""
+def _u_bound(ctrl: FostController) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(I_max, kupd, kupi I_max)`` per loop, ``I_max = h^lam sum_i |w_i|``, effective lam."""
     h, mem = ctrl.config.h, ctrl.config.memory
     _, lam = ctrl.orders
     i_max = np.array([h**lv * np.abs(gl_weights(-lv, mem)).sum() for lv in lam])
     kupd = np.array([g.kupd for g in ctrl.gains])
     kupi = np.array([g.kupi for g in ctrl.gains])
-    return i_max, kupd + kupi * i_max
+    return i_max, kupd, kupi * i_max
 
 
 def _gl_run(orders: np.ndarray, memory: int, h: float, x: np.ndarray) -> np.ndarray:
@@ -265,8 +266,10 @@ def test_controller_outputs_finite_and_bounded(case: tuple, backend: str) -> Non
     """Every field is finite, |U| <= 1, 0 <= alpha <= 1 and |u| <= alpha (kupd + kupi I_max).
 
     ``I_max = h^lam sum_i |w_i|`` (weights of order -lam, effective lam) bounds the GL integral
-    of any history with ``|U| <= 1``. Slack ``(L + 8) eps`` relative (rounding of a length-L dot
-    product and three products) plus the smallest normal absolute (subnormal gains).
+    of any history with ``|U| <= 1`` (also of ``alpha U``). With alpha inside the integral the
+    bound is ``alpha kupd + kupi I_max``. Slack ``(L + 8) eps`` relative (rounding of a
+    length-L dot product and three products) plus the smallest normal absolute (subnormal
+    gains).
     """
     cfg, gains, r, y = case
     ctrl = FostController(cfg, gains, backend=backend)
@@ -277,11 +280,14 @@ def test_controller_outputs_finite_and_bounded(case: tuple, backend: str) -> Non
     assert np.all((0.0 <= f['alpha']) & (f['alpha'] <= 1.0))
     if cfg.controller_type is ControllerType.FOFPID:
         assert np.all(f['alpha'] == 1.0)
-    i_max, k_max = _u_bound(ctrl)
+    i_max, kupd, kupi_i = _u_bound(ctrl)
     slack = 1.0 + (cfg.memory + 8) * EPS
     tiny = np.finfo(np.float64).tiny
     assert np.all(np.abs(f['integral']) <= i_max * slack + tiny)
-    bound = f['alpha'] * k_max * slack + tiny
+    if cfg.alpha_integral == 'inside':
+        bound = (f['alpha'] * kupd + kupi_i) * slack + tiny
+    else:
+        bound = f['alpha'] * (kupd + kupi_i) * slack + tiny
     excess = np.abs(f['u']) - bound
     assert np.all(excess <= 0.0), f'|u| exceeds its bound by {excess.max():.3e}'
 
@@ -359,7 +365,8 @@ def test_controller_kernel_equals_numpy(case: tuple, options: tuple[str, str]) -
         alpha = kernel.layer2.evaluate(f['E'], f['DE'])
         np.testing.assert_allclose(f['alpha'], alpha, rtol=0, atol=1e-12)
     _, lam = kernel.orders
-    i_max, k_max = _u_bound(kernel)
+    i_max, kupd, kupi_i = _u_bound(kernel)
+    k_max = kupd + kupi_i  # a scale of u (its bound with alpha = 1)
     integral = _gl_run(-lam, mem, h, f['alpha'] * f['U'] if inside else f['U'])
     assert np.all(np.abs(f['integral'] - integral) <= 1e-10 * np.maximum(1.0, i_max))
     if inside:

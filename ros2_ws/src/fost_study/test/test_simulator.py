@@ -307,7 +307,8 @@ def test_metrics_use_true_positions() -> None:
     true_iae = h * np.sum(np.abs(res.r - res.theta), axis=0)
     meas_iae = h * np.sum(np.abs(res.r - res.y), axis=0)
     np.testing.assert_allclose(res.metrics.iae, true_iae, rtol=1e-14)
-    assert np.all(np.abs(meas_iae - true_iae) > 1e-4)
+    # the IAE on y differs by far more than the rtol above, so that check tells them apart
+    assert np.all(np.abs(meas_iae - true_iae) > 1e-8 * true_iae)
     iacco = h * np.sum(np.abs(np.diff(res.tau, axis=0, prepend=0.0)), axis=0)
     np.testing.assert_allclose(res.metrics.iacco, iacco, rtol=1e-14)
 
