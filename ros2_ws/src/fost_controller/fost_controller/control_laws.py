@@ -33,7 +33,12 @@ from numpy.typing import NDArray
 
 from fost_controller.core.arm_model import ArmModel
 from fost_controller.core.computed_torque import ComputedTorqueConfig, ComputedTorqueController
-from fost_controller.core.controllers import ControllerConfig, FostController, JointGains
+from fost_controller.core.controllers import (
+    DEFAULT_ALPHA_INTEGRAL,
+    ControllerConfig,
+    FostController,
+    JointGains,
+)
 from fost_controller.core.gains import BASELINES
 from fost_controller.core.pid import PidConfig, PidController
 
@@ -118,7 +123,7 @@ class _ComputedTorqueLaw(ControlLaw):
 
 def make_law(controller_type: str, h: float, memory: int, joints: Sequence[str],
              gains: Sequence[dict[str, float]], effort_limit: float,
-             model: ArmModel | None = None, alpha_integral: str = 'inside',
+             model: ArmModel | None = None, alpha_integral: str = DEFAULT_ALPHA_INTEGRAL,
              gl_scheme: str = 'direct') -> ControlLaw:
     """Build the law of ``controller_type`` (``ValueError`` naming a bad value).
 

@@ -26,6 +26,7 @@ from fost_ros.params import declare
 from fost_controller.core.arm_model import ArmModel
 from fost_controller.core.controllers import (
     ALPHA_INTEGRAL,
+    DEFAULT_ALPHA_INTEGRAL,
     GAIN_MAX,
     GL_SCHEMES,
     ControllerConfig,
@@ -96,7 +97,7 @@ class Structure:
     joints: tuple[str, ...]
     reference_topic: str
     model: ArmModel | None  # the nominal arm (computed_torque only)
-    alpha_integral: str = 'inside'
+    alpha_integral: str = DEFAULT_ALPHA_INTEGRAL
     gl_scheme: str = 'direct'
 
 
@@ -126,10 +127,10 @@ def declare_structure(node: Any) -> Structure:
     memory = declare(node, 'memory', 100, 'Grunwald-Letnikov memory L (samples) of D^mu e and '
                      'I^lambda U (fuzzy controllers).', read_only=True, limits=(1, _INT64_MAX),
                      constraints='integer >= 1')
-    alpha_integral = declare(node, 'alpha_integral', 'inside', 'Place of the self-tuning '
-                             'factor on the integral path of eq. 41: inside (kupi * '
-                             'I^lambda[alpha * U], the project default, closest to the '
-                             "paper's tables) or outside (alpha * kupi * I^lambda[U], as "
+    alpha_integral = declare(node, 'alpha_integral', DEFAULT_ALPHA_INTEGRAL,
+                             'Place of the self-tuning factor on the integral path of eq. 41: '
+                             'inside (kupi * I^lambda[alpha * U], the project default, closest '
+                             "to the paper's tables) or outside (alpha * kupi * I^lambda[U], as "
                              'printed); the reading key alpha_integral (fuzzy controllers). '
                              'Use the value the gains were tuned with.',
                              read_only=True, constraints='one of ' + ', '.join(ALPHA_INTEGRAL))

@@ -132,11 +132,16 @@ class Reading:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> Reading:
         """Build from a mapping of known keys; an unknown key is a :class:`ReadingError`."""
+        cls.check_keys(values)
+        return cls(**dict(values))
+
+    @classmethod
+    def check_keys(cls, values: Mapping[str, Any]) -> None:
+        """Raise :class:`ReadingError` naming the keys of ``values`` that are not reading keys."""
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(values) - known)
         if unknown:
             raise ReadingError(f'unknown reading key(s) {unknown}; known: {sorted(known)}')
-        return cls(**dict(values))
 
     def with_values(self, **values: Any) -> Reading:
         """Return a copy with some keys replaced (validated like the constructor)."""
@@ -211,11 +216,10 @@ def _load_mapping(path: Path) -> dict[str, Any]:
         doc = doc['reading']
     if not isinstance(doc, dict):
         raise ReadingError(f'--reading {str(path)!r}: expected a mapping key: value')
-    known = {f.name for f in dataclasses.fields(Reading)}
-    unknown = sorted(set(doc) - known)
-    if unknown:
-        raise ReadingError(f'--reading {str(path)!r}: unknown reading key(s) {unknown}; '
-                           f'known: {sorted(known)}')
+    try:
+        Reading.check_keys(doc)
+    except ReadingError as exc:
+        raise ReadingError(f'--reading {str(path)!r}: {exc}') from None
     return dict(doc)
 
 

@@ -204,7 +204,6 @@ def run_study(args: argparse.Namespace) -> int:
         reading = reading_from_args(args)
     except ReadingError as exc:
         raise StudyError(str(exc)) from None
-    changed = reading.changes_from(AS_PRINTED)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     kw: dict[str, Any] = {'seed': args.seed}
@@ -295,6 +294,7 @@ def run_study(args: argparse.Namespace) -> int:
         figures = [typ[0].case_id] if typ else [cases[-1].case_id]
     how = ('simulate(engine=kernel)' if args.offline
            else 'lockstep node graph, one bag per run in bags/')
+    changed = reading.changes_from(AS_PRINTED)
     pre = (f'Study **{args.study}**, {len(cases)} case(s) x {len(controllers)} controller(s), '
            f'mode **{mode}** ({how}), '
            f'revision `{rev}`. Gains: ' + ', '.join(f'{c} from {sources[c]}' for c in controllers)

@@ -69,6 +69,7 @@ from .gl import GLOperator, gl_weights, validate_h, validate_memory
 __all__ = [
     'ALPHA_INTEGRAL',
     'BACKENDS',
+    'DEFAULT_ALPHA_INTEGRAL',
     'GL_SCHEMES',
     'GAIN_MAX',
     'STEP_FIELDS',
@@ -94,6 +95,9 @@ BACKENDS = ('kernel', 'numpy')
 
 #: Places of ``alpha`` on the integral path (:attr:`ControllerConfig.alpha_integral`).
 ALPHA_INTEGRAL = ('outside', 'inside')
+#: The default place of ``alpha``: inside the integral, the project's reading
+#: (``docs/reproduction.md``); ``'outside'`` is eq. 41 as printed.
+DEFAULT_ALPHA_INTEGRAL = 'inside'
 
 #: Evaluation schemes of the GL sums of the kernel backend (:attr:`ControllerConfig.gl_scheme`).
 GL_SCHEMES = ('direct', 'blocked')
@@ -208,7 +212,7 @@ class ControllerConfig:
     memory: int = 100
     layer1: MamdaniConfig = field(default=LAYER1_CONFIG)
     layer2: MamdaniConfig = field(default=LAYER2_CONFIG)
-    alpha_integral: str = 'inside'
+    alpha_integral: str = DEFAULT_ALPHA_INTEGRAL
     gl_scheme: str = 'direct'
 
     def __post_init__(self) -> None:
