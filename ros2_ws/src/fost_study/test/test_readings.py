@@ -123,3 +123,17 @@ def test_set_names_the_reading_by_its_changes() -> None:
         'gl_memory=1000+initial_state=zero'
     assert _parse([]).name == 'default'
     assert _parse(['--set', 'alpha_integral=outside']) == AS_PRINTED
+
+
+@pytest.mark.parametrize('text, match', [
+    ('colour: 1\n', r"--reading '.*r\.yaml': unknown reading key\(s\) \['colour'\]"),
+    ('- gl_memory\n', 'expected a mapping'),
+    ('alpha_integral: middle\n', 'alpha_integral'),
+    ('gl_memory: [1\n', r"--reading '.*r\.yaml'"),
+])
+def test_bad_reading_files(tmp_path: Path, text: str, match: str) -> None:
+    """A reading file with an unknown key, no mapping, a bad value or bad YAML names the file."""
+    f = tmp_path / 'r.yaml'
+    f.write_text(text)
+    with pytest.raises(ReadingError, match=match):
+        _parse(['--reading', str(f)])
