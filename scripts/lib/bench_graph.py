@@ -20,7 +20,9 @@ highest late share, latency, jitter or stale share), ``repeat_values`` every rep
   the plant). The same figures ``realtime_split_*`` for the tracking graph and (except with
   ``--quick``) ``realtime_full_split_*`` for the full graph in the split deployment, and
   (except with ``--quick``) both again with ``run_graph --pin-cpus`` (each of the two
-  processes on a CPU of its own): ``realtime_split_pinned_*``, ``realtime_full_split_pinned_*``.
+  processes on a CPU of its own): ``realtime_split_pinned_*``, ``realtime_full_split_pinned_*``;
+  and the tracking split run with the plant's loop sleeping to each slot instead of waiting
+  actively for its last ``realtime_spin`` (``--realtime-spin 0``): ``realtime_split_sleep_*``.
 * the live view's cost (``run_graph --view``: ``viz_node``, a Foxglove WebSocket server on any
   free port, decimated to 30 Hz per topic, no client connected): the realtime run again with
   the view (``realtime_view_*``, the same figures) and, except with ``--quick``, the lockstep
@@ -35,6 +37,14 @@ highest late share, latency, jitter or stale share), ``repeat_values`` every rep
   message handled: take, callback, publish) and ``transport_ring5_rtf``, the real-time factor a
   lockstep ring of five such processes would reach (laps per second / 1000): the ceiling of
   ``lockstep_rtf_full`` in separate processes, before the nodes do any work.
+
+* ``wakeup_*``: the machine's own floor under the realtime figures, in the same run: one thread
+  of a fresh process waiting for 1 ms slots for ``--wakeup-duration`` s (default 10, 2 with
+  ``--quick``) with the plant loop's wait (``arm_sim.plant_timing.wait_until``), sleeping to
+  each slot (``wakeup_sleep_*``) and with the default ``realtime_spin`` of active waiting
+  (``wakeup_spin_*``): lateness p50 / p99 / p99.9 (us) and the share of slots more than 0.5 ms
+  late (the plant's late threshold). A machine whose lone sleeping thread already misses 1 % of
+  its slots cannot hold the graph's budget by any change to the graph.
 
 Also reported: the machine's load average and CPU count (the figures are lower bounds on a
 shared machine), the round-trip latency in lockstep, and with ``--variants``: the full graph
@@ -220,6 +230,8 @@ def arrangements(ns: argparse.Namespace, d: float,
     if not ns.quick:
         rt['realtime_full_split'] = [*rt_full, *split]
         # the same two runs with each process on a CPU of its own (run_graph --pin-cpus)
+        # the plant's loop sleeping to each slot (realtime_spin 0) beside the default active wait
+        rt['realtime_split_sleep'] = [*rt_track, *split, '--realtime-spin', '0']
         rt['realtime_split_pinned'] = [*rt_track, *split, '--pin-cpus']
         rt['realtime_full_split_pinned'] = [*rt_full, *split, '--pin-cpus']
     if ns.variants:
@@ -281,6 +293,8 @@ def bench(ns: argparse.Namespace) -> dict[str, Any]:
     out.update(aggregate(values))
     out.update({key: cpus[name] for key, name in CPU_KEYS.items() if name in cpus})
     out.update(transport(200 if ns.quick else 5000, timeout))
+    wd = ns.wakeup_duration if ns.wakeup_duration is not None else (2.0 if ns.quick else 10.0)
+    out.update(wakeup(wd, timeout))
     out['view_effect'] = view_effect(out)
     # a realtime run that FAILED (the arm diverged when the loop starved) has no figures
     out['view_effect']['realtime_status'] = {
@@ -333,7 +347,7 @@ def print_table(r: dict[str, Any], file: Any = sys.stdout) -> None:
           f"{', SCHED_FIFO ' + str(r['rt_priority']) if r['rt_priority'] else ''})", file=file)
     print(f"  {'figure':40s} {'median':>10s} {'worst':>10s}  target: median; worst",
           file=file)
-    prefixes = ('lockstep_', 'realtime', 'period_', 'latency_', 'transport_')
+    prefixes = ('lockstep_', 'realtime', 'period_', 'latency_', 'transport_', 'wakeup_')
     for k, v in r.items():
         if (not k.startswith(prefixes) or isinstance(v, (dict, list)) or k.endswith('_worst')
                 or k in ('lockstep_duration_s', 'realtime_duration_s')):
@@ -364,6 +378,52 @@ def print_table(r: dict[str, Any], file: Any = sys.stdout) -> None:
             print(f'  {label}: ' + ', '.join(f'{n} {c}' for n, c in r[key].items()), file=file)
     for k, v in r['failures'].items():
         print(f'  FAILED {k}: {v[:400]}', file=file)
+
+
+def wakeup_member(seconds: float, spin: float) -> int:
+    """Wait for 1 ms slots for ``seconds`` (a child process of :func:`wakeup`); print JSON.
+
+    The plant's realtime wait (:func:`arm_sim.plant_timing.wait_until`, 1 ns timer slack), alone
+    in its process: lateness of each slot's start past the slot, in microseconds.
+    """
+    import numpy as np
+    from arm_sim.plant_timing import _reduce_timer_slack, wait_until
+
+    _reduce_timer_slack()
+    h = 1e-3
+    n = max(int(seconds / h), 1)
+    late = np.empty(n)
+    t0 = time.perf_counter() + 0.01
+    for k in range(n):
+        due = t0 + k * h
+        late[k] = wait_until(due, spin) - due
+    p50, p99, p999 = np.percentile(late, [50.0, 99.0, 99.9]) * 1e6
+    print(json.dumps({'p50': round(float(p50)), 'p99': round(float(p99)),
+                      'p999': round(float(p999)),
+                      'late_pct': round(100.0 * float(np.mean(late > 5e-4)), 3)}), flush=True)
+    return 0
+
+
+def wakeup(seconds: float, timeout: float) -> dict[str, Any]:
+    """Measure the ``wakeup_*`` figures: a lone thread's slot lateness, sleeping and spinning."""
+    from arm_sim.plant_params import PARAMETERS
+
+    fig: dict[str, Any] = {}
+    for label, spin in (('sleep', 0.0), ('spin', float(PARAMETERS['realtime_spin'][0]))):
+        cmd = [sys.executable, str(Path(__file__).resolve()), '--wakeup-member', repr(seconds),
+               repr(spin)]
+        try:
+            out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+            res = json.loads(out.stdout.strip().splitlines()[-1])
+        except (subprocess.TimeoutExpired, IndexError, json.JSONDecodeError):
+            fig['wakeup_failure'] = f'{label}: no result'
+            continue
+        fig.update({f'wakeup_{label}_late_us_p50': res['p50'],
+                    f'wakeup_{label}_late_us_p99': res['p99'],
+                    f'wakeup_{label}_late_us_p999': res['p999'],
+                    f'wakeup_{label}_late_pct': res['late_pct']})
+    print(f'[bench_graph] wake-up floor: {fig}', file=sys.stderr)
+    return fig
 
 
 def ring_member(i: int, size: int, laps: int) -> int:
@@ -506,6 +566,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ['--ring-member']:
         return ring_member(int(argv[1]), int(argv[2]), int(argv[3]))
+    if argv[:1] == ['--wakeup-member']:
+        return wakeup_member(float(argv[1]), float(argv[2]))
     p = argparse.ArgumentParser(prog='bench_graph', description=__doc__.split('\n')[0])
     p.add_argument('--quick', action='store_true',
                    help='short runs (0.3 s lockstep, 1 s realtime)')
@@ -516,6 +578,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--repeats', type=int, default=None, metavar='N',
                    help='runs of each arrangement (default 3, 1 with --quick): the median and '
                         'the worst are reported')
+    p.add_argument('--wakeup-duration', type=float, default=None, metavar='S',
+                   help="seconds of each run of the machine's wake-up floor (default 10, 2 "
+                        'with --quick)')
     p.add_argument('--rt-priority', type=int, default=0,
                    help='SCHED_FIFO priority of the graph processes (0: normal scheduling)')
     p.add_argument('--variants', action='store_true',
@@ -525,7 +590,8 @@ def main(argv: list[str] | None = None) -> int:
     if ns.repeats is not None and not 1 <= ns.repeats <= 100:
         p.error(f'--repeats {ns.repeats} is out of range: valid range 1..100')
     for flag, value in (('--duration', ns.duration), ('--realtime-duration',
-                                                      ns.realtime_duration)):
+                                                      ns.realtime_duration),
+                        ('--wakeup-duration', ns.wakeup_duration)):
         if value is not None and not (math.isfinite(value) and value > 0):
             p.error(f'{flag} {value} must be finite and > 0 (s)')
     result = bench(ns)

@@ -6,7 +6,9 @@ realtime figures again with the live view (``run_graph --view``) side by side, a
 every node; whether the targets are met is the benchmark's business, never a unit test's. The
 median and worst of the repeats are checked on values worked out by hand. ``run_graph
 --dry-run`` shows the commands: installed executables, one parameters file, the remaps of the
-study, in the split deployment (the default) and with every node its own process.
+study, in the split deployment (the default) and with every node its own process. The
+machine's wake-up floor (a lone thread waiting for 1 ms slots) is in the JSON, ordered
+percentiles and a share.
 """
 
 from __future__ import annotations
@@ -82,6 +84,11 @@ def test_bench_graph_quick_json() -> None:
     assert effect['latency_us_p99']['ratio'] == round(
         data['realtime_view_latency_us_p99'] / data['latency_us_p99'], 3)
     assert 'lockstep_rtf_tracking' not in effect  # --quick: no lockstep run with the view
+    for label in ('sleep', 'spin'):  # the machine's wake-up floor, sleeping and spinning
+        p50, p99, p999 = (data[f'wakeup_{label}_late_us_{q}'] for q in ('p50', 'p99', 'p999'))
+        assert 0 <= p50 <= p99 <= p999, (label, p50, p99, p999)
+        assert 0.0 <= data[f'wakeup_{label}_late_pct'] <= 100.0
+    assert 'wakeup_failure' not in data
     assert data['failures'] == {}
 
 
@@ -141,7 +148,8 @@ def test_run_graph_rejects_bad_options() -> None:
     for args in (['--study', 'tracking', '--magnitude', '1.0'],
                  ['--study', 'noise', '--magnitude', '-0.1'],
                  ['--intra-process', '--deployment', 'separate'],
-                 ['--composed', '--deployment', 'split'], ['--recorder-window', '-1']):
+                 ['--composed', '--deployment', 'split'], ['--recorder-window', '-1'],
+                 ['--mode', 'realtime', '--realtime-spin', '0.001']):
         proc = subprocess.run([str(ROOT / 'scripts' / 'run_graph'), *args], capture_output=True,
                               text=True, timeout=120, check=False, cwd=ROOT, env=os.environ)
         assert proc.returncode == 2, (args, proc.stderr)

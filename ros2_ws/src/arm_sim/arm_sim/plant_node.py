@@ -33,7 +33,8 @@ Modes (parameter ``mode``):
     ``stale_commands`` (cycles whose command did not answer the latest state), the period
     jitter p99 and the latency from publishing state ``k`` to the arrival of the command
     tagged ``t_k`` (p50, p99, microseconds). ``realtime_loop`` chooses a dedicated thread with
-    ``time.perf_counter`` deadlines (default) or a 1 ms steady rclpy timer.
+    ``time.perf_counter`` deadlines (default; it sleeps until ``realtime_spin`` before each
+    slot and waits actively from there) or a 1 ms steady rclpy timer.
 
 In both modes NaN/inf, wrong-length and malformed-tag commands are rejected and counted and
 never integrated.
@@ -254,7 +255,7 @@ class PlantNode(LockstepMixin, TimingMixin, RunStatusMixin, GraphNode):
             raise ValueError(f"realtime_loop = {v['realtime_loop']!r} is not one of "
                              f'{REALTIME_LOOPS}')
         for name in ('lockstep_timeout', 'startup_timeout', 'republish_period',
-                     'stale_command_timeout', 'late_threshold', 'slice_s'):
+                     'stale_command_timeout', 'late_threshold', 'slice_s', 'realtime_spin'):
             check_option(name, v[name])
         self._policy = v['command_timeout_policy']
         self._lockstep_timeout = float(v['lockstep_timeout'])
@@ -263,6 +264,10 @@ class PlantNode(LockstepMixin, TimingMixin, RunStatusMixin, GraphNode):
         self._stale_timeout = float(v['stale_command_timeout'])
         self._late_threshold = float(v['late_threshold'])
         self._realtime_loop = v['realtime_loop']
+        self._spin = float(v['realtime_spin'])
+        if self._spin >= self._h:
+            raise ValueError(f'realtime_spin = {self._spin!r} is out of range; valid range: '
+                             f'0 <= realtime_spin < h = {self._h:g} s')
         self._wait_subs = int(v['wait_for_subscribers'])
         self._wait_first = bool(v['wait_for_first_command'])
         self._exit_on_finish = bool(v['exit_on_finish'])

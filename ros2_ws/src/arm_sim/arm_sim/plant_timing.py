@@ -1,8 +1,9 @@
 """The plant's wall-clock timing: the real-time loop, its statistics and the latency ring.
 
 :class:`TimingMixin` is the part of :class:`arm_sim.plant_node.PlantNode` that runs the
-``realtime`` mode's steady 1 kHz loop (a thread with ``time.perf_counter`` deadlines, or a 1 ms
-steady rclpy timer), holds the latest valid command (zero-order hold, ``command_timeout_policy``
+``realtime`` mode's steady 1 kHz loop (a thread with ``time.perf_counter`` deadlines that
+sleeps until ``realtime_spin`` before each slot and waits actively from there, or a 1 ms steady
+rclpy timer), holds the latest valid command (zero-order hold, ``command_timeout_policy``
 once it is older than ``stale_command_timeout``), and measures, in both modes, the latency from
 publishing state ``k`` to the arrival of the command tagged ``t_k``, plus in realtime the late
 cycles, overruns, re-synchronisations and the period jitter (``docs/design.md``, "Lockstep").
@@ -22,7 +23,8 @@ from fost_ros.runtime import steady_clock
 from fost_ros.stamps import NS_PER_S, step_ns
 from fost_ros.validation import Rejected, check_values
 
-__all__ = ['BUDGET', 'FUTURE_SLACK', 'RING', 'TimingMixin', 'not_held', 'percentile_us']
+__all__ = ['BUDGET', 'FUTURE_SLACK', 'RING', 'TimingMixin', 'not_held', 'percentile_us',
+           'wait_until']
 
 RING = 1 << 16  # wall publish times kept for the latency measurement (states)
 #: What a realtime run must hold (the README's targets): late cycles (%), latency p99 (us),
@@ -39,6 +41,25 @@ def _reduce_timer_slack() -> None:
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0)
         except (OSError, AttributeError):
             pass
+
+
+def wait_until(due: float, spin: float) -> float:
+    """Return ``time.perf_counter()`` at or after ``due`` (s): sleep to ``due - spin``, then spin.
+
+    The sleep releases the GIL; the active wait holds it only between the interpreter's switch
+    checks (``sys.setswitchinterval``), so the executor thread still takes commands meanwhile.
+    A thread woken from a sleep runs late by the scheduler's wake-up latency (tens of
+    microseconds on an idle machine, up to milliseconds on a loaded or virtual one); a thread
+    already running at ``due`` does not wait for it.
+    """
+    now = time.perf_counter()
+    delay = due - spin - now
+    if delay > 0.0:
+        time.sleep(delay)
+        now = time.perf_counter()
+    while now < due:
+        now = time.perf_counter()
+    return now
 
 
 def percentile_us(values: np.ndarray, q: float) -> int:
@@ -144,12 +165,10 @@ class TimingMixin:
 
     def _rt_thread_main(self) -> None:
         _reduce_timer_slack()
-        h = self._h
+        h, spin = self._h, self._spin
         while not self._rt_stop.is_set() and not self._done:
             self._rt_cycle(time.perf_counter())
-            delay = self._rt_t0 + self._rt_n * h - time.perf_counter()
-            if delay > 0.0:
-                time.sleep(delay)
+            wait_until(self._rt_t0 + self._rt_n * h, spin)
 
     def _rt_timer_cb(self) -> None:
         h = self._h

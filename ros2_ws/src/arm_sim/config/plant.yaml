@@ -72,6 +72,11 @@ plant:
     # Realtime loop: 'thread' (perf_counter deadlines, sleep) or 'timer' (1 ms steady rclpy
     # timer). (ro)
     realtime_loop: thread
+    # Realtime, realtime_loop 'thread': sleep until this long (s) before each slot, then wait
+    # actively for it (a sleeping thread wakes up to several hundred microseconds late on a
+    # loaded or virtual machine); costs up to this share of a core per period; 0 = sleep
+    # only. Must be < h. (ro) Range [0, 0.01].
+    realtime_spin: 0.0002
     # Where the recorder reports its progress (builtin_interfaces/msg/Time: the latest state it
     # wrote). (ro)
     recorder_progress_topic: /recorder/progress

@@ -246,6 +246,10 @@ def test_plant_parameters_validated(harness: Harness) -> None:
     with pytest.raises(ValueError, match='mode'):
         PlantNode(context=harness.context, parameter_overrides=[
             Parameter('mode', value='fast')], node_name='plant_bad_mode')
+    for spin in (1e-3, 5e-3):  # a whole period or more of active waiting: refused, naming h
+        with pytest.raises(ValueError, match=r'realtime_spin .* < h = 0\.001'):
+            PlantNode(context=harness.context, parameter_overrides=[
+                Parameter('realtime_spin', value=spin)], node_name='plant_bad_spin')
 
 
 def test_plant_never_steps_inside_its_own_publish(harness: Harness) -> None:

@@ -273,6 +273,7 @@ class ControllerNode(InputLossMixin, GraphNode):
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._steady = steady_clock()
         self._watchdog_timer: Any = None
+        self._loss_timer: Any = None
         self._start_watchdog()
         self._ready = True
         self.start_counters(before=self._sync_param_rejections)

@@ -201,7 +201,8 @@ def declare_options(node: Any, controller_type: str) -> dict[str, Any]:
         'state_timeout': declare(
             node, 'state_timeout', 1.0, 'Input-loss watchdog (s, wall time): with no valid, '
             'fresh joint state or reference for this long (or, lockstep false, states that only '
-            'repeat the last stamp) the node applies timeout_policy until fresh input returns; '
+            'repeat the last stamp) the node applies timeout_policy until fresh input returns '
+            '(checked every min(state_timeout/10, 10 ms), never faster than timeout_rate); '
             "0 disables. With lockstep keep it above the plant's republish_period (0.5 s).",
             limits=(0.0, 3600.0)),
         'timeout_policy': declare(

@@ -2,9 +2,12 @@
 
 :class:`InputLossMixin` is the part of :class:`fost_controller.controller_node.ControllerNode`
 that acts on the verdicts of :class:`fost_controller.input_watchdog.InputWatchdog`: a steady
-wall-clock timer at ``timeout_rate`` (0 = 1/h) checks the inputs; on a loss it trips (counted
+wall-clock timer checks the inputs every :func:`check_period` (at most 10 ms, never faster than
+``timeout_rate``; 0 = 1/h): a timer at the full control rate would wake the process once more
+every cycle for a verdict that only changes after ``state_timeout``. On a loss it trips (counted
 ``watchdog_trips``, inputs waiting for a partner discarded, the reason logged, then once a
-second), publishes the untagged command of ``timeout_policy`` (counted ``timeout_commands``)
+second), publishes the untagged command of ``timeout_policy`` at ``timeout_rate`` (counted
+``timeout_commands``; a second timer when the check runs slower than that rate)
 and reports it on ``~/state`` (``header.frame_id = 'timeout_policy <policy>: <reason>'``,
 system-clock stamp, ``effort`` the command, loop internals NaN); the next normal command
 resumes control (:meth:`InputLossMixin._resume`). :meth:`InputLossMixin.close` publishes one
@@ -22,22 +25,46 @@ from fost_ros.cdr import encode_command_cdr
 
 from fost_controller.input_watchdog import policy_command
 
-__all__ = ['InputLossMixin']
+__all__ = ['CHECK_PERIOD_MAX', 'InputLossMixin', 'check_period']
+
+#: The longest interval between two input checks while the inputs are healthy (s).
+CHECK_PERIOD_MAX = 0.01
+
+
+def check_period(state_timeout: float, loss_rate: float) -> float:
+    """Return the interval (s) of the input check: ``max(1/loss_rate, min(T/10, 10 ms))``.
+
+    A loss is declared at most one interval after ``state_timeout`` ``T`` expired; the check
+    never runs faster than the loss commands would (``loss_rate``, Hz).
+    """
+    return max(1.0 / loss_rate, min(0.1 * state_timeout, CHECK_PERIOD_MAX))
 
 
 class InputLossMixin:
     """Input-loss handling of the controller node (a mixin)."""
 
     def _start_watchdog(self) -> None:
-        """(Re)create the input-loss timer: ``timeout_rate`` (0: 1/h), steady wall clock."""
-        if self._watchdog_timer is not None:
-            self.destroy_timer(self._watchdog_timer)
-            self._watchdog_timer = None
+        """(Re)create the input-loss timers (steady wall clock).
+
+        The check runs every :func:`check_period`; when that is slower than the loss commands'
+        rate, a second timer at ``timeout_rate`` (0: 1/h), idle until a trip, sends them.
+        """
+        for timer in (self._watchdog_timer, self._loss_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self._watchdog_timer = self._loss_timer = None
         with self._lock:
             self._watch.timeout = self._state_timeout
         if self._state_timeout > 0.0 and not self._closed:
-            self._watchdog_timer = self.create_timer(1.0 / self._loss_rate(), self._on_watchdog,
+            rate = self._loss_rate()
+            period = check_period(self._state_timeout, rate)
+            self._watchdog_timer = self.create_timer(period, self._on_watchdog,
                                                      clock=self._steady)
+            if period > 1.0 / rate:
+                self._loss_timer = self.create_timer(1.0 / rate, self._on_loss_timer,
+                                                     clock=self._steady)
+                if not self._tripped:
+                    self._loss_timer.cancel()
 
     def _loss_rate(self) -> float:
         """Rate (Hz) of the input-loss timer and of the commands of ``timeout_policy``."""
@@ -47,11 +74,23 @@ class InputLossMixin:
         """Fresh input while tripped: back to normal control (logged after the lock)."""
         if self._tripped:
             self._tripped = False
+            if self._loss_timer is not None:
+                self._loss_timer.cancel()
             self._note = (f'inputs are back after {now - self._trip_wall:.3f} s '
                           f'({self._trip_sent} {self._timeout_policy} commands sent); resuming '
                           'control')
 
+    def _on_loss_timer(self) -> None:
+        """While tripped, publish the command of ``timeout_policy`` (the second timer)."""
+        if self._tripped:
+            self._watchdog_tick()
+
     def _on_watchdog(self) -> None:
+        """Check the inputs (the check timer); the loss timer, if any, sends while tripped."""
+        if not (self._tripped and self._loss_timer is not None):
+            self._watchdog_tick()
+
+    def _watchdog_tick(self) -> None:
         """Check the inputs; while they are lost, publish the command of ``timeout_policy``."""
         now = time.monotonic()
         log = None
@@ -66,6 +105,8 @@ class InputLossMixin:
                 self._trip_logged = now
                 self._counters.inc('watchdog_trips')
                 self._pairer.clear()
+                if self._loss_timer is not None:
+                    self._loss_timer.reset()  # the next loss commands at timeout_rate
                 policy = self._timeout_policy
                 log = (f'{reason}: ' + (
                     f'publishing {policy} commands at {self._loss_rate():g} Hz until fresh input '
@@ -107,9 +148,10 @@ class InputLossMixin:
         """Stop the watchdog, publish one final untagged zero command, then close the base."""
         if not self._closed:
             self._closed = True
-            if self._watchdog_timer is not None:
-                self.destroy_timer(self._watchdog_timer)
-                self._watchdog_timer = None
+            for timer in (self._watchdog_timer, self._loss_timer):
+                if timer is not None:
+                    self.destroy_timer(timer)
+            self._watchdog_timer = self._loss_timer = None
             values = [0.0] * len(self._joints)
             if self.context.ok():
                 try:

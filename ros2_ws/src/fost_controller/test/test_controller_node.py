@@ -52,6 +52,7 @@ from fost_controller.core.controllers import (  # noqa: E402
 )
 from fost_controller.core.gains import DEFAULT_GAINS  # noqa: E402
 from fost_controller.core.pid import PidConfig, PidController  # noqa: E402
+from fost_controller.input_loss import CHECK_PERIOD_MAX, check_period  # noqa: E402
 from fost_controller.input_watchdog import InputWatchdog, policy_command  # noqa: E402
 from fost_msgs.msg import ControllerState, NodeCounters  # noqa: E402
 from fost_ros.stamps import command_stamp_ns  # noqa: E402
@@ -513,6 +514,44 @@ def test_starved_controller_publishes_zero_and_resumes(
     h.spin_for(TIMEOUT / 2)  # well inside the timeout: no loss command after the answer
     assert h.commands[k + 1:] == []
     assert h.node.counters['cycles'] == 4
+
+
+@pytest.mark.parametrize('timeout, rate, period', [
+    (1.0, 1000.0, CHECK_PERIOD_MAX),  # the defaults: checks at 100 Hz, loss commands at 1 kHz
+    (0.05, 1000.0, 0.005),  # a short timeout: a tenth of it
+    (TIMEOUT, RATE, 1.0 / RATE),  # a slow loss rate: never checked faster than it sends
+    (1e-3, 1000.0, 1e-3),
+])
+def test_check_period_closed_form(timeout: float, rate: float, period: float) -> None:
+    """The input check runs every max(1/rate, min(state_timeout/10, 10 ms))."""
+    assert check_period(timeout, rate) == pytest.approx(period, rel=1e-12)
+
+
+def test_check_slower_than_loss_rate_uses_a_second_timer(
+        make_harness: Callable[..., Harness]) -> None:
+    """Checks at 10 ms, loss commands at 200 Hz from the trip, none once input resumes."""
+    rate = 200.0
+    h = make_harness(state_timeout=TIMEOUT, timeout_rate=rate)
+    assert check_period(TIMEOUT, rate) == CHECK_PERIOD_MAX > 1.0 / rate
+    ref = oracle()
+    t_last = run_cycles(h, ref, range(3))
+    n = len(h.commands)
+    assert h.spin_until(lambda: len(h.commands) > n, 2.0), 'no command after the inputs stopped'
+    first = h.command_times[n] - t_last
+    assert TIMEOUT <= first <= TIMEOUT + CHECK_PERIOD_MAX + DELIVERY, first
+    h.spin_for(0.5)
+    got = loss_commands(h, n)
+    assert all(c == (None, ZERO) for c in got)
+    span = h.command_times[-1] - h.command_times[n]
+    assert 0.6 * rate * span <= len(got) - 1 <= rate * span + 2, (len(got), span)
+    assert h.latest_counters()['watchdog_trips'] == 1
+    m = len(h.commands)
+    r, y = inputs(3)
+    h.send(3, y, r)
+    assert h.spin_until(lambda: any(c[0] == 3 * H_NS for c in h.commands[m:]))
+    k = next(i for i in range(m, len(h.commands)) if h.commands[i][0] == 3 * H_NS)
+    h.spin_for(TIMEOUT / 2)  # the loss timer stopped with the answer
+    assert h.commands[k + 1:] == []
 
 
 def test_hold_policy_resends_last_command(make_harness: Callable[..., Harness]) -> None:

@@ -120,6 +120,9 @@ class GraphOptions:
         Subscribers of ``/joint_states`` outside the graph the plant waits for (a test's).
     realtime_loop : str
         The plant's real-time loop (``thread`` or ``timer``).
+    realtime_spin : float
+        The plant's ``realtime_spin`` (s): the thread loop waits actively this long before
+        each slot (0 = sleep only; must be < ``h``).
     recorder_window : int
         Lockstep: steps the plant may run ahead of a recorder's progress (0 = do not wait;
         ``record`` implies :data:`RECORDER_WINDOW`; a container whose recorder runs in another
@@ -144,6 +147,7 @@ class GraphOptions:
     record: str | None = None
     extra_subscribers: int = 0
     realtime_loop: str = 'thread'
+    realtime_spin: float = 2e-4
     recorder_window: int = 0
     reading: Reading = DEFAULT
 
@@ -162,6 +166,9 @@ class GraphOptions:
             raise ValueError(f'recorder_window = {self.recorder_window!r} is not in 0..1000000')
         if self.realtime_loop not in ('thread', 'timer'):
             raise ValueError(f'realtime_loop = {self.realtime_loop!r} is not thread or timer')
+        if not (math.isfinite(self.realtime_spin) and 0.0 <= self.realtime_spin < self.h):
+            raise ValueError(f'realtime_spin = {self.realtime_spin!r} is out of range; valid '
+                             f'range: 0 <= realtime_spin < h = {self.h:g} s')
         # the study case validates study, magnitude, seed, h and duration (a multiple of h)
         StudyCase(self.study, self.magnitude, self.seed, self.duration or self.h, self.h)
         if self.study == 'noise' and self.magnitude > NOISE_PER_MAX:
@@ -296,7 +303,8 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False, intra_process: boo
     commands = '/fost_controller/commands/disturbed' if s_in else '/fost_controller/commands'
     plant_params: dict[str, Any] = {
         'mode': opts.mode, 'duration': float(opts.duration), 'h': h, 'commands_topic': commands,
-        'use_sim_time': False, 'realtime_loop': opts.realtime_loop, **by_reading['plant'],
+        'use_sim_time': False, 'realtime_loop': opts.realtime_loop,
+        'realtime_spin': float(opts.realtime_spin), **by_reading['plant'],
     }
     if study == 'mass':
         plant_params['m3'] = mag
@@ -387,6 +395,9 @@ def add_graph_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--extra-subscribers', type=int, default=0,
                    help='external /joint_states subscribers the plant waits for')
     p.add_argument('--realtime-loop', choices=('thread', 'timer'), default='thread')
+    p.add_argument('--realtime-spin', type=float, default=2e-4, metavar='S',
+                   help="realtime, thread loop: the plant waits actively the last S seconds "
+                        'before each slot instead of sleeping (0: sleep only; < h)')
     p.add_argument('--recorder-window', type=int, default=0,
                    help='lockstep: steps the plant may run ahead of a recorder in another '
                         'process (0: no recorder; run_graph --record sets it)')
@@ -399,7 +410,8 @@ def options_from_args(ns: argparse.Namespace, record: str | None = None) -> Grap
                         gains_file=ns.gains_file, mode=ns.mode, duration=ns.duration,
                         seed=ns.seed, all_stages=ns.all_stages, use_sim_time=ns.use_sim_time,
                         record=record, extra_subscribers=ns.extra_subscribers,
-                        realtime_loop=ns.realtime_loop, recorder_window=ns.recorder_window,
+                        realtime_loop=ns.realtime_loop, realtime_spin=ns.realtime_spin,
+                        recorder_window=ns.recorder_window,
                         reading=reading_from_args(ns))
 
 

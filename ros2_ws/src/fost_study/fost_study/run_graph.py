@@ -221,7 +221,7 @@ def container_args(args: argparse.Namespace, extra_subscribers: int) -> list[str
     out = ['--study', args.study, '--magnitude', repr(args.magnitude), '--controller',
            args.controller, '--mode', args.mode, '--duration', repr(args.duration), '--seed',
            str(args.seed), '--extra-subscribers', str(extra_subscribers),
-           '--realtime-loop', args.realtime_loop]
+           '--realtime-loop', args.realtime_loop, '--realtime-spin', repr(args.realtime_spin)]
     if args.gains_file:
         out += ['--params-file', str(Path(args.gains_file).resolve())]
     if args.all_stages:
