@@ -10,7 +10,9 @@ highest late share, latency, jitter or stale share), ``repeat_values`` every rep
   disturbance on both paths and noise, here with ``per = 0.005``), separate processes; the same
   ``_split`` (run_graph's default deployment: the plant, reference, disturbance and noise in one
   process wired in-process, the controller in its own; two DDS hops a step), ``_composed`` (one
-  process, DDS between the nodes) and ``_intra`` (``--composed --intra-process``). Real-time
+  process, DDS between the nodes) and ``_intra`` (``--composed --intra-process``); and
+  ``lockstep_rtf_full_driver`` (``--deployment driver``: the plant alone, the stages wired
+  in-process with the controller). Real-time
   factor = simulated time / wall time from the first answered state to FINISHED.
 * realtime (tracking graph, separate processes; ``--realtime-duration``, default 30 s):
   ``realtime_rate_hz`` (cycles / wall), ``realtime_late_pct`` (cycles started more than 0.5 ms
@@ -18,7 +20,8 @@ highest late share, latency, jitter or stale share), ``repeat_values`` every rep
   latest state), ``period_jitter_us_p99`` (|period - 1 ms|), ``latency_us_p50`` /
   ``latency_us_p99`` (wall time from publishing state k to receiving the command tagged t_k at
   the plant). The same figures ``realtime_split_*`` for the tracking graph and (except with
-  ``--quick``) ``realtime_full_split_*`` for the full graph in the split deployment, and
+  ``--quick``) ``realtime_full_split_*`` for the full graph in the split deployment (and
+  ``realtime_full_driver_*`` in the driver deployment), and
   (except with ``--quick``) both again with ``run_graph --pin-cpus`` (each of the two
   processes on a CPU of its own): ``realtime_split_pinned_*``, ``realtime_full_split_pinned_*``;
   and the tracking split run with the plant's loop sleeping to each slot instead of waiting
@@ -214,6 +217,7 @@ def arrangements(ns: argparse.Namespace, d: float,
     lock.update({
         'full': [*full, *sep],
         'tracking_split': [*track, *split], 'full_split': [*full, *split],
+        'full_driver': [*full, '--deployment', 'driver'],
         'tracking_composed': [*track, '--composed'], 'full_composed': [*full, '--composed'],
         'tracking_intra': [*track, '--composed', '--intra-process'],
         'full_intra': [*full, '--composed', '--intra-process'],
@@ -229,6 +233,7 @@ def arrangements(ns: argparse.Namespace, d: float,
                                 'realtime_split': [*rt_track, *split]}
     if not ns.quick:
         rt['realtime_full_split'] = [*rt_full, *split]
+        rt['realtime_full_driver'] = [*rt_full, '--deployment', 'driver']
         # the same two runs with each process on a CPU of its own (run_graph --pin-cpus)
         # the plant's loop sleeping to each slot (realtime_spin 0) beside the default active wait
         rt['realtime_split_sleep'] = [*rt_track, *split, '--realtime-spin', '0']

@@ -9,6 +9,12 @@ A deployment groups the nodes of :func:`fost_study.graph_container.plan_graph` i
     the controller (and the state publisher of a recording) run as processes of their own. Each
     lockstep step crosses DDS twice: the measured state and the reference to the controller,
     the command back.
+``driver``
+    The plant alone in its process, as an arm driver is; the signal stages of
+    :data:`CONTROLLER_PROCESS` (reference, disturbance, noise) and the controller in one
+    ``graph_container`` process, wired in-process among themselves. Each step crosses DDS twice
+    as well (the plant's state to the stages, the command back), and the plant's 1 kHz thread
+    steps and publishes only: the stages' work runs in the controller's process.
 ``separate``
     Every node its own process (each hop is a DDS message).
 ``composed``
@@ -24,19 +30,28 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 __all__ = [
+    'CONTROLLER_PROCESS',
     'DEFAULT_DEPLOYMENT',
     'DEPLOYMENTS',
     'PLANT_PROCESS',
+    'container_nodes',
     'process_groups',
     'resolve_deployment',
     'wired_nodes',
 ]
 
 #: Every deployment, the default first.
-DEPLOYMENTS = ('split', 'separate', 'composed')
+DEPLOYMENTS = ('split', 'driver', 'separate', 'composed')
 DEFAULT_DEPLOYMENT = 'split'
 #: ``split``: the nodes of the plant's process (those of them the plan has), wired in-process.
 PLANT_PROCESS = ('reference', 'disturbance', 'noise', 'plant')
+#: ``driver``: the nodes of the controller's process (those of them the plan has), wired.
+CONTROLLER_PROCESS = ('reference', 'disturbance', 'noise', 'fost_controller')
+
+
+def container_nodes(deployment: str) -> tuple[str, ...]:
+    """Return the nodes a ``graph_container`` of ``split`` or ``driver`` holds (() otherwise)."""
+    return {'split': PLANT_PROCESS, 'driver': CONTROLLER_PROCESS}.get(deployment, ())
 
 
 def resolve_deployment(deployment: str | None, composed: bool,
@@ -44,7 +59,8 @@ def resolve_deployment(deployment: str | None, composed: bool,
     """Return ``(deployment, intra_process)`` from run_graph's options.
 
     ``--composed`` is an alias of ``--deployment composed``; ``--intra-process`` wires the
-    composed process in-process and is implied by ``split`` (its plant process is always wired).
+    composed process in-process and is implied by ``split`` and ``driver`` (their container
+    process is always wired).
     No deployment given: :data:`DEFAULT_DEPLOYMENT` (``composed`` with ``--composed`` or
     ``--intra-process``). ValueError naming the conflict.
     """
@@ -57,15 +73,16 @@ def resolve_deployment(deployment: str | None, composed: bool,
     if deployment is None:
         deployment = 'composed' if intra_process else DEFAULT_DEPLOYMENT
     if intra_process and deployment == 'separate':
-        raise ValueError('--intra-process needs --deployment composed or split (separate '
-                         'processes cannot deliver in-process)')
-    return deployment, intra_process or deployment == 'split'
+        raise ValueError('--intra-process needs --deployment composed, split or driver '
+                         '(separate processes cannot deliver in-process)')
+    return deployment, intra_process or deployment in ('split', 'driver')
 
 
 def wired_nodes(names: Sequence[str], deployment: str, intra_process: bool) -> tuple[str, ...]:
     """Return the nodes of ``names`` that share a process with in-process wiring."""
-    if deployment == 'split':
-        return tuple(n for n in names if n in PLANT_PROCESS)
+    if deployment in ('split', 'driver'):
+        held = container_nodes(deployment)
+        return tuple(n for n in names if n in held)
     if deployment == 'composed' and intra_process:
         return tuple(names)
     return ()
@@ -78,6 +95,8 @@ def process_groups(names: Sequence[str], deployment: str) -> list[tuple[str, ...
     --------
     >>> process_groups(['reference', 'fost_controller', 'plant'], 'split')
     [('fost_controller',), ('reference', 'plant')]
+    >>> process_groups(['reference', 'fost_controller', 'plant'], 'driver')
+    [('reference', 'fost_controller'), ('plant',)]
 
     """
     if deployment not in DEPLOYMENTS:
@@ -86,5 +105,9 @@ def process_groups(names: Sequence[str], deployment: str) -> list[tuple[str, ...
         return [(n,) for n in names]
     if deployment == 'composed':
         return [tuple(names)]
-    held = tuple(n for n in names if n in PLANT_PROCESS)
-    return [(n,) for n in names if n not in PLANT_PROCESS] + ([held] if held else [])
+    together = container_nodes(deployment)
+    held = tuple(n for n in names if n in together)
+    alone = [(n,) for n in names if n not in together]
+    if deployment == 'driver':  # the plant's group last: it is alone, after the container
+        return ([held] if held else []) + alone
+    return alone + ([held] if held else [])

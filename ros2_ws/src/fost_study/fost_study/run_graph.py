@@ -134,7 +134,7 @@ class _Interrupted:
 def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list[Child],
                                                                              list[Any]]:
     """Return the processes to start (recorder first, plant last) and the node specs."""
-    from fost_study.deployment import PLANT_PROCESS, process_groups, wired_nodes
+    from fost_study.deployment import container_nodes, process_groups, wired_nodes
     from fost_study.graph_container import (
         KNOWN_NODES,
         RECORDER_WINDOW,
@@ -160,17 +160,17 @@ def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list
     children: list[Child] = []
     by_name = {s.name: s for s in specs + extra}
     extra_names = {s.name for s in extra}  # the recorder and the view: always their own
+    held = container_nodes(deployment)  # split / driver: the nodes of the graph_container
     for group in [(s.name,) for s in extra] + process_groups([s.name for s in specs],
                                                               deployment):
-        if group[0] not in extra_names and (deployment == 'composed' or (
-                deployment == 'split' and 'plant' in group)):
+        if group[0] not in extra_names and (deployment == 'composed' or group[0] in held):
             # one graph_container: it plans the same graph and holds this group's nodes,
             # wired among themselves, pointed at this run's key (one key per run)
             cmd = [str(executable('fost_study', 'graph_container')),
                    *container_args(args, opts.extra_subscribers + (1 if opts.record else 0)),
                    '--auth-key-file', str(key)]
-            if deployment == 'split':
-                cmd += ['--nodes', ','.join(n for n in group if n in PLANT_PROCESS)]
+            if held:
+                cmd += ['--nodes', ','.join(group)]
             if opts.record:
                 cmd += ['--recorder-window', str(RECORDER_WINDOW)]
             if intra:
@@ -444,6 +444,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 def print_summary(s: dict[str, Any], file: Any = sys.stdout) -> None:
     """Human-readable summary: the run line, then one line per node."""
     how = {'split': 'split (plant process + controller process)',
+           'driver': 'driver (plant alone + stages with the controller)',
            'separate': 'separate processes'}.get(s.get('deployment', ''), 'composed')
     if s.get('deployment') == 'composed' and s['intra_process']:
         how += ' intra-process'
@@ -480,12 +481,15 @@ def make_parser() -> argparse.ArgumentParser:
                    help=f'which nodes share a process (default {DEFAULT_DEPLOYMENT}): split = '
                         'the plant with the reference, disturbance and noise stages in one '
                         'graph_container (wired in-process), the controller its own process; '
-                        'separate = every node its own process; composed = all in one process')
+                        'driver = the plant alone, the stages and the controller in one '
+                        'graph_container (wired in-process); separate = every node its own '
+                        'process; composed = all in one process')
     p.add_argument('--composed', action='store_true',
                    help='alias of --deployment composed')
     p.add_argument('--intra-process', action='store_true',
                    help='composed: in-process delivery on the data path (alone: implies '
-                        '--deployment composed; split always wires its plant process)')
+                        '--deployment composed; split and driver always wire their '
+                        'container process)')
     p.add_argument('--record', default=None, metavar='BAG',
                    help='record the run to this (new) bag directory with recorder_node')
     p.add_argument('--view', action='store_true',

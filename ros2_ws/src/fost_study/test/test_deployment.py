@@ -18,6 +18,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 from fost_study.deployment import (  # noqa: E402
+    CONTROLLER_PROCESS,
     PLANT_PROCESS,
     process_groups,
     resolve_deployment,
@@ -37,6 +38,7 @@ def test_resolve_deployment_defaults_and_aliases() -> None:
     """No option is split; --composed and --intra-process alone mean composed; clashes fail."""
     assert resolve_deployment(None, False, False) == ('split', True)
     assert resolve_deployment('separate', False, False) == ('separate', False)
+    assert resolve_deployment('driver', False, False) == ('driver', True)
     assert resolve_deployment(None, True, False) == ('composed', False)
     assert resolve_deployment(None, True, True) == ('composed', True)
     assert resolve_deployment(None, False, True) == ('composed', True)
@@ -59,6 +61,24 @@ def test_process_groups() -> None:
     assert wired_nodes(names, 'composed', False) == ()
     assert wired_nodes(names, 'separate', False) == ()
     assert wired_nodes(names, 'split', True) == ('reference', 'disturbance', 'noise', 'plant')
+    # driver: the stages with the controller, the plant (and the state publisher) alone, last
+    assert process_groups(names, 'driver') == [
+        ('reference', 'disturbance', 'noise', 'fost_controller'), ('state_publisher',),
+        ('plant',)]
+    assert wired_nodes(names, 'driver', True) == ('reference', 'disturbance', 'noise',
+                                                  'fost_controller')
+
+
+def test_driver_full_graph_wiring() -> None:
+    """Full graph, driver: the stages feed the controller in-process; the plant's edges are DDS."""
+    g = {s.name: s for s in plan_graph(FULL, wired=CONTROLLER_PROCESS)}
+    assert g['reference'].wired_inputs == ()  # /joint_states from the plant's process
+    assert g['disturbance'].wired_inputs == ('commands',)  # the controller's, in-process
+    assert set(g['noise'].wired_inputs) == {'joint_states', 'reference'}
+    assert set(g['fost_controller'].wired_inputs) == {'joint_states', 'reference'}
+    assert g['plant'].wired_inputs == ()
+    # /joint_states readers over DDS: the reference and the disturbance node
+    assert g['plant'].parameters['wait_for_subscribers'] == 2
 
 
 def test_split_full_graph_wiring() -> None:
@@ -123,6 +143,17 @@ def test_split_children_share_run_graphs_key(tmp_path: Path) -> None:
     assert f'auth_key_file: {key}' in params.read_text()
     assert {s.parameters['auth_key_file'] for s in specs if 'auth_key_file' in s.parameters} \
         == {str(key)}
+
+
+def test_driver_children(tmp_path: Path) -> None:
+    """driver: a container of the stages and the controller first, the plant alone."""
+    children, _ = _children(tmp_path, '--all-stages', '--deployment', 'driver')
+    assert [c.name for c in children] == ['graph_container', 'plant']
+    box, plant = children
+    assert box.nodes == ['reference', 'disturbance', 'noise', 'fost_controller']
+    assert box.cmd[box.cmd.index('--nodes') + 1] == 'reference,disturbance,noise,fost_controller'
+    assert '--intra-process' in box.cmd
+    assert os.path.basename(plant.cmd[0]) == 'plant_node'
 
 
 def test_composed_and_separate_children(tmp_path: Path) -> None:

@@ -223,6 +223,7 @@ def run_graph(*args: str, timeout: float = 180.0) -> tuple[int, dict[str, Any], 
     ('tracking', 0.0, 0.5, ('--deployment', 'separate'), 'separate'),
     ('noise', 0.01, 0.5, ('--all-stages', '--deployment', 'separate'), 'separate'),
     ('input_disturbance', 5.0, 2.02, ('--all-stages', '--deployment', 'split'), 'split'),
+    ('noise', 0.01, 0.5, ('--all-stages', '--deployment', 'driver'), 'driver'),
     ('output_disturbance', 0.5, 1.05, ('--composed',), 'composed'),
     ('input_disturbance', 5.0, 2.02, ('--composed', '--intra-process'), 'composed'),
 ])
@@ -245,6 +246,10 @@ def test_graph_processes_equal_simulator(study: str, magnitude: float, duration:
         assert summary['nodes']['plant']['process'] == 'graph_container'
         assert summary['nodes']['fost_controller']['process'] == 'fost_controller'
         assert processes == {'graph_container', 'fost_controller'}
+    if deployment == 'driver':  # the plant alone, the stages with the controller
+        assert summary['nodes']['plant']['process'] == 'plant'
+        assert summary['nodes']['fost_controller']['process'] == 'graph_container'
+        assert processes == {'graph_container', 'plant'}
     compare(cap.states, StudyCase(study, magnitude, 2, duration))
     plant = summary['nodes']['plant']['counters']
     assert plant['accepted'] == summary['steps']
