@@ -24,8 +24,8 @@ highest late share, latency, jitter or stale share), ``repeat_values`` every rep
   ``realtime_full_driver_*`` in the driver deployment), and
   (except with ``--quick``) both again with ``run_graph --pin-cpus`` (each of the two
   processes on a CPU of its own): ``realtime_split_pinned_*``, ``realtime_full_split_pinned_*``;
-  and the tracking split run with the plant's loop sleeping to each slot instead of waiting
-  actively for its last ``realtime_spin`` (``--realtime-spin 0``): ``realtime_split_sleep_*``.
+  and the tracking split run with the plant's loop waiting actively for the last 0.2 ms of
+  each slot instead of sleeping to it (``--realtime-spin 0.0002``): ``realtime_split_spin_*``.
 * the live view's cost (``run_graph --view``: ``viz_node``, a Foxglove WebSocket server on any
   free port, decimated to 30 Hz per topic, no client connected): the realtime run again with
   the view (``realtime_view_*``, the same figures) and, except with ``--quick``, the lockstep
@@ -44,8 +44,8 @@ highest late share, latency, jitter or stale share), ``repeat_values`` every rep
 * ``wakeup_*``: the machine's own floor under the realtime figures, in the same run: one thread
   of a fresh process waiting for 1 ms slots for ``--wakeup-duration`` s (default 10, 2 with
   ``--quick``) with the plant loop's wait (``arm_sim.plant_timing.wait_until``), sleeping to
-  each slot (``wakeup_sleep_*``) and with the default ``realtime_spin`` of active waiting
-  (``wakeup_spin_*``): lateness p50 / p99 / p99.9 (us) and the share of slots more than 0.5 ms
+  each slot (``wakeup_sleep_*``) and with 0.2 ms of active waiting (``--realtime-spin 0.0002``,
+  ``wakeup_spin_*``): lateness p50 / p99 / p99.9 (us) and the share of slots more than 0.5 ms
   late (the plant's late threshold). A machine whose lone sleeping thread already misses 1 % of
   its slots cannot hold the graph's budget by any change to the graph.
 
@@ -85,6 +85,9 @@ VIEW_PAIRS = {
 }
 #: run_graph options of the live view in the bench (any free port: runs may overlap).
 VIEW_ARGS = ['--view', '--view-port', '0']
+
+#: The active wait (s) of the runs that try the plant's ``realtime_spin``.
+SPIN_PROBE = 2e-4
 
 #: key -> (comparison, target)
 TARGETS = {
@@ -235,8 +238,8 @@ def arrangements(ns: argparse.Namespace, d: float,
         rt['realtime_full_split'] = [*rt_full, *split]
         rt['realtime_full_driver'] = [*rt_full, '--deployment', 'driver']
         # the same two runs with each process on a CPU of its own (run_graph --pin-cpus)
-        # the plant's loop sleeping to each slot (realtime_spin 0) beside the default active wait
-        rt['realtime_split_sleep'] = [*rt_track, *split, '--realtime-spin', '0']
+        # the plant's loop waiting actively the last 0.2 ms of each slot (it sleeps by default)
+        rt['realtime_split_spin'] = [*rt_track, *split, '--realtime-spin', repr(SPIN_PROBE)]
         rt['realtime_split_pinned'] = [*rt_track, *split, '--pin-cpus']
         rt['realtime_full_split_pinned'] = [*rt_full, *split, '--pin-cpus']
     if ns.variants:
@@ -411,10 +414,8 @@ def wakeup_member(seconds: float, spin: float) -> int:
 
 def wakeup(seconds: float, timeout: float) -> dict[str, Any]:
     """Measure the ``wakeup_*`` figures: a lone thread's slot lateness, sleeping and spinning."""
-    from arm_sim.plant_params import PARAMETERS
-
     fig: dict[str, Any] = {}
-    for label, spin in (('sleep', 0.0), ('spin', float(PARAMETERS['realtime_spin'][0]))):
+    for label, spin in (('sleep', 0.0), ('spin', SPIN_PROBE)):
         cmd = [sys.executable, str(Path(__file__).resolve()), '--wakeup-member', repr(seconds),
                repr(spin)]
         try:

@@ -33,8 +33,8 @@ Modes (parameter ``mode``):
     ``stale_commands`` (cycles whose command did not answer the latest state), the period
     jitter p99 and the latency from publishing state ``k`` to the arrival of the command
     tagged ``t_k`` (p50, p99, microseconds). ``realtime_loop`` chooses a dedicated thread with
-    ``time.perf_counter`` deadlines (default; it sleeps until ``realtime_spin`` before each
-    slot and waits actively from there) or a 1 ms steady rclpy timer.
+    ``time.perf_counter`` deadlines (default; with ``realtime_spin`` > 0 it sleeps until that
+    long before each slot and waits actively from there) or a 1 ms steady rclpy timer.
 
 In both modes NaN/inf, wrong-length and malformed-tag commands are rejected and counted and
 never integrated.

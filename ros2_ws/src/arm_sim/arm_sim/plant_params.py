@@ -78,11 +78,12 @@ PARAMETERS: dict[str, tuple[Any, str, bool, tuple[float, float] | None]] = {
                        'counted late.', True, (0.0, 1.0)),
     'realtime_loop': ('thread', "Realtime loop: 'thread' (perf_counter deadlines, sleep) or "
                       "'timer' (1 ms steady rclpy timer).", True, None),
-    'realtime_spin': (2e-4, "Realtime, realtime_loop 'thread': sleep until this long (s) "
-                      'before each slot, then wait actively for it (a sleeping thread of an '
-                      'unprivileged process wakes up to several hundred microseconds late on '
-                      'a loaded or virtual machine); costs up to this share of a core per '
-                      'period; 0 = sleep only. Must be < h.', True, (0.0, 0.01)),
+    'realtime_spin': (0.0, "Realtime, realtime_loop 'thread': sleep until this long (s) "
+                      'before each slot, then wait actively for it (a thread woken from a '
+                      'sleep runs late by the wake-up latency); costs up to this share of a '
+                      'core per period. Helps a loop with a CPU of its own; on a shared '
+                      '2-core machine it took CPU from the controller (README "Speed"). '
+                      '0 = sleep only. Must be < h.', True, (0.0, 0.01)),
     'exit_on_finish': (False, 'End the process (exit code 0) shortly after FINISHED instead of '
                        'idling until stopped.', True, None),
     'slice_s': (0.02, 'Composed in-process lockstep: wall seconds the step loop runs before it '

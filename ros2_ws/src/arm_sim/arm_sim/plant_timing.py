@@ -2,8 +2,8 @@
 
 :class:`TimingMixin` is the part of :class:`arm_sim.plant_node.PlantNode` that runs the
 ``realtime`` mode's steady 1 kHz loop (a thread with ``time.perf_counter`` deadlines that
-sleeps until ``realtime_spin`` before each slot and waits actively from there, or a 1 ms steady
-rclpy timer), holds the latest valid command (zero-order hold, ``command_timeout_policy``
+sleeps to each slot, or to ``realtime_spin`` before it and waits actively from there; or a 1 ms
+steady rclpy timer), holds the latest valid command (zero-order hold, ``command_timeout_policy``
 once it is older than ``stale_command_timeout``), and measures, in both modes, the latency from
 publishing state ``k`` to the arrival of the command tagged ``t_k``, plus in realtime the late
 cycles, overruns, re-synchronisations and the period jitter (``docs/design.md``, "Lockstep").

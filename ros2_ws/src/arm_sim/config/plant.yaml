@@ -73,10 +73,11 @@ plant:
     # timer). (ro)
     realtime_loop: thread
     # Realtime, realtime_loop 'thread': sleep until this long (s) before each slot, then wait
-    # actively for it (a sleeping thread wakes up to several hundred microseconds late on a
-    # loaded or virtual machine); costs up to this share of a core per period; 0 = sleep
-    # only. Must be < h. (ro) Range [0, 0.01].
-    realtime_spin: 0.0002
+    # actively for it (a thread woken from a sleep runs late by the wake-up latency); costs up
+    # to this share of a core per period. Helps a loop with a CPU of its own; on a shared
+    # 2-core machine it took CPU from the controller (README "Speed"). 0 = sleep only. Must
+    # be < h. (ro) Range [0, 0.01].
+    realtime_spin: 0.0
     # Where the recorder reports its progress (builtin_interfaces/msg/Time: the latest state it
     # wrote). (ro)
     recorder_progress_topic: /recorder/progress

@@ -147,7 +147,7 @@ class GraphOptions:
     record: str | None = None
     extra_subscribers: int = 0
     realtime_loop: str = 'thread'
-    realtime_spin: float = 2e-4
+    realtime_spin: float = 0.0
     recorder_window: int = 0
     reading: Reading = DEFAULT
 
@@ -395,7 +395,7 @@ def add_graph_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--extra-subscribers', type=int, default=0,
                    help='external /joint_states subscribers the plant waits for')
     p.add_argument('--realtime-loop', choices=('thread', 'timer'), default='thread')
-    p.add_argument('--realtime-spin', type=float, default=2e-4, metavar='S',
+    p.add_argument('--realtime-spin', type=float, default=0.0, metavar='S',
                    help="realtime, thread loop: the plant waits actively the last S seconds "
                         'before each slot instead of sleeping (0: sleep only; < h)')
     p.add_argument('--recorder-window', type=int, default=0,
