@@ -392,23 +392,25 @@ def wakeup_member(seconds: float, spin: float) -> int:
     """Wait for 1 ms slots for ``seconds`` (a child process of :func:`wakeup`); print JSON.
 
     The plant's realtime wait (:func:`arm_sim.plant_timing.wait_until`, 1 ns timer slack), alone
-    in its process: lateness of each slot's start past the slot, in microseconds.
+    in its process, at the plant's default ``h``: lateness of each slot's start past the slot
+    (us), and the share later than the plant's default ``late_threshold``.
     """
     import numpy as np
-    from arm_sim.plant_timing import _reduce_timer_slack, wait_until
+    from arm_sim.plant_params import PARAMETERS
+    from arm_sim.plant_timing import percentile_us, reduce_timer_slack, wait_until
 
-    _reduce_timer_slack()
-    h = 1e-3
+    reduce_timer_slack()
+    h, threshold = float(PARAMETERS['h'][0]), float(PARAMETERS['late_threshold'][0])
     n = max(int(seconds / h), 1)
     late = np.empty(n)
     t0 = time.perf_counter() + 0.01
     for k in range(n):
         due = t0 + k * h
         late[k] = wait_until(due, spin) - due
-    p50, p99, p999 = np.percentile(late, [50.0, 99.0, 99.9]) * 1e6
-    print(json.dumps({'p50': round(float(p50)), 'p99': round(float(p99)),
-                      'p999': round(float(p999)),
-                      'late_pct': round(100.0 * float(np.mean(late > 5e-4)), 3)}), flush=True)
+    print(json.dumps({'p50': percentile_us(late, 50.0), 'p99': percentile_us(late, 99.0),
+                      'p999': percentile_us(late, 99.9),
+                      'late_pct': round(100.0 * float(np.mean(late > threshold)), 3)}),
+          flush=True)
     return 0
 
 

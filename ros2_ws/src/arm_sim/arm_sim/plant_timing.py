@@ -24,7 +24,7 @@ from fost_ros.stamps import NS_PER_S, step_ns
 from fost_ros.validation import Rejected, check_values
 
 __all__ = ['BUDGET', 'FUTURE_SLACK', 'RING', 'TimingMixin', 'not_held', 'percentile_us',
-           'wait_until']
+           'reduce_timer_slack', 'wait_until']
 
 RING = 1 << 16  # wall publish times kept for the latency measurement (states)
 #: What a realtime run must hold (the README's targets): late cycles (%), latency p99 (us),
@@ -34,7 +34,7 @@ FUTURE_SLACK = 100  # realtime: tags up to this many steps beyond the latest sta
 _PR_SET_TIMERSLACK = 29
 
 
-def _reduce_timer_slack() -> None:
+def reduce_timer_slack() -> None:
     """Ask Linux for 1 ns timer slack on this thread (default 50 us): tighter sleeps."""
     if sys.platform.startswith('linux'):
         try:
@@ -164,7 +164,7 @@ class TimingMixin:
             self._rt_thread.start()
 
     def _rt_thread_main(self) -> None:
-        _reduce_timer_slack()
+        reduce_timer_slack()
         h, spin = self._h, self._spin
         while not self._rt_stop.is_set() and not self._done:
             self._rt_cycle(time.perf_counter())

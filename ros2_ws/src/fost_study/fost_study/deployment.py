@@ -75,13 +75,13 @@ def resolve_deployment(deployment: str | None, composed: bool,
     if intra_process and deployment == 'separate':
         raise ValueError('--intra-process needs --deployment composed, split or driver '
                          '(separate processes cannot deliver in-process)')
-    return deployment, intra_process or deployment in ('split', 'driver')
+    return deployment, intra_process or bool(container_nodes(deployment))
 
 
 def wired_nodes(names: Sequence[str], deployment: str, intra_process: bool) -> tuple[str, ...]:
     """Return the nodes of ``names`` that share a process with in-process wiring."""
-    if deployment in ('split', 'driver'):
-        held = container_nodes(deployment)
+    held = container_nodes(deployment)
+    if held:
         return tuple(n for n in names if n in held)
     if deployment == 'composed' and intra_process:
         return tuple(names)
