@@ -149,8 +149,21 @@ def test_run_graph_rejects_bad_options() -> None:
                  ['--study', 'noise', '--magnitude', '-0.1'],
                  ['--intra-process', '--deployment', 'separate'],
                  ['--composed', '--deployment', 'split'], ['--recorder-window', '-1'],
-                 ['--mode', 'realtime', '--realtime-spin', '0.001']):
+                 ['--mode', 'realtime', '--realtime-spin', '0.001'],
+                 ['--mode', 'realtime', '--realtime-spin=-1e-4']):
         proc = subprocess.run([str(ROOT / 'scripts' / 'run_graph'), *args], capture_output=True,
                               text=True, timeout=120, check=False, cwd=ROOT, env=os.environ)
         assert proc.returncode == 2, (args, proc.stderr)
         assert 'error' in proc.stderr
+
+
+def test_bench_graph_rejects_bad_options() -> None:
+    """Zero repeats or a non-positive / non-finite duration exit 2 naming the flag, unrun."""
+    for args, flag in ((['--repeats', '0'], '--repeats'), (['--duration', '-1'], '--duration'),
+                       (['--realtime-duration', 'nan'], '--realtime-duration'),
+                       (['--wakeup-duration', '0'], '--wakeup-duration'),
+                       (['--wakeup-duration', 'inf'], '--wakeup-duration')):
+        proc = subprocess.run([str(ROOT / 'scripts' / 'bench_graph'), *args], capture_output=True,
+                              text=True, timeout=120, check=False, cwd=ROOT, env=os.environ)
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert flag in proc.stderr and 'error' in proc.stderr, (args, proc.stderr)

@@ -250,6 +250,11 @@ def test_plant_parameters_validated(harness: Harness) -> None:
         with pytest.raises(ValueError, match=r'realtime_spin .* < h = 0\.001'):
             PlantNode(context=harness.context, parameter_overrides=[
                 Parameter('realtime_spin', value=spin)], node_name='plant_bad_spin')
+    from rclpy.exceptions import InvalidParameterValueException
+
+    with pytest.raises(InvalidParameterValueException, match='realtime_spin out of range'):
+        PlantNode(context=harness.context, parameter_overrides=[
+            Parameter('realtime_spin', value=-1e-4)], node_name='plant_negative_spin')
 
 
 def test_plant_never_steps_inside_its_own_publish(harness: Harness) -> None:
