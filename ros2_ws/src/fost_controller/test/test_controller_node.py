@@ -591,6 +591,25 @@ def test_lost_reference_stream_trips(make_harness: Callable[..., Harness]) -> No
     np.testing.assert_allclose(data, expected_step(ref, k)[1], rtol=0, atol=1e-12)
 
 
+def test_invalid_states_only_trip_to_zero(make_harness: Callable[..., Harness]) -> None:
+    """States that keep coming but are all NaN are no input: zeros after state_timeout."""
+    h = loss_harness(make_harness)
+    t_last = run_cycles(h, oracle(), range(3))
+    n = len(h.commands)
+    k = 3
+    while time.monotonic() - t_last < TIMEOUT + 0.3:  # NaN states every 20 ms
+        r, y = inputs(k)
+        h.ref_pub.publish(joint_state(k * H_NS, r))
+        h.state_pub.publish(joint_state(k * H_NS, [y[0], math.nan, y[2]]))
+        k += 1
+        h.spin_for(0.02)
+    got = loss_commands(h, n)
+    assert got and all(c == (None, ZERO) for c in got)
+    assert TIMEOUT <= h.command_times[n] - t_last <= TIMEOUT + 1.0 / RATE + DELIVERY
+    c = h.latest_counters()
+    assert c['watchdog_trips'] == 1 and c['rejected_nonfinite'] >= 10 and c['cycles'] == 3
+
+
 def test_frozen_stamps_trip_without_lockstep(make_harness: Callable[..., Harness]) -> None:
     """Without lockstep, states repeating one stamp for state_timeout are a loss (zeros)."""
     h = loss_harness(make_harness, lockstep=False)
