@@ -46,8 +46,12 @@ highest late share, latency, jitter or stale share), ``repeat_values`` every rep
   ``--quick``) with the plant loop's wait (``arm_sim.plant_timing.wait_until``), sleeping to
   each slot (``wakeup_sleep_*``) and with 0.2 ms of active waiting (``--realtime-spin 0.0002``,
   ``wakeup_spin_*``): lateness p50 / p99 / p99.9 (us) and the share of slots more than 0.5 ms
-  late (the plant's late threshold). A machine whose lone sleeping thread already misses 1 % of
-  its slots cannot hold the graph's budget by any change to the graph.
+  late (the plant's late threshold); and sleeping at ``SCHED_FIFO`` priority
+  :data:`FIFO_PROBE` (``wakeup_fifo_*``, the best a privileged deployment gets from this
+  machine), or, where this user may not use ``SCHED_FIFO``, ``wakeup_fifo_unavailable`` with the
+  reason. A machine whose lone sleeping thread already misses 1 % of its slots cannot hold the
+  graph's budget by any change to the graph; one whose lone ``SCHED_FIFO`` thread does cannot
+  hold it with real-time privileges either.
 
 Also reported: the machine's load average and CPU count (the figures are lower bounds on a
 shared machine), the round-trip latency in lockstep, and with ``--variants``: the full graph
@@ -88,6 +92,8 @@ VIEW_ARGS = ['--view', '--view-port', '0']
 
 #: The active wait (s) of the runs that try the plant's ``realtime_spin``.
 SPIN_PROBE = 2e-4
+#: The SCHED_FIFO priority of the wake-up floor's privileged probe (``wakeup_fifo_*``).
+FIFO_PROBE = 50
 
 #: key -> (comparison, target)
 TARGETS = {
@@ -388,17 +394,26 @@ def print_table(r: dict[str, Any], file: Any = sys.stdout) -> None:
         print(f'  FAILED {k}: {v[:400]}', file=file)
 
 
-def wakeup_member(seconds: float, spin: float) -> int:
+def wakeup_member(seconds: float, spin: float, priority: int = 0) -> int:
     """Wait for 1 ms slots for ``seconds`` (a child process of :func:`wakeup`); print JSON.
 
     The plant's realtime wait (:func:`arm_sim.plant_timing.wait_until`, 1 ns timer slack), alone
     in its process, at the plant's default ``h``: lateness of each slot's start past the slot
-    (us), and the share later than the plant's default ``late_threshold``.
+    (us), and the share later than the plant's default ``late_threshold``. ``priority`` > 0:
+    first switch to ``SCHED_FIFO`` at that priority; where that is not permitted, print
+    ``{"unavailable": reason}`` instead and exit 0 (a finding about the machine, not a failure).
     """
     import numpy as np
     from arm_sim.plant_params import PARAMETERS
     from arm_sim.plant_timing import percentile_us, reduce_timer_slack, wait_until
 
+    if priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        except (OSError, AttributeError) as exc:
+            print(json.dumps({'unavailable': f'SCHED_FIFO {priority} not permitted here: {exc}'}),
+                  flush=True)
+            return 0
     reduce_timer_slack()
     h, threshold = float(PARAMETERS['h'][0]), float(PARAMETERS['late_threshold'][0])
     n = max(int(seconds / h), 1)
@@ -415,16 +430,24 @@ def wakeup_member(seconds: float, spin: float) -> int:
 
 
 def wakeup(seconds: float, timeout: float) -> dict[str, Any]:
-    """Measure the ``wakeup_*`` figures: a lone thread's slot lateness, sleeping and spinning."""
+    """Measure the ``wakeup_*`` figures: a lone thread's slot lateness, three ways.
+
+    Sleeping, spinning the last :data:`SPIN_PROBE`, and sleeping at ``SCHED_FIFO``
+    :data:`FIFO_PROBE` (``wakeup_fifo_unavailable`` with the reason where it is refused).
+    """
     fig: dict[str, Any] = {}
-    for label, spin in (('sleep', 0.0), ('spin', SPIN_PROBE)):
+    for label, spin, priority in (('sleep', 0.0, 0), ('spin', SPIN_PROBE, 0),
+                                  ('fifo', 0.0, FIFO_PROBE)):
         cmd = [sys.executable, str(Path(__file__).resolve()), '--wakeup-member', repr(seconds),
-               repr(spin)]
+               repr(spin), str(priority)]
         try:
             out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
             res = json.loads(out.stdout.strip().splitlines()[-1])
         except (subprocess.TimeoutExpired, IndexError, json.JSONDecodeError):
             fig['wakeup_failure'] = f'{label}: no result'
+            continue
+        if 'unavailable' in res:
+            fig[f'wakeup_{label}_unavailable'] = res['unavailable']
             continue
         fig.update({f'wakeup_{label}_late_us_p50': res['p50'],
                     f'wakeup_{label}_late_us_p99': res['p99'],
@@ -575,7 +598,7 @@ def main(argv: list[str] | None = None) -> int:
     if argv[:1] == ['--ring-member']:
         return ring_member(int(argv[1]), int(argv[2]), int(argv[3]))
     if argv[:1] == ['--wakeup-member']:
-        return wakeup_member(float(argv[1]), float(argv[2]))
+        return wakeup_member(float(argv[1]), float(argv[2]), int(argv[3]) if argv[3:] else 0)
     p = argparse.ArgumentParser(prog='bench_graph', description=__doc__.split('\n')[0])
     p.add_argument('--quick', action='store_true',
                    help='short runs (0.3 s lockstep, 1 s realtime)')

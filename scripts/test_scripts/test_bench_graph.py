@@ -8,7 +8,7 @@ median and worst of the repeats are checked on values worked out by hand. ``run_
 --dry-run`` shows the commands: installed executables, one parameters file, the remaps of the
 study, in the split deployment (the default) and with every node its own process. The
 machine's wake-up floor (a lone thread waiting for 1 ms slots) is in the JSON, ordered
-percentiles and a share.
+percentiles and a share, at SCHED_FIFO too or with the reason it was refused.
 """
 
 from __future__ import annotations
@@ -88,8 +88,31 @@ def test_bench_graph_quick_json() -> None:
         p50, p99, p999 = (data[f'wakeup_{label}_late_us_{q}'] for q in ('p50', 'p99', 'p999'))
         assert 0 <= p50 <= p99 <= p999, (label, p50, p99, p999)
         assert 0.0 <= data[f'wakeup_{label}_late_pct'] <= 100.0
+    if 'wakeup_fifo_unavailable' in data:  # this user may not use SCHED_FIFO: says why
+        assert 'SCHED_FIFO' in data['wakeup_fifo_unavailable']
+        assert not any(k.startswith('wakeup_fifo_late') for k in data)
+    else:
+        p50, p99, p999 = (data[f'wakeup_fifo_late_us_{q}'] for q in ('p50', 'p99', 'p999'))
+        assert 0 <= p50 <= p99 <= p999, ('fifo', p50, p99, p999)
+        assert 0.0 <= data['wakeup_fifo_late_pct'] <= 100.0
     assert 'wakeup_failure' not in data
     assert data['failures'] == {}
+
+
+def test_wakeup_fifo_refused_is_a_reported_finding(monkeypatch: pytest.MonkeyPatch,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """A refused SCHED_FIFO makes the floor's probe say why (exit 0), not measure or fail."""
+    bench = _bench_module()
+
+    def refuse(*_args: Any) -> None:
+        raise PermissionError(1, 'Operation not permitted')
+
+    monkeypatch.setattr(os, 'sched_setscheduler', refuse)
+    assert bench.wakeup_member(0.01, 0.0, bench.FIFO_PROBE) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert set(out) == {'unavailable'}
+    assert f'SCHED_FIFO {bench.FIFO_PROBE} not permitted' in out['unavailable']
+    assert 'Operation not permitted' in out['unavailable']
 
 
 def test_bench_aggregate_median_and_worst() -> None:
