@@ -243,9 +243,10 @@ def arrangements(ns: argparse.Namespace, d: float,
     if not ns.quick:
         rt['realtime_full_split'] = [*rt_full, *split]
         rt['realtime_full_driver'] = [*rt_full, '--deployment', 'driver']
-        # the same two runs with each process on a CPU of its own (run_graph --pin-cpus)
-        # the plant's loop waiting actively the last 0.2 ms of each slot (it sleeps by default)
+        # the plant's loop waiting actively the last SPIN_PROBE of each slot (it sleeps by
+        # default)
         rt['realtime_split_spin'] = [*rt_track, *split, '--realtime-spin', repr(SPIN_PROBE)]
+        # the split runs with each process on a CPU of its own (run_graph --pin-cpus)
         rt['realtime_split_pinned'] = [*rt_track, *split, '--pin-cpus']
         rt['realtime_full_split_pinned'] = [*rt_full, *split, '--pin-cpus']
     if ns.variants:

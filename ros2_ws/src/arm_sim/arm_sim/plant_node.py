@@ -100,6 +100,7 @@ from arm_sim.plant_params import (
     PARAMETERS,
     REALTIME_LOOPS,
     check_option,
+    check_realtime_spin,
     declare_parameters,
 )
 from arm_sim.plant_status import RunStatusMixin
@@ -265,9 +266,7 @@ class PlantNode(LockstepMixin, TimingMixin, RunStatusMixin, GraphNode):
         self._late_threshold = float(v['late_threshold'])
         self._realtime_loop = v['realtime_loop']
         self._spin = float(v['realtime_spin'])
-        if self._spin >= self._h:
-            raise ValueError(f'realtime_spin = {self._spin!r} is out of range; valid range: '
-                             f'0 <= realtime_spin < h = {self._h:g} s')
+        check_realtime_spin(self._spin, self._h)
         self._wait_subs = int(v['wait_for_subscribers'])
         self._wait_first = bool(v['wait_for_first_command'])
         self._exit_on_finish = bool(v['exit_on_finish'])

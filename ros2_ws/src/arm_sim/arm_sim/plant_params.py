@@ -14,7 +14,7 @@ from typing import Any
 from fost_ros.params import declare
 
 __all__ = ['ARM_FIELDS', 'INITIAL_STATES', 'MODES', 'PARAMETERS', 'REALTIME_LOOPS',
-           'TIMEOUT_POLICIES', 'check_option', 'declare_parameters']
+           'TIMEOUT_POLICIES', 'check_option', 'check_realtime_spin', 'declare_parameters']
 
 MODES = ('lockstep', 'realtime')
 INITIAL_STATES = ('reference', 'zero', 'given')
@@ -113,6 +113,13 @@ def declare_parameters(node: Any) -> dict[str, Any]:
     """Declare every parameter of :data:`PARAMETERS` on ``node``; return name -> value."""
     return {name: declare(node, name, default, desc, read_only=ro, limits=rng)
             for name, (default, desc, ro, rng) in PARAMETERS.items()}
+
+
+def check_realtime_spin(spin: float, h: float) -> None:
+    """Raise ``ValueError`` unless ``0 <= spin < h`` (s): the active wait fits in one period."""
+    if not (math.isfinite(spin) and 0.0 <= spin < h):
+        raise ValueError(f'realtime_spin = {spin!r} is out of range; valid range: '
+                         f'0 <= realtime_spin < h = {h:g} s')
 
 
 def check_option(name: str, value: Any) -> None:

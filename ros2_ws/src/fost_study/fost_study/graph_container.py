@@ -166,9 +166,9 @@ class GraphOptions:
             raise ValueError(f'recorder_window = {self.recorder_window!r} is not in 0..1000000')
         if self.realtime_loop not in ('thread', 'timer'):
             raise ValueError(f'realtime_loop = {self.realtime_loop!r} is not thread or timer')
-        if not (math.isfinite(self.realtime_spin) and 0.0 <= self.realtime_spin < self.h):
-            raise ValueError(f'realtime_spin = {self.realtime_spin!r} is out of range; valid '
-                             f'range: 0 <= realtime_spin < h = {self.h:g} s')
+        from arm_sim.plant_params import check_realtime_spin
+
+        check_realtime_spin(self.realtime_spin, self.h)
         # the study case validates study, magnitude, seed, h and duration (a multiple of h)
         StudyCase(self.study, self.magnitude, self.seed, self.duration or self.h, self.h)
         if self.study == 'noise' and self.magnitude > NOISE_PER_MAX:
