@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from fost_controller import registry
 from fost_controller.core.arm_model import ArmModel
 from fost_controller.core.computed_torque import ComputedTorqueConfig, ComputedTorqueController
 from fost_controller.core.controllers import (
@@ -39,14 +40,12 @@ from fost_controller.core.controllers import (
     FostController,
     JointGains,
 )
-from fost_controller.core.gains import BASELINES
 from fost_controller.core.pid import PidConfig, PidController
+from fost_controller.registry import STATE_FIELDS, LawContext
 
-__all__ = ['STATE_FIELDS', 'ControlLaw', 'make_law']
+__all__ = ['STATE_FIELDS', 'ControlLaw', 'computed_torque_law', 'fuzzy_law', 'make_law',
+           'pid_law']
 
-#: Rows of :meth:`ControlLaw.step`'s internals = fields of ``fost_msgs/JointControllerState``.
-STATE_FIELDS = ('error', 'error_derivative', 'fuzzy_e', 'fuzzy_de', 'layer1_output', 'alpha',
-                'integral', 'effort_unsaturated')
 
 
 class ControlLaw:
@@ -121,32 +120,49 @@ class _ComputedTorqueLaw(ControlLaw):
                         effort_unsaturated=v)
 
 
+def fuzzy_law(ctx: LawContext) -> ControlLaw:
+    """Return the fuzzy family's law (:class:`FostController`, eqs. 36-42) for ``ctx``."""
+    config = ControllerConfig(controller_type=ctx.controller_type, h=ctx.h, memory=ctx.memory,
+                              alpha_integral=ctx.alpha_integral, gl_scheme=ctx.gl_scheme)
+    return _FuzzyLaw(FostController(config, [JointGains(**g) for g in ctx.gains]))
+
+
+def pid_law(ctx: LawContext) -> ControlLaw:
+    """Return the PID baseline (:class:`PidController`), output bounds ``+-effort_limit``."""
+    lim = float(ctx.effort_limit)
+    return _PidLaw(PidController(PidConfig(
+        kp=list(ctx.per_joint('kp')), ki=list(ctx.per_joint('ki')),
+        kd=list(ctx.per_joint('kd')), h=ctx.h, tf=list(ctx.per_joint('tf')), u_min=-lim,
+        u_max=lim, n_joints=len(ctx.joints))))
+
+
+def computed_torque_law(ctx: LawContext) -> ControlLaw:
+    """Return computed torque (:class:`ComputedTorqueController`) on the nominal ``ctx.model``."""
+    lim = float(ctx.effort_limit)
+    return _ComputedTorqueLaw(ComputedTorqueController(ComputedTorqueConfig(
+        model=ctx.model, kp=list(ctx.per_joint('kp')), kd=list(ctx.per_joint('kd')),
+        ki=list(ctx.per_joint('ki')), h=ctx.h, u_min=-lim, u_max=lim)))
+
+
 def make_law(controller_type: str, h: float, memory: int, joints: Sequence[str],
              gains: Sequence[dict[str, float]], effort_limit: float,
              model: ArmModel | None = None, alpha_integral: str = DEFAULT_ALPHA_INTEGRAL,
              gl_scheme: str = 'direct') -> ControlLaw:
     """Build the law of ``controller_type`` (``ValueError`` naming a bad value).
 
-    ``gains[i]``: joint ``i``'s fields of :data:`fost_controller.core.gains.GAIN_FIELDS_OF`;
-    ``model``: the nominal arm (``computed_torque`` only; its joint names must be ``joints``);
+    ``gains[i]``: joint ``i``'s fields of the spec (:mod:`fost_controller.registry`);
+    ``model``: the nominal arm (specs that ``needs_model``; its joint names must be ``joints``);
     ``alpha_integral``, ``gl_scheme``: :class:`ControllerConfig`'s (fuzzy controllers only).
     """
-    n = len(joints)
-    if controller_type not in BASELINES:
-        config = ControllerConfig(controller_type=controller_type, h=h, memory=memory,
-                                  alpha_integral=alpha_integral, gl_scheme=gl_scheme)
-        return _FuzzyLaw(FostController(config, [JointGains(**g) for g in gains]))
-    per = {f: [g[f] for g in gains] for f in gains[0]}
-    lim = float(effort_limit)
-    if controller_type == 'pid':
-        return _PidLaw(PidController(PidConfig(kp=per['kp'], ki=per['ki'], kd=per['kd'], h=h,
-                                               tf=per['tf'], u_min=-lim, u_max=lim,
-                                               n_joints=n)))
-    if model is None:
-        raise ValueError('controller_type computed_torque needs robot_description or '
-                         'robot_description_file (the URDF of the arm)')
-    if tuple(model.joint_names) != tuple(joints):
-        raise ValueError(f'robot_description: joints {list(model.joint_names)} of the URDF are '
-                         f'not the parameter joints = {list(joints)}')
-    return _ComputedTorqueLaw(ComputedTorqueController(ComputedTorqueConfig(
-        model=model, kp=per['kp'], kd=per['kd'], ki=per['ki'], h=h, u_min=-lim, u_max=lim)))
+    spec = registry.get(controller_type)
+    if spec.needs_model:
+        if model is None:
+            raise ValueError(f'controller_type {spec.name} needs robot_description or '
+                             'robot_description_file (the URDF of the arm)')
+        if tuple(model.joint_names) != tuple(joints):
+            raise ValueError(f'robot_description: joints {list(model.joint_names)} of the URDF '
+                             f'are not the parameter joints = {list(joints)}')
+    ctx = LawContext(controller_type=spec.name, h=h, memory=memory, joints=tuple(joints),
+                     gains=tuple(dict(g) for g in gains), effort_limit=float(effort_limit),
+                     model=model, alpha_integral=alpha_integral, gl_scheme=gl_scheme)
+    return spec.make_law(ctx)

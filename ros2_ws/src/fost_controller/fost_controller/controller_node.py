@@ -129,6 +129,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from fost_controller import registry
 from fost_controller.control_laws import ControlLaw, make_law
 from fost_controller.controller_params import (
     GAIN_PARAMETERS,
@@ -138,7 +139,7 @@ from fost_controller.controller_params import (
     gain_layout,
 )
 from fost_controller.core.controllers import JointGains
-from fost_controller.core.gains import BASELINES, check_effort_limit
+from fost_controller.core.gains import check_effort_limit
 from fost_controller.core.trajectory import ReferenceSchedule, TrajectoryError, validate_points
 from fost_controller.input_loss import InputLossMixin
 from fost_controller.input_watchdog import InputWatchdog, check_timeout_policy
@@ -227,6 +228,7 @@ class ControllerNode(InputLossMixin, GraphNode):
             self.destroy_node()
             raise
         self._ctype, self._h, self._memory = st.controller_type, st.h, st.memory
+        self._live_gains = registry.get(self._ctype).family == 'fuzzy'
         joints, reference_topic = list(st.joints), st.reference_topic
         self._joints: tuple[str, ...] = tuple(joints)
         n = len(joints)
@@ -683,7 +685,7 @@ class ControllerNode(InputLossMixin, GraphNode):
                     i, cfield = spec
                     candidate = proposed.setdefault(i, dict(self._gain_values[i]))
                     candidate[cfield] = p.value
-                    if self._ctype in BASELINES:  # read-only at run time: the declared values
+                    if not self._live_gains:  # read-only at run time: the declared values
                         _check_baseline_gain(p.value)
                     else:
                         JointGains(**candidate)

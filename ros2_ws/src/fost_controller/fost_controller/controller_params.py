@@ -3,13 +3,13 @@
 Every parameter is declared through :func:`fost_ros.params.declare` (description with the
 unit, read-only flag, range), as in every node of the graph. :func:`declare_structure` declares
 the read-only ones and validates them (:class:`Structure`, with the nominal arm model of
-``robot_description`` / ``robot_description_file`` for ``computed_torque``);
+``robot_description`` / ``robot_description_file`` for a spec that ``needs_model``);
 :func:`declare_options` the run-time options; :func:`gain_layout` and :func:`declare_gains` the
-per-joint gains ``<joint>.<field>`` of the controller type
-(:data:`fost_controller.core.gains.GAIN_FIELDS_OF`): ``kp|kd|kupd|kupi|mu|lambda`` for the fuzzy
-family (defaults :data:`fost_controller.core.gains.DEFAULT_GAINS`, live), ``kp|ki|kd|tf`` for
-``pid`` and ``kp|ki|kd`` for ``computed_torque`` (defaults :data:`BASELINE_DEFAULTS`, read-only:
-the baselines' cores keep their gains). ``config/controller.yaml`` documents them.
+per-joint gains ``<joint>.<ROS name>`` of the controller type's registry spec
+(:mod:`fost_controller.registry`: names, units, ranges, defaults, descriptions):
+``kp|kd|kupd|kupi|mu|lambda`` for the fuzzy family (live), ``kp|ki|kd|tf`` for ``pid`` and
+``kp|ki|kd`` for ``computed_torque`` (read-only: the baselines' cores keep their gains).
+``config/controller.yaml`` documents them.
 """
 
 from __future__ import annotations
@@ -23,26 +23,18 @@ from typing import Any
 
 from fost_ros.params import declare
 
+from fost_controller import registry
 from fost_controller.core.arm_model import ArmModel
 from fost_controller.core.controllers import (
     ALPHA_INTEGRAL,
     DEFAULT_ALPHA_INTEGRAL,
-    GAIN_MAX,
     GL_SCHEMES,
     ControllerConfig,
-)
-from fost_controller.core.gains import (
-    BASELINES,
-    CONTROLLERS,
-    DEFAULT_GAINS,
-    GAIN_FIELDS_OF,
-    GAIN_UNITS,
-    ROS_NAMES,
 )
 from fost_controller.core.gl import validate_h
 from fost_controller.input_watchdog import TIMEOUT_POLICIES, check_timeout_policy
 
-__all__ = ['BASELINE_DEFAULTS', 'GAIN_PARAMETERS', 'REFERENCE_MODES', 'Structure',
+__all__ = ['GAIN_PARAMETERS', 'REFERENCE_MODES', 'Structure',
            'declare_gains', 'declare_options', 'declare_structure', 'gain_layout']
 
 #: Values of ``reference_mode`` (see the node's docstring and ``config/controller.yaml``):
@@ -55,39 +47,6 @@ REFERENCE_MODES = ('auto', 'latest', 'trajectory', 'paired')
 #: Per-joint parameter suffix -> :class:`JointGains` field (the ROS name spells ``lambda``).
 GAIN_PARAMETERS: dict[str, str] = {
     'kp': 'kp', 'kd': 'kd', 'kupd': 'kupd', 'kupi': 'kupi', 'mu': 'mu', 'lambda': 'lam',
-}
-
-_GAIN_DESCRIPTIONS = {
-    'kp': 'error gain kp (1/rad): E = sat(kp * e), e = reference - measured',
-    'kd': 'derivative gain kd (s^mu/rad): DE = sat(kd * D^mu e)',
-    'kupd': 'output gain kupd on the layer-I output U (N*m): u = alpha (kupd U + kupi I)',
-    'kupi': 'output gain kupi on I^lambda U (N*m/s^lambda): u = alpha (kupd U + kupi I)',
-    'mu': 'order mu of the Grunwald-Letnikov derivative D^mu e (dimensionless; '
-          'iostfpid forces 1)',
-    'lambda': 'order lambda of the Grunwald-Letnikov integral I^lambda U (dimensionless; '
-              'iostfpid forces 1)',
-}
-
-_BASELINE_DESCRIPTIONS = {
-    'pid': {
-        'kp': 'proportional gain kp: u = kp e + ki I[e] + kd D_f[e], e = reference - measured',
-        'ki': 'integral gain ki on I[e] = sum e h (conditional anti-windup at +-effort_limit)',
-        'kd': 'derivative gain kd on the filtered derivative D_f[e]',
-        'tf': 'time constant tf of the derivative filter 1/(tf s + 1); 0 = backward difference',
-    },
-    'computed_torque': {
-        'kp': 'position gain kp: tau = M(q) (rdd + kp e + kd ed + ki I[e]) + b(q, qd)',
-        'ki': 'integral gain ki on I[e] = sum e h (conditional anti-windup at +-effort_limit)',
-        'kd': 'velocity gain kd on ed = reference velocity - measured velocity',
-    },
-}
-
-#: Default gains of the baselines, every joint. pid: measured on the paper's arm and reference
-#: (10 s tracking, h = 1 ms): max |e| 0.10 rad, 0.044 rad after 2 s. computed_torque: the core's
-#: defaults, closed-loop poles at -10 rad/s ((s + 10)^3).
-BASELINE_DEFAULTS: dict[str, dict[str, float]] = {
-    'pid': {'kp': 50.0, 'ki': 5.0, 'kd': 2.0, 'tf': 0.002},
-    'computed_torque': {'kp': 300.0, 'ki': 1000.0, 'kd': 30.0},
 }
 
 _JOINT_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
@@ -119,11 +78,11 @@ def declare_structure(node: Any) -> Structure:
         ``computed_torque``) a missing or unparsable URDF; the message names the parameter.
 
     """
+    known = registry.names()
     ctype = declare(node, 'controller_type', 'fostfpid',
-                    'Controller law: fostfpid (self-tuned, eq. 41), fofpid (alpha = 1, eq. 36), '
-                    'iostfpid (mu = lambda = 1, eq. 42), or the baselines pid (per-joint PID) '
-                    'and computed_torque (inverse dynamics of robot_description).',
-                    read_only=True, constraints='one of ' + ', '.join(CONTROLLERS))
+                    'Controller law: ' + ', '.join(f'{s.name} ({s.summary})'
+                                                   for s in registry.specs()) + '.',
+                    read_only=True, constraints='one of ' + ', '.join(known))
     joints = list(declare(node, 'joints', ['joint1', 'joint2', 'joint3'],
                           'Joint names: the order of the command vector and of '
                           'ControllerState.joints, one SISO loop each (incoming JointState '
@@ -173,11 +132,12 @@ def declare_structure(node: Any) -> Structure:
     if reference_mode not in REFERENCE_MODES:
         raise ValueError(f'parameter reference_mode = {reference_mode!r} is not one of '
                          f'{REFERENCE_MODES}')
-    if ctype not in CONTROLLERS:
+    if ctype not in known:
         raise ValueError(f'controller parameters: controller_type = {ctype!r} is not one of '
-                         f'{CONTROLLERS}')
+                         f'{known}')
+    spec = registry.get(ctype)
     try:
-        if ctype in BASELINES:
+        if spec.family != 'fuzzy':
             h = validate_h(h)
         else:
             ControllerConfig(controller_type=ctype, h=h, memory=memory,
@@ -185,18 +145,18 @@ def declare_structure(node: Any) -> Structure:
     except ValueError as exc:
         raise ValueError(f'controller parameters: {exc}') from None
     model = None
-    if ctype == 'computed_torque':
-        model = _load_model(str(urdf), str(urdf_file))
+    if spec.needs_model:
+        model = _load_model(str(urdf), str(urdf_file), ctype)
     return Structure(str(ctype), float(h), int(memory), tuple(joints), str(reference_topic),
                      model, str(alpha_integral), str(gl_scheme), str(reference_mode))
 
 
-def _load_model(urdf: str, urdf_file: str) -> ArmModel:
+def _load_model(urdf: str, urdf_file: str, ctype: str) -> ArmModel:
     """Return the nominal arm of ``robot_description`` (else ``robot_description_file``)."""
     name = 'robot_description'
     if not urdf:
         if not urdf_file:
-            raise ValueError('controller_type computed_torque needs robot_description (URDF '
+            raise ValueError(f'controller_type {ctype} needs robot_description (URDF '
                              'text) or robot_description_file (a URDF path)')
         name = f'robot_description_file = {urdf_file!r}'
         try:
@@ -218,7 +178,7 @@ def declare_options(node: Any, controller_type: str) -> dict[str, Any]:
         'effort_limit': declare(
             node, 'effort_limit', 200.0, 'Saturation of the command: u = clip(u_unsaturated, '
             '-effort_limit, effort_limit) (N*m); paper 200.', limits=(0.0, math.inf),
-            constraints='finite > 0', read_only=controller_type in BASELINES),
+            constraints='finite > 0', read_only=registry.get(controller_type).saturates),
         'state_timeout': declare(
             node, 'state_timeout', 1.0, 'Input-loss watchdog (s, wall time): with no valid, '
             'fresh joint state for this long (stopped, invalid, or only repeating the last '
@@ -252,37 +212,32 @@ def gain_layout(controller_type: str, joints: Sequence[str]) -> tuple[
         dict[str, tuple[int, str]], list[dict[str, float]]]:
     """Return ``'<joint>.<ROS name>' -> (joint index, gain field)`` and the default values.
 
-    Fuzzy: joint ``i`` defaults to ``DEFAULT_GAINS[i]`` (joints beyond its length take its last
-    entry); baselines: :data:`BASELINE_DEFAULTS`.
+    Joint ``i`` takes the spec's defaults (:meth:`~fost_controller.registry.GainSpec.
+    default_for`: the fuzzy family ``DEFAULT_GAINS[i]``, joints beyond its length its last
+    entry; the baselines one value for every joint).
     """
+    spec = registry.get(controller_type)
     specs: dict[str, tuple[int, str]] = {}
-    values: list[dict[str, float]] = []
-    fields = GAIN_FIELDS_OF[controller_type]
+    values = spec.default_gains(len(joints))
     for i, joint in enumerate(joints):
-        if controller_type in BASELINES:
-            values.append(dict(BASELINE_DEFAULTS[controller_type]))
-        else:
-            default = DEFAULT_GAINS[min(i, len(DEFAULT_GAINS) - 1)]
-            values.append({f: getattr(default, f) for f in fields})
-        for f in fields:
-            specs[f'{joint}.{ROS_NAMES[f]}'] = (i, f)
+        for g in spec.gains:
+            specs[f'{joint}.{g.ros_name}'] = (i, g.name)
     return specs, values
 
 
 def declare_gains(node: Any, controller_type: str, joints: Sequence[str],
                   values: list[dict[str, float]]) -> None:
-    """Declare ``<joint>.<ROS name>`` for every joint; store the values taken into ``values``."""
-    baseline = controller_type in BASELINES
+    """Declare ``<joint>.<ROS name>`` for every joint; store the values taken into ``values``.
+
+    Range and description from the spec's :class:`~fost_controller.registry.GainSpec`; the
+    gains are read-only unless the spec's family is ``fuzzy`` (live gains).
+    """
+    spec = registry.get(controller_type)
+    read_only = spec.family != 'fuzzy'
     for i, joint in enumerate(joints):
-        for f in GAIN_FIELDS_OF[controller_type]:
-            suffix = ROS_NAMES[f]
-            if baseline:
-                hi = GAIN_MAX
-                unit = GAIN_UNITS[controller_type][f]
-                text = f'{joint}: {_BASELINE_DESCRIPTIONS[controller_type][f]} ({unit}).'
-            else:
-                hi = GAIN_MAX if f in ('kp', 'kd', 'kupd', 'kupi') else 1.0
-                text = f'{joint}: {_GAIN_DESCRIPTIONS[suffix]}.'
-            value = declare(node, f'{joint}.{suffix}', values[i][f], text, read_only=baseline,
-                            limits=(0.0, hi), constraints=f'finite, in [0, {hi:g}]')
-            values[i][f] = float(value)
+        for g in spec.gains:
+            lo, hi = g.bounds
+            value = declare(node, f'{joint}.{g.ros_name}', values[i][g.name],
+                            f'{joint}: {g.description}.', read_only=read_only,
+                            limits=(lo, hi), constraints=f'finite, in [{lo:g}, {hi:g}]')
+            values[i][g.name] = float(value)

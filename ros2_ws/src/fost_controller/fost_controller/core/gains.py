@@ -1,28 +1,22 @@
-"""The gains schema: controller names, per-joint gain fields, units, defaults, effort limit.
+"""The fuzzy family's gains: fields, ROS names, defaults, joints, and the effort limit.
 
-One place for what the node, the tuner and the studies must agree on (``docs/design.md``):
-
-* the controller names: the paper's fuzzy family (:class:`~.controllers.ControllerType`:
-  ``fostfpid``, ``fofpid``, ``iostfpid``) and the baselines ``pid`` (:mod:`.pid`) and
-  ``computed_torque`` (:mod:`.computed_torque`);
-* the per-joint gain fields of each controller (:data:`GAIN_FIELDS_OF`), their units and ROS
-  parameter names (``joint<i>.<name>``, :func:`ros_gain_name`);
-* the default gains and the check of the torque limit.
+The controller types and their gain schemas are registered in :mod:`fost_controller.registry`
+(the built-ins in :mod:`fost_controller.builtin_controllers`); the former names
+``FUZZY_CONTROLLERS``, ``BASELINES``, ``CONTROLLERS``, ``GAIN_FIELDS_OF`` and ``GAIN_UNITS``
+remain here as views of it. Here: the :class:`~.controllers.JointGains` fields, the ROS
+parameter names (``joint<i>.<name>``, :func:`ros_gain_name`), the default fuzzy gains and the
+check of the torque limit.
 """
 
 from __future__ import annotations
 
 import math
 from numbers import Real
+from typing import Any
 
-from .controllers import ControllerType, JointGains
+from .controllers import JointGains
 
 __all__ = [
-    'BASELINES',
-    'CONTROLLERS',
-    'FUZZY_CONTROLLERS',
-    'GAIN_FIELDS_OF',
-    'GAIN_UNITS',
     'DEFAULT_GAINS',
     'GAIN_FIELDS',
     'JOINTS',
@@ -31,29 +25,40 @@ __all__ = [
     'ros_gain_name',
 ]
 
-#: The paper's fuzzy controllers (:class:`ControllerType`), in the paper's order.
-FUZZY_CONTROLLERS: tuple[str, ...] = tuple(t.value for t in ControllerType)
-#: Baselines on the same plant: a discrete PID per joint and computed torque (nominal model).
-BASELINES: tuple[str, ...] = ('pid', 'computed_torque')
-#: Every ``controller_type``, as the node, the tuner and the studies spell it.
-CONTROLLERS: tuple[str, ...] = FUZZY_CONTROLLERS + BASELINES
 #: Fields of :class:`JointGains`, in the order of a gain vector (per joint).
 GAIN_FIELDS: tuple[str, ...] = ('kp', 'kd', 'kupd', 'kupi', 'mu', 'lam')
-#: Per-joint gain fields of each controller, in the order of its gain vector.
-#: pid: ``u = kp e + ki I[e] + kd D_f[e]`` (``tf``: derivative filter time constant);
-#: computed_torque: ``tau = M(q) (rdd + kp e + kd ed + ki I[e]) + b(q, qd)``.
-GAIN_FIELDS_OF: dict[str, tuple[str, ...]] = {
-    **{c: GAIN_FIELDS for c in FUZZY_CONTROLLERS},
-    'pid': ('kp', 'ki', 'kd', 'tf'),
-    'computed_torque': ('kp', 'ki', 'kd'),
-}
-#: Units of each field per controller family (for descriptors, bounds and docs).
-GAIN_UNITS: dict[str, dict[str, str]] = {
-    'fuzzy': {'kp': '1/rad', 'kd': 's^mu/rad', 'kupd': 'N*m', 'kupi': 'N*m/s^lambda',
-              'mu': '1', 'lam': '1'},
-    'pid': {'kp': 'N*m/rad', 'ki': 'N*m/(rad*s)', 'kd': 'N*m*s/rad', 'tf': 's'},
-    'computed_torque': {'kp': '1/s^2', 'ki': '1/s^3', 'kd': '1/s'},
-}
+#: Names read from the controller registry at each access (:func:`__getattr__`).
+_REGISTRY_VIEWS = ('BASELINES', 'CONTROLLERS', 'FUZZY_CONTROLLERS', 'GAIN_FIELDS_OF',
+                   'GAIN_UNITS')
+
+
+def __getattr__(name: str) -> Any:
+    """Return the views of :mod:`fost_controller.registry` kept under their former names.
+
+    ``FUZZY_CONTROLLERS`` / ``BASELINES`` / ``CONTROLLERS``: the registered names of the fuzzy
+    family, of the baseline family, and all; ``GAIN_FIELDS_OF[name]``: a spec's gain fields;
+    ``GAIN_UNITS``: ``{'fuzzy' or a baseline name: {field: unit}}``. ``from ... import`` takes a
+    snapshot; new code asks the registry.
+    """
+    if name not in _REGISTRY_VIEWS:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+    from fost_controller import registry
+
+    if name == 'FUZZY_CONTROLLERS':
+        return registry.fuzzy_names()
+    if name == 'BASELINES':
+        return registry.baseline_names()
+    if name == 'CONTROLLERS':
+        return registry.names()
+    if name == 'GAIN_FIELDS_OF':
+        return {s.name: s.fields for s in registry.specs()}
+    units = {}
+    for s in registry.specs():
+        key = 'fuzzy' if s.family == 'fuzzy' else s.name
+        units.setdefault(key, {g.name: g.unit for g in s.gains})
+    return units
+
+
 #: ROS parameter name of each field (``lambda`` is a Python keyword, hence ``lam`` in code).
 ROS_NAMES: dict[str, str] = {'kp': 'kp', 'kd': 'kd', 'kupd': 'kupd', 'kupi': 'kupi', 'mu': 'mu',
                              'lam': 'lambda', 'ki': 'ki', 'tf': 'tf'}
