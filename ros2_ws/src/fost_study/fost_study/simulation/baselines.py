@@ -13,6 +13,8 @@ Engines as for the fuzzy controllers: ``'classes'`` steps :class:`~fost_controll
 PidController` / :class:`~fost_controller.core.computed_torque.ComputedTorqueController`,
 ``'kernel'`` runs :mod:`.kernels_baselines`. PID: bit-identical; computed torque: equal to
 rounding (the nominal model's matrix products, see :mod:`fost_controller.core._jit_baselines`).
+The kernel of a registry spec is chosen by its numba step (:data:`_DRIVERS`); a baseline-family
+spec without a kernel the simulator drives runs the Python loop of :mod:`.python_loop`.
 """
 
 from __future__ import annotations
@@ -20,10 +22,11 @@ from __future__ import annotations
 import numpy as np
 from arm_sim.dynamics import Plant, PlantConfig, PlantDivergedError
 from arm_sim.signals import Reference
+from fost_controller import registry
+from fost_controller.core._jit_baselines import ct_step, pid_step
 from fost_controller.core.arm_model import ArmModel
 from fost_controller.core.baselines_packed import pack_computed_torque, pack_pid
 from fost_controller.core.computed_torque import ComputedTorqueConfig, ComputedTorqueController
-from fost_controller.core.gains import GAIN_FIELDS_OF
 from fost_controller.core.metrics import compute_metrics
 from fost_controller.core.pid import PidConfig, PidController
 from numpy.typing import NDArray
@@ -33,6 +36,7 @@ from .config import SimulationConfig, case_signals, initial_state, metric_positi
 from .kernels import N_LOG, BatchState, EpisodeState, acc_size, run_split
 from .kernels_baselines import ct_batch, ct_episode, pid_batch, pid_episode
 from .loop_delay import LoopDelay
+from .python_loop import python_batch, python_episode
 from .results import (
     BatchResult,
     EpisodeResult,
@@ -51,10 +55,18 @@ __all__ = [
 ]
 
 _CTRL_ROWS = ('e', 'de', 'E', 'DE', 'U', 'alpha', 'integral')
+#: The kernels of this module by the numba step of a spec's ``KernelSpec``.
+_DRIVERS = {pid_step: 'pid', ct_step: 'ct'}
+
+
+def _driver(cfg: SimulationConfig) -> str | None:
+    """``'pid'`` or ``'ct'``: the kernel of ``cfg.baseline``; None: the Python loop."""
+    kernel = registry.get(cfg.baseline).kernel
+    return None if kernel is None else _DRIVERS.get(kernel.step)
 
 
 def _column(g: NDArray[np.float64], name: str, field: str) -> tuple[float, ...]:
-    return tuple(float(v) for v in g[:, GAIN_FIELDS_OF[name].index(field)])
+    return tuple(float(v) for v in g[:, registry.get(name).fields.index(field)])
 
 
 def pid_config(cfg: SimulationConfig, g: NDArray[np.float64]) -> PidConfig:
@@ -101,10 +113,13 @@ def baseline_classes(
     g: NDArray[np.float64], case: StudyCase, cfg: SimulationConfig
 ) -> EpisodeResult:
     """One episode of baseline ``cfg.baseline`` stepping the node classes (the reference)."""
+    driver = _driver(cfg)
+    if driver is None:
+        return python_episode(registry.get(cfg.baseline), g, case, cfg)
     n, h, lim = case.n_steps, case.h, cfg.effort_limit
     x0 = initial_state(cfg, case)
     plant = Plant(PlantConfig(case.arm_params(cfg.arm), h, lim, cfg.max_velocity), x0[:3], x0[3:])
-    is_pid = cfg.baseline == 'pid'
+    is_pid = driver == 'pid'
     pid = PidController(pid_config(cfg, g)) if is_pid else None
     ct = None if is_pid else ComputedTorqueController(computed_torque_config(cfg, g))
     ref = Reference(cfg.reference)
@@ -152,7 +167,10 @@ def baseline_classes(
 def baseline_kernel(
     g: NDArray[np.float64], case: StudyCase, cfg: SimulationConfig, record: bool
 ) -> EpisodeResult:
-    """One episode of baseline ``cfg.baseline`` with the fused kernel."""
+    """One episode of baseline ``cfg.baseline`` with the fused kernel (else the Python loop)."""
+    driver = _driver(cfg)
+    if driver is None:
+        return python_episode(registry.get(cfg.baseline), g, case, cfg)
     n, h = case.n_steps, case.h
     sig = case_signals(case, cfg)
     st = EpisodeState(
@@ -163,7 +181,7 @@ def baseline_kernel(
         np.empty((N_LOG, n, 3)) if record else np.empty((N_LOG, 1, 3)),
     )
     plant = plant_args(case, cfg)
-    if cfg.baseline == 'pid':
+    if driver == 'pid':
         done = pid_episode(0, sig, plant, pack_pid(pid_config(cfg, g)), st, record)
     else:
         pk = pack_computed_torque(computed_torque_config(cfg, g))
@@ -191,6 +209,9 @@ def baseline_batch(
     stop: NDArray[np.float64] | None = None,
 ) -> BatchResult:
     """Metrics of the episodes of baseline ``cfg.baseline`` for gains ``G`` (P, 3, F)."""
+    driver = _driver(cfg)
+    if driver is None:
+        return python_batch(registry.get(cfg.baseline), G, case, cfg)
     P = G.shape[0]
     sig = case_signals(case, cfg)
     x0 = initial_state(cfg, case)
@@ -204,7 +225,7 @@ def baseline_batch(
         np.full(P, np.inf) if stop is None else stop,
     )
     plant = plant_args(case, cfg)
-    if cfg.baseline == 'pid':
+    if driver == 'pid':
         kernel = pid_batch
         args: tuple = (x0, sig, plant, pack_pid([pid_config(cfg, g) for g in G]), bst)
     else:

@@ -62,8 +62,9 @@ def simulate_batch(
     Parameters
     ----------
     controller_type : ControllerType or str
-        Overrides the controller in ``config``: a fuzzy type or a baseline name (``'pid'``,
-        ``'computed_torque'``).
+        Overrides the controller in ``config``: a registered name (a spec without a batch
+        kernel runs its episodes one after the other in the Python loop of
+        :mod:`.python_loop`; ``stop_above`` is then ignored).
     gains : array_like (P, 3, F)
         Per candidate and joint the controller's fields (``GAIN_FIELDS_OF``): fuzzy
         ``[kp, kd, kupd, kupi, mu, lam]`` (IOSTFPID ignores mu, lam), pid

@@ -12,10 +12,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from arm_sim.dynamics import ArmParams
 from arm_sim.signals import NOISE_LAWS, Reference, ReferenceConfig, hold_steps
+from fost_controller import registry
 from fost_controller.core.arm_model import ArmModel
 from fost_controller.core.computed_torque import RDD_SOURCES
 from fost_controller.core.controllers import ControllerConfig, ControllerType
-from fost_controller.core.gains import BASELINES, CONTROLLERS
 from fost_controller.core.pid import ANTIWINDUP
 from numpy.typing import NDArray
 
@@ -66,8 +66,9 @@ class SimulationConfig:
     initial_state : {'reference', 'zero'}
         ``'reference'`` (project default, the paper is silent): start on the reference at rest,
         ``theta(0) = r(0)``, ``thetadot(0) = 0``. ``'zero'``: ``theta(0) = thetadot(0) = 0``.
-    baseline : {None, 'pid', 'computed_torque'}
-        None: the fuzzy controller of ``controller``. A baseline name: that controller
+    baseline : None or str
+        None: the fuzzy controller of ``controller``. The name of a registered controller of
+        the baseline family (:func:`fost_controller.registry.baseline_names`): that controller
         (:mod:`fost_controller.core.pid`, :mod:`fost_controller.core.computed_torque`), with
         sample time ``controller.h`` and output bounds ``+-effort_limit``; the rest of
         ``controller`` is then unused. Computed torque uses the *nominal* model of ``arm``
@@ -134,8 +135,9 @@ class SimulationConfig:
             raise ValueError(
                 f'initial_state = {self.initial_state!r} is not one of {INITIAL_STATES}'
             )
-        if self.baseline is not None and self.baseline not in BASELINES:
-            raise ValueError(f'baseline = {self.baseline!r} is not None or one of {BASELINES}')
+        if self.baseline is not None and self.baseline not in registry.baseline_names():
+            raise ValueError(f'baseline = {self.baseline!r} is not None or one of '
+                             f'{registry.baseline_names()}')
         if self.antiwindup not in ANTIWINDUP:
             raise ValueError(f'antiwindup = {self.antiwindup!r} is not one of {ANTIWINDUP}')
         if self.rdd_source not in RDD_SOURCES:
@@ -179,11 +181,11 @@ class SimulationConfig:
         """Copy with the controller replaced by ``controller_type``.
 
         A fuzzy type replaces ``controller.controller_type`` (the rest of ``controller`` kept)
-        and clears ``baseline``; a baseline name of :data:`~fost_controller.core.gains.BASELINES`
-        sets ``baseline``.
+        and clears ``baseline``; the name of a baseline-family spec of the registry sets
+        ``baseline``.
         """
         name = controller_name(controller_type)
-        if name in BASELINES:
+        if registry.get(name).family != 'fuzzy':
             return dataclasses.replace(self, baseline=name)
         ctrl = dataclasses.replace(self.controller, controller_type=ControllerType(name))
         return dataclasses.replace(self, controller=ctrl, baseline=None)
@@ -199,12 +201,13 @@ class SimulationConfig:
 
 
 def controller_name(controller_type: object) -> str:
-    """``controller_type`` (a :class:`ControllerType` or a name) as a name of ``CONTROLLERS``."""
+    """``controller_type`` (a :class:`ControllerType` or a name) as a registered name."""
     if isinstance(controller_type, ControllerType):
         return controller_type.value
-    if isinstance(controller_type, str) and controller_type in CONTROLLERS:
+    known = registry.names()
+    if isinstance(controller_type, str) and controller_type in known:
         return controller_type
-    raise ValueError(f'controller_type = {controller_type!r} is not one of {CONTROLLERS}')
+    raise ValueError(f'controller_type = {controller_type!r} is not one of {known}')
 
 
 def resolve_config(

@@ -76,8 +76,9 @@ def simulate(
         Keep the logs (always on for ``'classes'``, which computes its metrics from them).
         Without recording the kernel's metrics come from its in-loop sums.
     controller_type : ControllerType or str, optional
-        Overrides the configured controller: a fuzzy type or a baseline name (``'pid'``,
-        ``'computed_torque'``, see :meth:`SimulationConfig.with_controller_type`).
+        Overrides the configured controller: a registered name (``'pid'``, a plugin's, see
+        :meth:`SimulationConfig.with_controller_type`); a spec without a batch kernel runs the
+        Python loop of :mod:`.python_loop` whatever ``engine``.
 
     Returns
     -------

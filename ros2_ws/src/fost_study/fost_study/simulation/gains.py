@@ -2,7 +2,7 @@
 
 A fuzzy controller's gains are 3 :class:`~fost_controller.core.controllers.JointGains`
 (joints 1-3); a baseline's are a (3, F) array, one row per joint, columns
-:data:`~fost_controller.core.gains.GAIN_FIELDS_OF` of the controller (pid: kp, ki, kd, tf;
+gain fields of the controller's registry spec (pid: kp, ki, kd, tf;
 computed_torque: kp, ki, kd). The tuner's flat vector concatenates the joints' rows
 (``[kp1, kd1, kupd1, kupi1, mu1, lam1, kp2, ...]`` for the fuzzy controllers,
 ``[kp1, ki1, kd1, tf1, kp2, ...]`` for pid) and a population is a (P, 3, F) array.
@@ -13,8 +13,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from fost_controller.core.controllers import GAIN_MAX, JointGains
-from fost_controller.core.gains import BASELINES, GAIN_FIELDS_OF
+from fost_controller import registry
+from fost_controller.core.controllers import JointGains
 from numpy.typing import ArrayLike, NDArray
 
 from .config import controller_name
@@ -38,16 +38,27 @@ Gains = tuple[JointGains, ...] | NDArray[np.float64]
 
 def gain_fields(controller_type: object = 'fostfpid') -> tuple[str, ...]:
     """Per-joint gain fields of ``controller_type``, in the order of its gain vectors."""
-    return GAIN_FIELDS_OF[controller_name(controller_type)]
+    return registry.get(controller_name(controller_type)).fields
+
+
+def _is_baseline(name: str) -> bool:
+    return registry.get(name).family != 'fuzzy'
+
+
+def gain_lower_bounds(controller_type: object = 'fostfpid') -> NDArray[np.float64]:
+    """Lower bound of each field of :func:`gain_fields` (the spec's; 0 for the built-ins)."""
+    spec = registry.get(controller_name(controller_type))
+    return np.array([g.bounds[0] for g in spec.gains])
 
 
 def gain_bounds(controller_type: object = 'fostfpid') -> NDArray[np.float64]:
-    """Upper bound of each field of :func:`gain_fields` (lower bound 0 for all).
+    """Upper bound of each field of :func:`gain_fields` (the registry spec's ``bounds``).
 
-    Fuzzy: ``GAIN_MAX`` for kp, kd, kupd, kupi and 1 for mu, lam; baselines: ``GAIN_MAX``.
+    Fuzzy: ``GAIN_MAX`` for kp, kd, kupd, kupi and 1 for mu, lam; pid, computed torque:
+    ``GAIN_MAX``.
     """
-    fields = gain_fields(controller_type)
-    return np.array([1.0 if f in ('mu', 'lam') else GAIN_MAX for f in fields])
+    spec = registry.get(controller_name(controller_type))
+    return np.array([g.bounds[1] for g in spec.gains])
 
 
 def parameter_names(controller_type: object = 'fostfpid') -> tuple[str, ...]:
@@ -62,7 +73,7 @@ def gains_to_vector(
 
     ``controller_type`` None: 3 JointGains. A baseline name: its (3, F) gains.
     """
-    if controller_type is None or controller_name(controller_type) not in BASELINES:
+    if controller_type is None or not _is_baseline(controller_name(controller_type)):
         g = check_gains3(gains)  # type: ignore[arg-type]
         return np.array([v for jg in g for v in jg.as_tuple()], dtype=np.float64)
     return check_baseline_gains(gains, controller_type).ravel().copy()
@@ -71,11 +82,11 @@ def gains_to_vector(
 def gains_from_vector(x: ArrayLike, controller_type: object = 'fostfpid') -> Gains:
     """Inverse of :func:`gains_to_vector`: 3 JointGains (fuzzy) or a (3, F) array (baseline)."""
     name = controller_name(controller_type)
-    f = len(GAIN_FIELDS_OF[name])
+    f = len(gain_fields(name))
     a = np.asarray(x, dtype=np.float64)
     if a.shape != (3 * f,):
         raise ValueError(f'x must have shape ({3 * f},) for {name}, got {a.shape}')
-    if name in BASELINES:
+    if _is_baseline(name):
         return check_baseline_gains(a.reshape(3, f), name)
     j1, j2, j3 = (JointGains.from_sequence(a[6 * j : 6 * j + 6].tolist()) for j in range(3))
     return j1, j2, j3
@@ -102,12 +113,14 @@ def check_gains3(gains: Sequence[JointGains]) -> tuple[JointGains, ...]:
 def check_baseline_gains(gains: ArrayLike, controller_type: object) -> NDArray[np.float64]:
     """Read-only (3, F) float64 copy of a baseline's gains (a flat (3 F,) vector accepted).
 
-    ValueError unless every value is finite in ``[0, GAIN_MAX]`` (naming joint and field).
+    ValueError unless every value is finite within the spec's ``bounds`` (naming joint and
+    field).
     """
     name = controller_name(controller_type)
-    if name not in BASELINES:
-        raise ValueError(f'controller_type = {name!r} is not a baseline {BASELINES}')
-    fields = GAIN_FIELDS_OF[name]
+    if not _is_baseline(name):
+        raise ValueError(f'controller_type = {name!r} is not a baseline '
+                         f'{registry.baseline_names()}')
+    fields = gain_fields(name)
     try:
         g = np.array(gains, dtype=np.float64)
     except (TypeError, ValueError):
@@ -128,20 +141,20 @@ def check_baseline_gains(gains: ArrayLike, controller_type: object) -> NDArray[n
 
 def check_gains(gains: object, controller_type: object) -> Gains:
     """Gains of one episode of ``controller_type``, validated (see :data:`Gains`)."""
-    if controller_name(controller_type) in BASELINES:
+    if _is_baseline(controller_name(controller_type)):
         return check_baseline_gains(gains, controller_type)  # type: ignore[arg-type]
     return check_gains3(gains)  # type: ignore[arg-type]
 
 
 def _check_range(g: NDArray[np.float64], name: str, fields: tuple[str, ...], what: str) -> None:
-    hi = gain_bounds(name)
-    bad = ~(np.isfinite(g) & (g >= 0.0) & (g <= hi))
+    lo, hi = gain_lower_bounds(name), gain_bounds(name)
+    bad = ~(np.isfinite(g) & (g >= lo) & (g <= hi))
     if bad.any():
         p, j, f = (int(v) for v in np.argwhere(bad)[0])
         where = f'candidate {p}, joint {j + 1}' if what == 'candidates' else f'joint {j + 1}'
         raise ValueError(
             f'{where}: {fields[f]} = {g[p, j, f]!r} is out of range; '
-            f'valid range: [0, {hi[f]:g}]'
+            f'valid range: [{lo[f]:g}, {hi[f]:g}]'
         )
 
 
@@ -150,7 +163,7 @@ def check_gain_array(
 ) -> NDArray[np.float64]:
     """(P, 3, F) float64 copy of ``gains``; ValueError naming candidate, joint and field."""
     name = controller_name(controller_type)
-    fields = GAIN_FIELDS_OF[name]
+    fields = gain_fields(name)
     f = len(fields)
     try:
         g = np.array(gains, dtype=np.float64)

@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from fost_controller import registry
 from fost_controller.core.controllers import ControllerType
-from fost_controller.core.gains import BASELINES
 from numpy.typing import ArrayLike, NDArray
 
 from .batch import check_n_threads, simulate_batch
@@ -66,9 +66,10 @@ def make_objective(
 ) -> BatchObjective:
     """Build the tuner's objective for ``controller_type`` on ``case`` (a BatchObjective).
 
-    ``controller_type``: a fuzzy type or a baseline name (``'pid'``, ``'computed_torque'``).
+    ``controller_type``: a registered controller (:mod:`fost_controller.registry`).
     """
     name = controller_name(controller_type)
-    ctype: ControllerType | str = name if name in BASELINES else ControllerType(name)
+    fuzzy = registry.get(name).family == 'fuzzy'
+    ctype: ControllerType | str = ControllerType(name) if fuzzy else name
     cfg = resolve_config(case, config, ctype)
     return BatchObjective(ctype, case, cfg, check_n_threads(n_threads))
