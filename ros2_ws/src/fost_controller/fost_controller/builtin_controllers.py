@@ -59,11 +59,11 @@ _FUZZY_KERNEL = KernelSpec(pack=pack, step=controller_step)
 
 
 def _fuzzy(name: str, label: str, summary: str, color: str, linestyle: object,
-           fixed: dict[str, float] | None = None) -> ControllerSpec:
+           fixed: dict[str, float] | None = None, fixed_reason: str = '') -> ControllerSpec:
     return ControllerSpec(
         name=name, label=label, summary=summary, family='fuzzy', gains=_fuzzy_gains(),
         make_law=fuzzy_law, log_rows=STATE_FIELDS, kernel=_FUZZY_KERNEL, saturates=False,
-        fixed=fixed or {}, color=color, linestyle=linestyle)
+        fixed=fixed or {}, fixed_reason=fixed_reason, color=color, linestyle=linestyle)
 
 
 def _baseline_gain(name: str, unit: str, default: float, box: tuple[float, float], text: str,
@@ -76,7 +76,7 @@ def _baseline_gain(name: str, unit: str, default: float, box: tuple[float, float
 FOSTFPID = _fuzzy('fostfpid', 'FOSTFPID', 'self-tuned, eq. 41', 'tab:blue', '-')
 FOFPID = _fuzzy('fofpid', 'FOFPID', 'alpha = 1, eq. 36', 'tab:orange', '--')
 IOSTFPID = _fuzzy('iostfpid', 'IOSTFPID', 'mu = lambda = 1, eq. 42', 'tab:green', '-.',
-                  fixed={'mu': 1.0, 'lam': 1.0})
+                  fixed={'mu': 1.0, 'lam': 1.0}, fixed_reason='iostfpid forces mu = lambda = 1')
 
 #: pid defaults measured on the paper's arm and reference (10 s tracking, h = 1 ms): max |e|
 #: 0.10 rad, 0.044 rad after 2 s.

@@ -270,6 +270,8 @@ class ControllerSpec:
         ``effort_limit`` read-only.
     fixed : mapping
         Gains the type fixes (not searched), ``{GainSpec.name: value}``.
+    fixed_reason : str
+        Why (recorded in the tuner's search space).
     color, linestyle :
         Matplotlib colour and line style of the figures (None: a spare colour, solid).
 
@@ -287,6 +289,7 @@ class ControllerSpec:
     needs_velocity: bool = False
     saturates: bool = True
     fixed: Mapping[str, float] = field(default_factory=dict)
+    fixed_reason: str = ''
     color: str | None = None
     linestyle: Any = '-'
 
@@ -332,6 +335,8 @@ class ControllerSpec:
                 raise ValueError(f'{who}: gain {g.name} has neither a search box nor a fixed '
                                  'value')
         object.__setattr__(self, 'fixed', MappingProxyType(fixed))
+        if not isinstance(self.fixed_reason, str) or (fixed and not self.fixed_reason):
+            raise ValueError(f'{who}: fixed gains need a fixed_reason (a non-empty str)')
         if self.color is not None and not isinstance(self.color, str):
             raise ValueError(f'{who}: color = {self.color!r} must be a str or None')
 

@@ -1,4 +1,4 @@
-"""Tuning of the baselines (``pid``, ``computed_torque``) with the tuner's objective and protocol.
+"""Tuning of the baselines (``pid``, ``computed_torque``, a plugin's) with the tuner's objective.
 
 The baselines show what this plant allows a plain or a model-based controller, tuned on the
 same objective (the paper's OBF, tracking, nominal plant) and then run unchanged in every
@@ -8,7 +8,9 @@ record carries the same fields as a fuzzy tuning record (bounds and their reason
 metrics, chatter, sensitivity, machine, revision).
 
 ``scripts/tune --controller pid|computed_torque ...`` lands here (:func:`tune_baseline`, from
-:mod:`fost_study.tuning.cli`, which parses every controller's options).
+:mod:`fost_study.tuning.cli`, which parses every controller's options), as does every
+baseline-family spec of :mod:`fost_controller.registry`: the box is its spec's ``search``
+(every gain searched as log10; fixed gains are not supported for a baseline).
 """
 
 from __future__ import annotations
@@ -18,7 +20,8 @@ import time
 from typing import Any
 
 import numpy as np
-from fost_controller.core.gains import BASELINES, GAIN_FIELDS_OF, GAIN_UNITS, JOINTS
+from fost_controller import registry
+from fost_controller.core.gains import JOINTS
 
 from fost_study.cuckoo_search import Bounds, CuckooSearch, CuckooSettings
 from fost_study.differential_evolution import DESettings, DifferentialEvolution
@@ -28,6 +31,8 @@ from fost_study.tuning.space import (
     BASELINE_BOUNDS,
     BASELINE_RATIONALE,
     SEARCH_MAPPING,
+    baseline_box,
+    baseline_rationale,
     pow10,
 )
 
@@ -35,9 +40,9 @@ __all__ = ['BASELINE_BOUNDS', 'BASELINE_RATIONALE', 'tune_baseline']
 
 
 def _space(controller: str) -> tuple[Bounds, list[str]]:
-    fields = GAIN_FIELDS_OF[controller]
+    fields = registry.get(controller).fields
     names = [f'{f}{j + 1}' for j in range(len(JOINTS)) for f in fields]
-    box = BASELINE_BOUNDS[controller]
+    box = baseline_box(controller)
     lo = [math.log10(box[n.rstrip('0123456789')][0]) for n in names]
     hi = [math.log10(box[n.rstrip('0123456789')][1]) for n in names]
     return Bounds(tuple(names), tuple(lo), tuple(hi)), names
@@ -77,8 +82,8 @@ def tune_baseline(controller: str, *, seed: int = 0, optimizer: str = 'de',
 
     Parameters
     ----------
-    controller : {'pid', 'computed_torque'}
-        The baseline to tune.
+    controller : str
+        The baseline to tune (a baseline-family spec of the registry).
     seed : int
         Seed of the optimizer.
     optimizer : {'de', 'cuckoo'}
@@ -109,14 +114,18 @@ def tune_baseline(controller: str, *, seed: int = 0, optimizer: str = 'de',
     from fost_study.simulator import StudyCase, make_objective, simulate
     from fost_study.tuning.sensitivity import SENSITIVITY_REL
 
-    if controller not in BASELINES:
-        raise ValueError(f'controller {controller!r} is not a baseline {BASELINES}')
+    baselines = registry.baseline_names()
+    if controller not in baselines:
+        raise ValueError(f'controller {controller!r} is not a baseline {baselines}')
+    if registry.get(controller).fixed:
+        raise ValueError(f'controller {controller!r}: fixed gains are not supported for a '
+                         'baseline (every gain is searched as log10)')
     reading = DEFAULT if reading is None else reading
     case = StudyCase('tracking', 0.0, 0, duration)
     config = simulation_config(reading, study='tracking', duration=duration, h=case.h,
                                controller=controller)
     bounds, names = _space(controller)
-    box = BASELINE_BOUNDS[controller]
+    box = baseline_box(controller)
     lo = np.array([box[n.rstrip('0123456789')][0] for n in names])
     hi = np.array([box[n.rstrip('0123456789')][1] for n in names])
     if objective == 'paper':
@@ -158,17 +167,18 @@ def tune_baseline(controller: str, *, seed: int = 0, optimizer: str = 'de',
     X = np.clip(X, 0.0, hi)
     obfs = make_objective(controller, case, config)(X)
     sens = max(abs(float(v) - float(obfs[0])) / float(obfs[0]) for v in obfs[1:])
+    units = {g.name: g.unit for g in registry.get(controller).gains}
     return {
         'controller': controller, 'optimizer': optimizer, 'seed': seed,
         'settings': settings.to_dict(), 'case': {'study': 'tracking', 'duration': duration},
-        'bounds': {f: list(v) for f, v in BASELINE_BOUNDS[controller].items()},
-        'bounds_units': {f: GAIN_UNITS[controller][f] for f in BASELINE_BOUNDS[controller]},
-        'bounds_rationale': BASELINE_RATIONALE[controller], 'gain_scale': 'log10',
+        'bounds': {f: list(v) for f, v in box.items()},
+        'bounds_units': {f: units[f] for f in box},
+        'bounds_rationale': baseline_rationale(controller), 'gain_scale': 'log10',
         'history': [finite_or_none(h) for h in result.history],
         'best_f': finite_or_none(result.best_f),
         'anytime': [[int(n), finite_or_none(f)] for n, f in getattr(result, 'anytime', ())],
         'best_vector': dict(zip(names, (float(v) for v in x), strict=True)),
-        'best_gains': {j: dict(zip(GAIN_FIELDS_OF[controller], (float(v) for v in row),
+        'best_gains': {j: dict(zip(registry.get(controller).fields, (float(v) for v in row),
                                    strict=True)) for j, row in zip(JOINTS, gains, strict=True)},
         'best': {'obf': float(m.obf), 'iae': [float(v) for v in m.iae],
                  'iacco': [float(v) for v in m.iacco],

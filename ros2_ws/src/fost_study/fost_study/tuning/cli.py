@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from fost_controller.core.gains import BASELINES, CONTROLLERS
+from fost_controller import registry
 from fost_controller.params_file import gains_block
 
 from fost_study.differential_evolution import STRATEGIES
@@ -97,12 +97,12 @@ def _bounds_help() -> str:
 
 
 def _baseline_bounds_help() -> str:
-    from fost_study.tuning.space import BASELINE_BOUNDS
+    from fost_study.tuning.space import baseline_box
 
     rows = ['Search boxes of the baselines (natural units, every joint, searched as log10; '
-            'fixed, see fost_study/tuning/space.py):']
-    for c in BASELINES:
-        box = ', '.join(f'{f} [{lo:g}, {hi:g}]' for f, (lo, hi) in BASELINE_BOUNDS[c].items())
+            'fixed, see their registry specs):']
+    for c in registry.baseline_names():
+        box = ', '.join(f'{f} [{lo:g}, {hi:g}]' for f, (lo, hi) in baseline_box(c).items())
         rows.append(textwrap.fill(f'{c}: {box}', 92, initial_indent='  ',
                                   subsequent_indent='        '))
     return '\n'.join(rows)
@@ -110,10 +110,11 @@ def _baseline_bounds_help() -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the command-line parser of ``scripts/tune``."""
+    controllers = registry.names()
     p = argparse.ArgumentParser(
         prog='scripts/tune',
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description='Tune the gains of one controller (' + ', '.join(CONTROLLERS) + ') on '
+        description='Tune the gains of one controller (' + ', '.join(controllers) + ') on '
                     'the batched offline simulator with IPOP-CMA-ES (default), the paper\'s '
                     'cuckoo search (Yang & Deb 2009) or differential evolution; write a '
                     'controller_node params YAML and a JSON record (with the anytime curve: '
@@ -129,8 +130,8 @@ def build_parser() -> argparse.ArgumentParser:
         + textwrap.fill(
             'Exit status: 0 done, 1 --apply failed, 2 bad arguments, 3 stopped by --stop-after, '
             '130 interrupted.', 94))
-    p.add_argument('--controller', required=True, choices=CONTROLLERS,
-                   help='controller to tune: ' + ', '.join(CONTROLLERS))
+    p.add_argument('--controller', required=True, choices=controllers,
+                   help='controller to tune: ' + ', '.join(controllers))
     p.add_argument('--out', required=True, type=Path, metavar='FILE.yaml',
                    help='params file to write (controller_node --ros-args --params-file)')
     p.add_argument('--record', type=Path, metavar='FILE.json',
@@ -343,7 +344,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     seeds = _seeds(args)
     if args.checkpoint is not None and (args.optimizer != 'cuckoo' or len(seeds) > 1):
         raise TuneError('--checkpoint needs --optimizer cuckoo and a single seed')
-    if args.controller in BASELINES:
+    if registry.get(args.controller).family != 'fuzzy':
         return _run_baseline(args, argv, seeds, workers)
     overrides = load_bounds_file(args.bounds) if args.bounds is not None else []
     overrides += [parse_bound(s) for s in args.bound]

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from fost_controller.core.gains import BASELINES, FUZZY_CONTROLLERS, GAIN_FIELDS_OF, GAIN_UNITS
+from fost_controller import registry
 from fost_controller.core.gains import GAIN_FIELDS as FIELDS
 
 from fost_study.tuning.errors import TuneError
@@ -35,6 +35,8 @@ __all__ = [
     'SCALE_FIELDS',
     'SEARCH_MAPPING',
     'SearchSpace',
+    'baseline_box',
+    'baseline_rationale',
     'build_space',
     'expand_population',
     'load_bounds_file',
@@ -49,68 +51,62 @@ SCALE_FIELDS: tuple[str, ...] = FIELDS[:4]
 #: The fractional orders (searched linearly).
 ORDER_FIELDS: tuple[str, ...] = FIELDS[4:]
 
-#: Default search bounds in natural units, the same for every joint (see the module docstring).
+_FUZZY = registry.get(registry.fuzzy_names()[0])  # the family shares one gain schema
+#: Default search bounds in natural units, the same for every joint (the fuzzy family's
+#: registry spec; the rationale of each in :data:`BOUNDS_RATIONALE`).
 DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
-    'kp': (10.0, 1e5),
-    'kd': (1e-3, 1e3),
-    'kupd': (0.1, 200.0),
-    'kupi': (1.0, 2000.0),
-    'mu': (0.01, 0.99),
-    'lam': (0.01, 0.99),
-}
-BOUND_UNITS = {'kp': '1/rad', 'kd': 's^mu/rad', 'kupd': 'N*m', 'kupi': 'N*m/s^lambda',
-               'mu': '1', 'lam': '1'}
-BOUNDS_RATIONALE = {
-    'kp': 'E = sat(kp e) saturates for |e| > 1/kp: 1/kp from 0.1 rad down to 1e-5 rad, a decade '
-          'below the paper-level mean error ~1e-4 rad (IAE ~1e-3 rad*s per link over 10 s)',
-    'kd': 'D^mu e ~ omega^mu e for error content at 10 (1/(L h)) to 1000 (1/h) rad/s; six '
-          'decades around kd ~ kp / omega^mu',
-    'kupd': '|U| <= 1, so kupd is the largest proportional torque; above the 200 N*m limit it '
-            'only steepens the slope (kp does that); 0.1 lets the integral carry the load',
-    'kupi': 'I^lam of a constant U is U (L h)^lam / Gamma(1 + lam) in [0.1 U, U]: up to 2000 '
-            'reaches the 200 N*m limit at lam = 1; the joint-1 gravity torque is <= 3.3 N*m',
-    'mu': 'fractional order in (0, 1), clear of 0 (no derivative) and 1 (integer order)',
-    'lam': 'fractional order in (0, 1), clear of 0 (no integral) and 1 (integer order)',
-}
-#: Fixed orders of IOSTFPID (its controller forces mu = lam = 1).
-IOSTFPID_FIXED = {'mu': 1.0, 'lam': 1.0}
+    g.name: g.search for g in _FUZZY.gains if g.search is not None}
+BOUND_UNITS = {g.name: g.unit for g in _FUZZY.gains}
+BOUNDS_RATIONALE = {g.name: g.rationale for g in _FUZZY.gains}
+#: Fixed orders of IOSTFPID (its controller forces mu = lam = 1; its spec's ``fixed``).
+IOSTFPID_FIXED = dict(registry.get('iostfpid').fixed)
 
-#: Default search bounds of the baselines (natural units, every joint; all searched as log10).
+
+def _baseline_table(attr: str) -> dict[str, dict[str, Any]]:
+    return {s.name: {g.name: getattr(g, attr) for g in s.gains}
+            for s in registry.specs() if s.family == 'baseline'}
+
+
 #: The baselines' search box per field, natural units, log10-searched, the same for every
-#: joint: the one box of ``scripts/tune`` (:mod:`.baselines`, the shipped records) and the
-#: campaign.
-BASELINE_BOUNDS: dict[str, dict[str, tuple[float, float]]] = {
-    'pid': {'kp': (1.0, 1e5), 'ki': (0.1, 1e6), 'kd': (1e-3, 1e3), 'tf': (1e-3, 0.1)},
-    'computed_torque': {'kp': (1.0, 1e6), 'ki': (0.1, 1e6), 'kd': (0.1, 3e3)},
-}
+#: joint (their registry specs'): the one box of ``scripts/tune`` (:mod:`.baselines`, the
+#: shipped records) and the campaign. A baseline registered later is read from the registry
+#: (:func:`baseline_box`).
+BASELINE_BOUNDS: dict[str, dict[str, tuple[float, float]]] = _baseline_table('search')
 #: Why each baseline bound is where it is (per controller and field).
-BASELINE_RATIONALE: dict[str, dict[str, str]] = {
-    'pid': {
-        'kp': 'torque per rad: 200 N*m at 2 rad (1e2) up to at 2 mrad (1e5); 1 N*m/rad is a '
-              'loop far below the 3.3 N*m joint-1 gravity load',
-        'ki': 'integral gain up to kp^2/(4 kd)-scale values of a fast loop; 0.1 is no integral',
-        'kd': 'damping per rad/s; kd/kp spans the 1 ms sample time to 1 s',
-        'tf': 'derivative filter time constant from the sample time (1 ms) to 0.1 s',
-    },
-    'computed_torque': {
-        'kp': 'closed-loop (s + a)^3 has kp = 3 a^2: a from 0.6 to 600 rad/s (h = 1 ms)',
-        'ki': 'ki = a^3: a from 0.5 to 100 rad/s (1e6 is the core\'s gain limit)',
-        'kd': 'kd = 3 a: a from 0.03 to 1000 rad/s',
-    },
-}
+BASELINE_RATIONALE: dict[str, dict[str, str]] = _baseline_table('rationale')
+
+
+def baseline_box(controller: str) -> dict[str, tuple[float, float]]:
+    """Search box of baseline ``controller`` (:data:`BASELINE_BOUNDS`, else its spec's)."""
+    if controller in BASELINE_BOUNDS:
+        return BASELINE_BOUNDS[controller]
+    spec = registry.get(controller)
+    return {g.name: g.search for g in spec.gains if g.search is not None}
+
+
+def baseline_rationale(controller: str) -> dict[str, str]:
+    """Why each bound of :func:`baseline_box` is where it is."""
+    if controller in BASELINE_RATIONALE:
+        return BASELINE_RATIONALE[controller]
+    return {g.name: g.rationale for g in registry.get(controller).gains}
+
+
+def _is_baseline(controller: str) -> bool:
+    return controller in registry.baseline_names()
 
 
 def param_names(controller: str = 'fostfpid') -> tuple[str, ...]:
     """Return the flat-vector names (fuzzy: the 18 ``kp1, kd1, kupd1, kupi1, mu1, lam1, ...``).
 
-    A baseline's are ``<field><joint>`` over ``GAIN_FIELDS_OF[controller]`` (pid ``kp1, ki1,
-    kd1, tf1, kp2, ...``), the simulator's layout.
+    A baseline's are ``<field><joint>`` over its spec's fields (pid ``kp1, ki1, kd1, tf1, kp2,
+    ...``), the simulator's layout.
     """
     from fost_study.simulator import parameter_names
 
-    if controller in BASELINES:
+    if _is_baseline(controller):
         names = tuple(parameter_names(controller))
-        expected = tuple(f'{f}{j + 1}' for j in range(3) for f in GAIN_FIELDS_OF[controller])
+        fields = registry.get(controller).fields
+        expected = tuple(f'{f}{j + 1}' for j in range(3) for f in fields)
         if names != expected:
             raise RuntimeError(f'unexpected simulator.parameter_names({controller!r}): {names}')
         return names
@@ -214,7 +210,7 @@ class SearchSpace:
 
     def is_log(self, name: str) -> bool:
         """Whether ``name`` (a flat-vector name) is searched as log10 (baselines: all)."""
-        if self.controller in BASELINES:
+        if _is_baseline(self.controller):
             return self.gain_scale == 'log10'
         return self.gain_scale == 'log10' and name.rstrip('123') in SCALE_FIELDS
 
@@ -251,20 +247,20 @@ class SearchSpace:
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly description (natural units, scale, units, rationale)."""
         entries = {}
-        units = (GAIN_UNITS[self.controller] if self.controller in BASELINES
-                 else BOUND_UNITS)
+        baseline = _is_baseline(self.controller)
+        units = {g.name: g.unit for g in registry.get(self.controller).gains}
         for n in param_names(self.controller):
             field = n.rstrip('123')
             if n in self.fixed:
                 entries[n] = {'scale': 'fixed', 'value': self.fixed[n], 'unit': units[field],
-                              'reason': 'iostfpid forces mu = lambda = 1'}
+                              'reason': registry.get(self.controller).fixed_reason}
             else:
                 lo, hi = self.bounds[n]
                 entries[n] = {'lower': lo, 'upper': hi,
                               'scale': 'log10' if self.is_log(n) else 'linear',
                               'unit': units[field]}
-                if self.controller in BASELINES:
-                    entries[n]['reason'] = BASELINE_RATIONALE[self.controller][field]
+                if baseline:
+                    entries[n]['reason'] = baseline_rationale(self.controller)[field]
         return entries
 
 
@@ -281,25 +277,26 @@ def build_space(controller: str, overrides: Sequence[tuple[str, float, float]] =
     """
     from fost_controller.core.controllers import GAIN_MAX
 
-    if controller in BASELINES:
+    if _is_baseline(controller):
         if overrides:
             raise TuneError(f'bound overrides are not supported for the baseline {controller!r}')
         if gain_scale not in ('log10', 'linear'):
             raise TuneError(f"--gain-scale {gain_scale!r}: choose 'log10' or 'linear'")
-        bb = BASELINE_BOUNDS[controller]
+        bb = baseline_box(controller)
         return SearchSpace(controller, gain_scale,
                            {n: bb[n.rstrip('123')] for n in param_names(controller)}, {})
-    if controller not in FUZZY_CONTROLLERS:
+    if controller not in registry.fuzzy_names():
         raise TuneError(f'unknown controller {controller!r}; choose one of '
-                        f'{FUZZY_CONTROLLERS + BASELINES}')
+                        f'{registry.names()}')
     if gain_scale not in ('log10', 'linear'):
         raise TuneError(f"--gain-scale {gain_scale!r}: choose 'log10' or 'linear'")
     fixed: dict[str, float] = {}
     bounds: dict[str, tuple[float, float]] = {}
+    spec_fixed = registry.get(controller).fixed
     for n in param_names():
         field = n.rstrip('123')
-        if controller == 'iostfpid' and field in IOSTFPID_FIXED:
-            fixed[n] = IOSTFPID_FIXED[field]
+        if field in spec_fixed:
+            fixed[n] = spec_fixed[field]
         else:
             bounds[n] = DEFAULT_BOUNDS[field]
     for name, lo, hi in overrides:
@@ -307,8 +304,8 @@ def build_space(controller: str, overrides: Sequence[tuple[str, float, float]] =
         for n in targets:
             if n in fixed:
                 raise TuneError(
-                    f'bound {name!r}: {n} is fixed to {fixed[n]:g} for iostfpid (mu = lambda = '
-                    '1) and is not searched'
+                    f'bound {name!r}: {n} is fixed to {fixed[n]:g} for {controller} and is not '
+                    'searched'
                 )
         field = targets[0].rstrip('123')
         if not lo < hi:
