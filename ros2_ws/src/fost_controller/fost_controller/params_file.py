@@ -16,8 +16,8 @@ A controller parameters file configures ``controller_node`` (node name ``fost_co
           lambda: 0.81...
 
 The controller names, the per-joint gain fields of each controller and their ROS names come
-from :mod:`fost_controller.core.gains` (``CONTROLLERS``, ``GAIN_FIELDS_OF``, ``ROS_NAMES``):
-in code a field is ``lam``, in the file ``lambda``. Doubles are always written with a decimal
+from the controller registry (:mod:`fost_controller.registry`): in code a field is ``lam``, in
+the file ``lambda``. Doubles are always written with a decimal
 point (:func:`yaml_float`), because ROS 2 types ``1e-05`` as a string and ``200`` as an
 integer. The scripts that tune, run and plot (``fost_study``) read and write gains only here.
 """
@@ -32,14 +32,9 @@ from numbers import Integral, Real
 from pathlib import Path
 from typing import Any
 
+from fost_controller import registry
 from fost_controller.core.controllers import ALPHA_INTEGRAL, JointGains
-from fost_controller.core.gains import (
-    CONTROLLERS,
-    FUZZY_CONTROLLERS,
-    GAIN_FIELDS_OF,
-    JOINTS,
-    ROS_NAMES,
-)
+from fost_controller.core.gains import JOINTS
 
 __all__ = [
     'NODE_NAME',
@@ -59,8 +54,24 @@ __all__ = [
 NODE_NAME = 'fost_controller'
 #: Optional scalar settings, in the order they are written (after ``controller_type``).
 _SETTINGS = ('h', 'memory', 'alpha_integral', 'effort_limit')
-#: Code field name of each ROS gain name (``lambda`` -> ``lam``).
-_CODE_NAMES = {ros: code for code, ros in ROS_NAMES.items()}
+
+
+def _ros_names(controller: str) -> dict[str, str]:
+    """ROS name of each gain field of ``controller`` (``lam`` -> ``lambda``)."""
+    return {g.name: g.ros_name for g in registry.get(controller).gains}
+
+
+def _gain_ros_names() -> set[str]:
+    """Every ROS gain name of every registered controller."""
+    return {g.ros_name for s in registry.specs() for g in s.gains}
+
+
+def _check_controller(controller: object) -> tuple[str, ...]:
+    """Return the gain fields of ``controller``; ParamsFileError unless it is registered."""
+    known = registry.names()
+    if controller not in known:
+        raise ParamsFileError(f'controller_type = {controller!r} is not one of {known}')
+    return registry.get(controller).fields
 
 
 class ParamsFileError(ValueError):
@@ -99,9 +110,9 @@ def joint_gain_dicts(controller: str, gains: Sequence[Any]) -> tuple[dict[str, f
     Parameters
     ----------
     controller : str
-        One of :data:`~fost_controller.core.gains.CONTROLLERS`; selects the fields.
+        A registered controller (:mod:`fost_controller.registry`); selects the fields.
     gains : sequence of 3 mappings or objects
-        One entry per joint with (at least) the fields of ``GAIN_FIELDS_OF[controller]``.
+        One entry per joint with (at least) the gain fields of its spec.
 
     Raises
     ------
@@ -109,22 +120,22 @@ def joint_gain_dicts(controller: str, gains: Sequence[Any]) -> tuple[dict[str, f
         Unknown controller, wrong joint count, a missing or non-real field.
 
     """
-    if controller not in CONTROLLERS:
-        raise ParamsFileError(f'controller_type = {controller!r} is not one of {CONTROLLERS}')
+    fields = _check_controller(controller)
     if len(gains) != len(JOINTS):
         raise ParamsFileError(f'expected gains of {len(JOINTS)} joints, got {len(gains)}')
     try:
-        return tuple({f: _field_value(g, f) for f in GAIN_FIELDS_OF[controller]} for g in gains)
+        return tuple({f: _field_value(g, f) for f in fields} for g in gains)
     except (KeyError, AttributeError) as exc:
         raise ParamsFileError(
-            f'{controller} gains need the fields {GAIN_FIELDS_OF[controller]}: missing {exc}'
+            f'{controller} gains need the fields {fields}: missing {exc}'
         ) from None
 
 
 def gains_block(controller: str, gains: Sequence[Any]) -> dict[str, dict[str, float]]:
     """``{'joint1': {'kp': ..., 'lambda': ...}, ...}`` (ROS names) of per-joint ``gains``."""
-    return {j: {ROS_NAMES[f]: v for f, v in g.items()}
-            for j, g in zip(JOINTS, joint_gain_dicts(controller, gains), strict=True)}
+    dicts = joint_gain_dicts(controller, gains)
+    ros = _ros_names(controller)
+    return {j: {ros[f]: v for f, v in g.items()} for j, g in zip(JOINTS, dicts, strict=True)}
 
 
 @dataclass(frozen=True)
@@ -134,10 +145,10 @@ class ControllerParams:
     Parameters
     ----------
     controller_type : str
-        One of :data:`~fost_controller.core.gains.CONTROLLERS`.
+        A registered controller (:mod:`fost_controller.registry`).
     gains : tuple of 3 dicts
         Per joint ``{code field: value}`` with exactly the fields of
-        ``GAIN_FIELDS_OF[controller_type]`` (units: ``core.gains.GAIN_UNITS``).
+        the gain fields of its registry spec (with their units).
     h : float, optional
         Sample time (s), finite > 0.
     memory : int, optional
@@ -168,7 +179,8 @@ class ControllerParams:
 
     def __post_init__(self) -> None:
         gains = joint_gain_dicts(self.controller_type, self.gains)
-        valid = GAIN_FIELDS_OF[self.controller_type]
+        valid = registry.get(self.controller_type).fields
+        ros = _ros_names(self.controller_type)
         for j, given, g in zip(JOINTS, self.gains, gains, strict=True):
             extra = sorted(set(given) - set(valid)) if isinstance(given, Mapping) else []
             if extra:
@@ -177,7 +189,7 @@ class ControllerParams:
                     f'(valid: {valid})')
             for name, v in g.items():
                 if not math.isfinite(v):
-                    raise ParamsFileError(f'{j}.{ROS_NAMES[name]} = {v!r} must be finite')
+                    raise ParamsFileError(f'{j}.{ros[name]} = {v!r} must be finite')
         for name in ('h', 'effort_limit'):
             v = getattr(self, name)
             if v is not None and (isinstance(v, bool) or not isinstance(v, Real)
@@ -190,15 +202,16 @@ class ControllerParams:
         if a is not None:
             if a not in ALPHA_INTEGRAL:
                 raise ParamsFileError(f'alpha_integral = {a!r} is not one of {ALPHA_INTEGRAL}')
-            if self.controller_type not in FUZZY_CONTROLLERS:
+            if self.controller_type not in registry.fuzzy_names():
                 raise ParamsFileError(f'alpha_integral = {a!r}: only the fuzzy controllers '
-                                      f'{FUZZY_CONTROLLERS} have it, not {self.controller_type}')
+                                      f'{registry.fuzzy_names()} have it, not '
+                                      f'{self.controller_type}')
         object.__setattr__(self, 'gains', gains)
         object.__setattr__(self, 'header', tuple(str(h) for h in self.header))
 
     def joint_gains(self) -> tuple[JointGains, ...]:
         """Return the gains as :class:`JointGains` (fuzzy controllers only, else an error)."""
-        if self.controller_type not in FUZZY_CONTROLLERS:
+        if self.controller_type not in registry.fuzzy_names():
             raise ParamsFileError(f'{self.controller_type} gains are not fuzzy JointGains')
         return tuple(JointGains(**g) for g in self.gains)
 
@@ -289,16 +302,15 @@ def read_params_file(path: Path, controller: str | None = None) -> ControllerPar
             raise ParamsFileError('no controller_type in the file and none given')
         if controller is not None and ctype != controller:
             raise ParamsFileError(f'controller_type {ctype!r} != expected {controller!r}')
-        if ctype not in CONTROLLERS:
-            raise ParamsFileError(f'controller_type = {ctype!r} is not one of {CONTROLLERS}')
-        fields = GAIN_FIELDS_OF[ctype]
+        fields = _check_controller(ctype)
+        ros = _ros_names(ctype)
         gains = []
         for j in JOINTS:
             block = _joint_block(params, j)
-            missing = [ROS_NAMES[f] for f in fields if ROS_NAMES[f] not in block]
+            missing = [ros[f] for f in fields if ros[f] not in block]
             if missing:
                 raise ParamsFileError(f'{j}: missing {", ".join(missing)} (for {ctype})')
-            gains.append({_CODE_NAMES[k]: block[k] for k in (ROS_NAMES[f] for f in fields)})
+            gains.append({f: block[ros[f]] for f in fields})
         header = []
         for line in text.splitlines():
             if not line.startswith('#'):
@@ -315,11 +327,12 @@ def read_params_file(path: Path, controller: str | None = None) -> ControllerPar
 def _doubles(tree: Mapping[str, Any], prefix: str = '') -> list[tuple[str, Any]]:
     """Return ``(name, value)`` of the gains and scalar doubles that are not YAML floats."""
     bad = []
+    gains = _gain_ros_names()
     for key, value in tree.items():
         name = f'{prefix}{key}'
         if isinstance(value, Mapping):
             bad += _doubles(value, name + '.')
-        elif (str(key).rsplit('.', 1)[-1] in _CODE_NAMES or key in ('h', 'effort_limit')) and (
+        elif (str(key).rsplit('.', 1)[-1] in gains or key in ('h', 'effort_limit')) and (
                 isinstance(value, bool) or not isinstance(value, float)):
             bad.append((name, value))
     return bad
@@ -389,7 +402,7 @@ def check_params_file(path: Path, controller: str | None = None,
             key, leaf = key.split('.', 1)
             block = {leaf: value}
         for name, v in (block or {}).items():
-            if name in _CODE_NAMES:
+            if name in _gain_ros_names():
                 if not math.isfinite(v):
                     raise ParamsFileError(f'{path}: {key}.{name} = {v!r} must be finite')
                 gains.setdefault(str(key), {})[name] = float(v)
