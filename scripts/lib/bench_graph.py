@@ -272,6 +272,24 @@ def arrangements(ns: argparse.Namespace, d: float,
     return lock, rt
 
 
+def selected(plan: tuple[dict[str, list[str]], dict[str, list[str]]],
+             only: str | None) -> tuple[dict[str, list[str]], dict[str, list[str]]]:
+    """Keep the arrangements named in ``only`` (comma-separated; None: all).
+
+    ValueError names the unknown ones and the valid ones.
+    """
+    if only is None:
+        return plan
+    names = [n.strip() for n in only.split(',') if n.strip()]
+    lock, rt = plan
+    unknown = [n for n in names if n not in lock and n not in rt]
+    if unknown or not names:
+        raise ValueError(f'--only {only!r}: unknown arrangement(s) {unknown or [only]}; valid: '
+                         f'{", ".join([*lock, *rt])}')
+    return ({k: v for k, v in lock.items() if k in names},
+            {k: v for k, v in rt.items() if k in names})
+
+
 #: Result key of the CPU split -> the arrangement it is taken from (its last good repeat).
 CPU_KEYS = {'cpu_pct_per_node': 'full', 'cpu_pct_per_node_split': 'full_split',
             'cpu_pct_per_node_realtime': 'realtime',
@@ -287,11 +305,12 @@ def bench(ns: argparse.Namespace) -> dict[str, Any]:
         1.0 if ns.quick else 30.0)
     repeats = ns.repeats if ns.repeats is not None else (1 if ns.quick else 3)
     timeout = 120.0 + 60.0 * max(d, rd)
-    lock, rt = arrangements(ns, d, rd)
+    lock, rt = selected(arrangements(ns, d, rd), ns.only)
     out: dict[str, Any] = {
         'quick': bool(ns.quick), 'lockstep_duration_s': d, 'realtime_duration_s': rd,
         'repeats': repeats, 'cpu_count': os.cpu_count(),
         'load_average_1min_start': round(os.getloadavg()[0], 2), 'rt_priority': ns.rt_priority,
+        'only': ns.only,
     }
     failures: dict[str, str] = {}
     summaries: dict[str, Any] = {}
@@ -329,12 +348,15 @@ def bench(ns: argparse.Namespace) -> dict[str, Any]:
     out.update(wakeup(wd, timeout))
     out['view_effect'] = view_effect(out)
     # a realtime run that FAILED (the arm diverged when the loop starved) has no figures
-    out['view_effect']['realtime_status'] = {
-        'without': summaries['realtime'].get('status'),
-        'with': summaries['realtime_view'].get('status'), 'ratio': None}
+    if 'realtime' in summaries and 'realtime_view' in summaries:
+        out['view_effect']['realtime_status'] = {
+            'without': summaries['realtime'].get('status'),
+            'with': summaries['realtime_view'].get('status'), 'ratio': None}
     out['load_average_1min_end'] = round(os.getloadavg()[0], 2)
-    out['targets_met'] = {k: _met(out.get(k), *t) for k, t in TARGETS.items()}
-    out['targets_met_worst'] = {k: _met(out.get(f'{k}_worst'), *t) for k, t in TARGETS.items()}
+    # the targets of the arrangements that ran (all of them without --only)
+    ran = {k: t for k, t in TARGETS.items() if k in out}
+    out['targets_met'] = {k: _met(out.get(k), *t) for k, t in ran.items()}
+    out['targets_met_worst'] = {k: _met(out.get(f'{k}_worst'), *t) for k, t in ran.items()}
     out['failures'] = failures
     out['runs'] = {k: {'cmd': v.get('cmd'), 'elapsed_s': round(v.get('elapsed_s', 0.0), 2),
                        'detail': v.get('detail', '')} for k, v in summaries.items()}
@@ -637,7 +659,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--variants', action='store_true',
                    help='also: single-threaded executor, no use_sim_time, realtime timer loop '
                         'and realtime intra-process')
+    p.add_argument('--only', default=None, metavar='NAMES',
+                   help='run only these arrangements (comma-separated names, as printed: e.g. '
+                        'realtime_split,realtime_in_driver); the floor is always measured')
     ns = p.parse_args(argv)
+    if ns.only is not None:
+        try:
+            selected(arrangements(ns, 1.0, 1.0), ns.only)
+        except ValueError as exc:
+            p.error(str(exc))
     if ns.repeats is not None and not 1 <= ns.repeats <= 100:
         p.error(f'--repeats {ns.repeats} is out of range: valid range 1..100')
     for flag, value in (('--duration', ns.duration), ('--realtime-duration',

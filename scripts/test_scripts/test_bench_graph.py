@@ -51,17 +51,60 @@ FIGURES = (
 )
 
 
+#: The arrangements the quick smoke run starts: one of every deployment and study shape
+#: (separate, split, in_driver; tracking and the full graph; realtime with and without the
+#: view); the others differ from these only in run_graph options that run_graph's own tests
+#: cover, and :func:`test_quick_plan_names_every_figure` checks that the full quick plan
+#: still holds them.
+SMOKE = ('tracking', 'full', 'tracking_split', 'full_split', 'tracking_in_driver',
+         'realtime', 'realtime_view', 'realtime_split', 'realtime_in_driver')
+
+
+def _figure_arrangement(key: str, names: list[str]) -> str:
+    """Return the arrangement a figure key comes from (the longest name it carries)."""
+    if key.startswith('lockstep_rtf_'):
+        return key.removeprefix('lockstep_rtf_')
+    if key == 'lockstep_round_trip_us_p50':
+        return 'full'
+    if key in ('realtime_rate_hz', 'period_jitter_us_p99', 'latency_us_p50', 'latency_us_p99'):
+        return 'realtime'
+    return max((n for n in names if key.startswith(n + '_')), key=len)
+
+
+def _quick_plan() -> tuple[dict[str, list[str]], dict[str, list[str]]]:
+    bench = _bench_module()
+    return bench.arrangements(bench.argparse.Namespace(quick=True, variants=False), 0.3, 1.0)
+
+
+def test_quick_plan_names_every_figure() -> None:
+    """Every figure of the smoke list comes from an arrangement of the --quick plan."""
+    bench = _bench_module()
+    lock, rt = _quick_plan()
+    names = [*lock, *rt]
+    assert {_figure_arrangement(k, names) for k in FIGURES} <= set(names)
+    assert set(SMOKE) <= set(names)
+    kept = bench.selected((lock, rt), 'realtime_split,tracking')
+    assert kept == ({'tracking': lock['tracking']}, {'realtime_split': rt['realtime_split']})
+    with pytest.raises(ValueError, match=r"unknown arrangement\(s\) \['nope'\]"):
+        bench.selected((lock, rt), 'tracking,nope')
+
+
 @pytest.mark.slow
 @pytest.mark.graph
 def test_bench_graph_quick_json() -> None:
-    """`scripts/bench_graph --quick --json` exits 0; its last line has every figure."""
-    proc = subprocess.run([str(ROOT / 'scripts' / 'bench_graph'), '--quick', '--json'],
+    """`bench_graph --quick --json --only SMOKE` exits 0; its last line has every such figure."""
+    proc = subprocess.run([str(ROOT / 'scripts' / 'bench_graph'), '--quick', '--json',
+                           '--only', ','.join(SMOKE)],
                           capture_output=True, text=True, timeout=600, check=False, cwd=ROOT,
                           env=os.environ)
     assert proc.returncode == 0, proc.stderr[-3000:]
     data = json.loads(proc.stdout.strip().splitlines()[-1])
     assert data['repeats'] == 1  # --quick: one run of each arrangement
-    for key in FIGURES:
+    names = [*(plan := _quick_plan())[0], *plan[1]]
+    ran = [k for k in FIGURES if _figure_arrangement(k, names) in SMOKE]
+    assert len(ran) >= 20 and 'lockstep_rtf_full_composed' not in data  # not selected: not run
+    assert set(data['runs']) == set(SMOKE)
+    for key in ran:
         value = data[key]
         assert isinstance(value, (int, float)) and not isinstance(value, bool), key
         assert math.isfinite(value) and value > 0, (key, value)
