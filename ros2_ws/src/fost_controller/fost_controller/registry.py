@@ -41,7 +41,9 @@ __all__ = [
     'check_names',
     'fuzzy_names',
     'get',
+    'is_builtin',
     'names',
+    'origin',
     'refresh',
     'specs',
 ]
@@ -360,6 +362,8 @@ class ControllerSpec:
 # ---------------------------------------------------------------------------- the registry
 _LOCK = threading.Lock()
 _REGISTRY: dict[str, ControllerSpec] | None = None
+_ORIGIN: dict[str, str] = {}
+_BUILTIN = 'fost_controller (built in)'
 
 
 def _dist_name(ep: importlib.metadata.EntryPoint) -> str:
@@ -394,7 +398,7 @@ def _build() -> dict[str, ControllerSpec]:
     from fost_controller.builtin_controllers import BUILTIN_SPECS
 
     reg = {s.name: s for s in BUILTIN_SPECS}
-    owners: dict[str, str] = {s.name: 'fost_controller (built in)' for s in BUILTIN_SPECS}
+    owners: dict[str, str] = {s.name: _BUILTIN for s in BUILTIN_SPECS}
     eps = sorted(importlib.metadata.entry_points(group=ENTRY_POINT_GROUP),
                  key=lambda e: (e.name, _dist_name(e)))
     for ep in eps:
@@ -405,6 +409,8 @@ def _build() -> dict[str, ControllerSpec]:
                 f'{owners[ep.name]}')
         reg[ep.name] = _load_entry_point(ep)
         owners[ep.name] = f'distribution {_dist_name(ep)}'
+    _ORIGIN.clear()
+    _ORIGIN.update(owners)
     return reg
 
 
@@ -445,6 +451,17 @@ def get(name: object) -> ControllerSpec:
     if isinstance(value, str) and value in reg:
         return reg[value]
     raise ValueError(f'controller_type = {name!r} is not one of {tuple(reg)}')
+
+
+def origin(name: str) -> str:
+    """Return who registered ``name`` (``fost_controller (built in)``, ``distribution D V``)."""
+    get(name)
+    return _ORIGIN[name]
+
+
+def is_builtin(name: str) -> bool:
+    """Return whether ``name`` is one of the built-in controllers."""
+    return origin(name) == _BUILTIN
 
 
 def fuzzy_names() -> tuple[str, ...]:

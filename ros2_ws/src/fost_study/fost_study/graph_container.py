@@ -55,6 +55,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fost_controller import registry
+
 from fost_study.readings import (
     DEFAULT,
     Reading,
@@ -64,7 +66,6 @@ from fost_study.readings import (
 )
 
 __all__ = [
-    'CONTROLLERS',
     'HANDLERS',
     'MODES',
     'GraphOptions',
@@ -76,8 +77,6 @@ __all__ = [
     'plan_graph',
 ]
 
-#: Every controller_type of the controller node (the fuzzy family and the baselines).
-CONTROLLERS = ('fostfpid', 'fofpid', 'iostfpid', 'pid', 'computed_torque')
 MODES = ('lockstep', 'realtime')
 #: Input role -> handler method of the consuming node (in-process delivery).
 HANDLERS = {'commands': 'on_command', 'joint_states': 'on_joint_state',
@@ -106,8 +105,9 @@ class GraphOptions:
     ----------
     study, magnitude, seed : see :class:`fost_study.simulator.StudyCase`.
     controller : str
-        ``fostfpid``, ``fofpid``, ``iostfpid``, or a baseline: ``pid``, ``computed_torque``
-        (given arm_sim's installed ``urdf/three_link_arm.urdf`` as its nominal model).
+        A registered controller (:mod:`fost_controller.registry`); one that ``needs_model``
+        (``computed_torque``) is given arm_sim's installed ``urdf/three_link_arm.urdf`` as its
+        nominal model.
     gains_file : str or None
         ROS 2 parameters file of the controller node (``fost_controller: ros__parameters:
         joint1: {kp, kd, kupd, kupi, mu, lambda} ...``); None: the node's defaults
@@ -164,8 +164,9 @@ class GraphOptions:
     def __post_init__(self) -> None:
         from fost_study.simulator import StudyCase
 
-        if self.controller not in CONTROLLERS:
-            raise ValueError(f'controller = {self.controller!r} is not one of {CONTROLLERS}')
+        if self.controller not in registry.names():
+            raise ValueError(f'controller = {self.controller!r} is not one of '
+                             f'{registry.names()}')
         if self.mode not in MODES:
             raise ValueError(f'mode = {self.mode!r} is not one of {MODES}')
         if not (math.isfinite(self.duration) and self.duration >= 0):
@@ -297,7 +298,7 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False, intra_process: boo
                              'state_out': '/fost_controller/state'})
     if meas != '/joint_states':
         ctrl.remaps.append(('/joint_states', meas))
-    if opts.controller == 'computed_torque':
+    if registry.get(opts.controller).needs_model:
         ctrl.parameters['robot_description_file'] = arm_urdf()
     if opts.gains_file:
         ctrl.params_files.append(str(Path(opts.gains_file).resolve()))
@@ -436,7 +437,7 @@ def add_graph_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--magnitude', type=float, default=0.0,
                    help='study magnitude (A in N*m, A in rad, per, m3 in kg, or the loop '
                         'delay d in steps)')
-    p.add_argument('--controller', choices=CONTROLLERS, default='fostfpid')
+    p.add_argument('--controller', choices=registry.names(), default='fostfpid')
     p.add_argument('--params-file', dest='gains_file', default=None,
                    help='ROS 2 parameters file of the controller (its gains)')
     p.add_argument('--mode', choices=MODES, default='lockstep')

@@ -24,8 +24,9 @@ as the ensemble median with its range, flagged ``chaotic``, and the ranking uses
 the other cells stay exactly the run of the gains. The graph path runs no ensemble and flags
 nothing.
 
-Controllers: every one of ``fost_controller.core.gains.CONTROLLERS`` (the paper's fostfpid,
-fofpid, iostfpid and the baselines pid, computed_torque) unless ``--controllers`` names a subset.
+Controllers: the built-in ones of the controller registry (:mod:`fost_controller.registry`: the
+paper's fostfpid, fofpid, iostfpid and the baselines pid, computed_torque) unless
+``--controllers`` names others, which may be any registered controller (a plugin's too).
 
 Both then write ``OUT/summary.csv``, ``summary.md``, ``summary.json`` and ``OUT/figures``:
 OBF vs. magnitude for the whole sweep and the per-case figures of the paper's typical case
@@ -40,7 +41,8 @@ A finished run whose gains, duration or seed differ from the current ones is rec
 Gains: the named set ``--gain-set`` (:data:`GAIN_SETS`). ``paper`` (default, tuned on the
 delay-free loop): ``<params-dir>/<controller>.yaml`` (``fost_controller: ros__parameters:
 joint1: {kp, kd, kupd, kupi, mu, lambda}``) when present, else ``simulator.DEFAULT_GAINS``
-(fuzzy controllers only), which are then written to ``OUT/params/<controller>.yaml`` so that
+(fuzzy controllers; a plugin's controller: its spec's defaults), which are then written to
+``OUT/params/<controller>.yaml`` so that
 the graph runs with exactly the gains the offline simulator uses. ``delay`` (tuned for one step
 of loop delay): ``<params-dir>/<controller>_delay.yaml``, required for every controller run;
 its tuning record is ``<params-dir>/tuning/<controller>_delay.json``.
@@ -63,7 +65,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from fost_controller.core.gains import BASELINES, CONTROLLERS
+from fost_controller import registry
 
 from fost_study.provenance import revision
 
@@ -121,13 +123,18 @@ def load_gains(controller: str, params_dir: Path,
             raise StudyError(f'{path} does not exist: --gain-set {gain_set} needs a '
                              f'{GAIN_SETS[gain_set].format(controller="<controller>")} for '
                              f'every controller run ({controller} has none in {params_dir})')
-        if controller in BASELINES:
+        spec = registry.get(controller)
+        if spec.family == 'fuzzy':
+            return tuple(DEFAULT_GAINS), 'simulator.DEFAULT_GAINS'
+        if registry.is_builtin(controller):
             raise StudyError(f'{path} does not exist: the baselines have no built-in gains')
-        return tuple(DEFAULT_GAINS), 'simulator.DEFAULT_GAINS'
+        defaults = spec.default_gains(3)
+        return (tuple(tuple(g.values()) for g in defaults),
+                f'the defaults of its registry spec ({registry.origin(controller)})')
     try:
         check_params_file(path, controller)  # as the node reads it (key, YAML, types)
         params = read_params_file(path, controller)  # every gain (the simulator needs them)
-        if controller in BASELINES:  # a (3, F) array in the order of GAIN_FIELDS_OF
+        if registry.get(controller).family != 'fuzzy':  # (3, F), the order of the spec's fields
             return tuple(tuple(g.values()) for g in params.gains), str(path)
         gains = params.joint_gains()
     except ParamsFileError as exc:
@@ -182,7 +189,7 @@ def perturbed_copies(controller: str, gains: Sequence[Any], n: int, *,
 
     g = gain_array(gains)
     signs = np.random.default_rng(seed).choice([-1.0, 1.0], size=(n, *g.shape))
-    if controller not in BASELINES:
+    if registry.get(controller).family == 'fuzzy':
         signs[:, :, 4:6] = 0.0
     return np.clip(g[None] * (1.0 + rel * signs), 0.0, gain_bounds(controller))
 
@@ -217,11 +224,15 @@ def chaos_ensemble(controller: str, gains: Sequence[Any], case: Any, config: Any
     return chaos_summary([obf, *(float(v) for v in res.obf)])
 
 
-def write_params(gains: tuple[Any, ...], controller: str, path: Path) -> Path:
+def write_params(gains: tuple[Any, ...], controller: str, path: Path,
+                 source: str = 'simulator.DEFAULT_GAINS') -> Path:
     """Write a controller params file (controller type and joint gains) for ``gains``."""
     from fost_controller.params_file import ControllerParams, write_params_file
 
-    header = (f'{controller} gains used by scripts/run_study (simulator.DEFAULT_GAINS).',)
+    header = (f'{controller} gains used by scripts/run_study ({source}).',)
+    if registry.get(controller).family != 'fuzzy':  # rows -> {field: value}
+        fields = registry.get(controller).fields
+        gains = tuple(dict(zip(fields, g, strict=True)) for g in gains)
     return write_params_file(path, ControllerParams(controller, tuple(gains), header=header))
 
 
@@ -344,9 +355,10 @@ def run_study(args: argparse.Namespace) -> int:
     if args.cases:
         cases = cases[:args.cases]
     controllers = [c.strip().lower() for c in args.controllers.split(',') if c.strip()]
-    bad = [c for c in controllers if c not in CONTROLLERS]
+    known = registry.names()
+    bad = [c for c in controllers if c not in known]
     if bad:
-        raise StudyError(f'--controllers: unknown {bad}; choose from {list(CONTROLLERS)}')
+        raise StudyError(f'--controllers: unknown {bad}; choose from {list(known)}')
     rev = revision()
     gains: dict[str, tuple[Any, ...]] = {}
     sources: dict[str, str] = {}
@@ -362,7 +374,7 @@ def run_study(args: argparse.Namespace) -> int:
         gains[c], sources[c] = load_gains(c, args.params_dir or shipped_params_dir(),
                                           args.gain_set)
         params[c] = (Path(sources[c]) if sources[c].endswith('.yaml')
-                     else write_params(gains[c], c, out / 'params' / f'{c}.yaml'))
+                     else write_params(gains[c], c, out / 'params' / f'{c}.yaml', sources[c]))
         print(f'[run_study] {c} gains ({args.gain_set} set): {sources[c]}: ' + '; '.join(
             f'joint{i + 1}: ' + ' '.join(f'{v:.10g}' for v in (
                 dataclasses.astuple(g) if dataclasses.is_dataclass(g) else g))
@@ -491,16 +503,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument('study', choices=ALL_STUDIES,
                     help='a study of the paper, or loop_delay (d = 0, 1, 2, 5 steps of delay '
                          'between a command and the plant applying it; not in the paper)')
-    ap.add_argument('--controllers', default=','.join(CONTROLLERS),
-                    help=f'comma-separated subset of {",".join(CONTROLLERS)} (default: all '
-                         f'{len(CONTROLLERS)})')
+    builtin = [c for c in registry.names() if registry.is_builtin(c)]
+    ap.add_argument('--controllers', default=','.join(builtin),
+                    help=f'comma-separated list of {",".join(registry.names())} (default: the '
+                         f'{len(builtin)} built-in ones)')
     ap.add_argument('--offline', action='store_true',
                     help='run the cases with the offline simulator instead of the node graph')
     ap.add_argument('--params-dir', type=Path, default=None,
                     help='directory of the gains files (default: the package config dir, the '
                          'shipped gains); for the paper set a missing <controller>.yaml -> '
                          'simulator.DEFAULT_GAINS for the fuzzy controllers, an error for '
-                         f'{" and ".join(BASELINES)}')
+                         'the built-in baselines, its spec\'s defaults for a plugin\'s '
+                         'controller')
     ap.add_argument('--gain-set', choices=tuple(GAIN_SETS), default='paper',
                     help='named gain set: paper (default, tuned on the delay-free loop) loads '
                          '<params-dir>/<controller>.yaml; delay (tuned for one step of loop '

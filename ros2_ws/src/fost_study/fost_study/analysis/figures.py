@@ -51,7 +51,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from .paper import load_paper_tables, paper_row, paper_study  # noqa: E402
-from .report import CONTROLLER_ORDER  # noqa: E402
+from .report import controller_key  # noqa: E402
 from .run import RunData  # noqa: E402
 from .style import case_label, colour, label, linestyle  # noqa: E402
 
@@ -81,8 +81,7 @@ def _case_name(run: RunData) -> str:
 
 
 def _order(runs: Sequence[RunData]) -> list[RunData]:
-    return sorted(runs, key=lambda r: (CONTROLLER_ORDER.index(r.controller)
-                                       if r.controller in CONTROLLER_ORDER else 9, r.source))
+    return sorted(runs, key=lambda r: (controller_key(r.controller), r.source))
 
 
 def _title(run: RunData) -> str:
@@ -438,7 +437,7 @@ def study_figures(rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
         if len({r['magnitude'] for r in srows}) < 2:
             continue
         mags = sorted({r['magnitude'] for r in srows})
-        ctrls = [c for c in CONTROLLER_ORDER if any(r['controller'] == c for r in srows)]
+        ctrls = sorted({r['controller'] for r in srows}, key=lambda c: (controller_key(c), c))
         for metric, ylabel in (('obf', 'OBF'), ('iae', 'IAE = IAE1 + IAE2 + IAE3 (rad·s)')):
             fig, ax = plt.subplots(figsize=(9, 5.5), layout='constrained')
             for ctrl in ctrls:

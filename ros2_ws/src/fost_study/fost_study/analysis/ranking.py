@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from fost_controller.core.gains import CONTROLLERS
+from fost_controller import registry
 
 from .style import label as _label
 
@@ -93,7 +93,7 @@ def order_verdict(runs: Mapping[str, Sequence[float]], *,
         raise ValueError(f'level = {level!r} is out of range; valid range: 0 < level < 1')
     if n_boot < 100:
         raise ValueError(f'n_boot = {n_boot!r} is out of range; valid range: >= 100')
-    known = {c: i for i, c in enumerate(CONTROLLERS)}
+    known = {c: i for i, c in enumerate(registry.names())}
     ctrls = sorted(runs, key=lambda c: (known.get(c, len(known)), c))  # the project's order
     if len(ctrls) < 2:
         return Verdict('fewer than two controllers: nothing to rank')

@@ -31,7 +31,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from fost_controller.core.gains import CONTROLLERS
+from fost_controller import registry
 
 from fost_study.chatter import chatter_figures
 
@@ -42,7 +42,6 @@ from .style import case_label, label, sig
 
 __all__ = [
     'COLUMNS',
-    'CONTROLLER_ORDER',
     'STUDY_ORDER',
     'improvements',
     'RANKING_NOTE',
@@ -60,8 +59,6 @@ __all__ = [
     'write_markdown',
 ]
 
-#: Controllers in the paper's order, then the baselines (the project's one list).
-CONTROLLER_ORDER = CONTROLLERS
 STUDY_ORDER = ('tracking', 'input_disturbance', 'output_disturbance', 'noise', 'mass',
                'loop_delay')
 
@@ -145,8 +142,18 @@ def _study_key(study: str | None) -> int:
     return STUDY_ORDER.index(study) if study in STUDY_ORDER else len(STUDY_ORDER)
 
 
-def _ctrl_key(c: str) -> int:
-    return CONTROLLER_ORDER.index(c) if c in CONTROLLER_ORDER else len(CONTROLLER_ORDER)
+def controller_order() -> tuple[str, ...]:
+    """Return the controllers in the registry's order (the paper's, the baselines, plugins)."""
+    return registry.names()
+
+
+def controller_key(c: str) -> int:
+    """Return the place of ``c`` in :func:`controller_order` (after them if not registered)."""
+    order = controller_order()
+    return order.index(c) if c in order else len(order)
+
+
+_ctrl_key = controller_key
 
 
 def sort_rows(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -1,9 +1,10 @@
 """How every report and figure names and draws things: one place for controllers and cases.
 
-* :data:`CONTROLLER_STYLE` — display label, colour and line style of every controller of
-  :data:`fost_controller.core.gains.CONTROLLERS` (the project's one list of controllers), so a
-  controller keeps its colour in every figure (per-case plots, study sweeps, bars, the
-  animation and the scatter plots of ``scripts/reproduce``);
+* :data:`CONTROLLER_STYLE` — display label, colour and line style of every controller of the
+  registry (:mod:`fost_controller.registry`, the project's one list of controllers: each
+  spec's ``label``, ``color``, ``linestyle``), so a controller keeps its colour in every figure
+  (per-case plots, study sweeps, bars, the animation and the scatter plots of
+  ``scripts/reproduce``);
 * :func:`sig` — a number with a fixed count of significant digits, positional between 1e-3
   and 1e5, else ``1.23e-04`` (never wider than 9 characters for 3 digits);
 * :func:`case_label` — a readable case label (``A = +5.0 N·m``, ``m3 = 0.125 kg``).
@@ -15,7 +16,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from fost_controller.core.gains import CONTROLLERS
+from fost_controller import registry
 
 __all__ = ['CONTROLLER_STYLE', 'ControllerStyle', 'case_label', 'colour', 'label',
            'linestyle', 'sig']
@@ -41,24 +42,28 @@ class ControllerStyle:
     linestyle: str
 
 
-_KNOWN = {
-    'fostfpid': ControllerStyle('FOSTFPID', 'tab:blue', '-'),
-    'fofpid': ControllerStyle('FOFPID', 'tab:orange', '--'),
-    'iostfpid': ControllerStyle('IOSTFPID', 'tab:green', '-.'),
-    'pid': ControllerStyle('PID', 'tab:red', ':'),
-    'computed_torque': ControllerStyle('computed torque', 'tab:purple', (0, (5, 1, 1, 1))),
-}
 _SPARE = ('tab:brown', 'tab:pink', 'tab:olive', 'tab:cyan', 'tab:gray')
 
-#: Style of every controller of ``CONTROLLERS`` (a controller added there gets a spare colour).
+
+def _spec_style(i: int, spec: Any) -> ControllerStyle:
+    """Style of registry spec ``spec``, the ``i``-th (a spec without a colour: a spare one)."""
+    return ControllerStyle(spec.label, spec.color or _SPARE[i % len(_SPARE)], spec.linestyle)
+
+
+#: Style of every registered controller (at import; a controller registered later is styled
+#: from its spec on use).
 CONTROLLER_STYLE: dict[str, ControllerStyle] = {
-    c: _KNOWN.get(c, ControllerStyle(c, _SPARE[i % len(_SPARE)], '-'))
-    for i, c in enumerate(CONTROLLERS)
+    s.name: _spec_style(i, s) for i, s in enumerate(registry.specs())
 }
 
 
 def _style(controller: str) -> ControllerStyle:
-    return CONTROLLER_STYLE.get(controller, ControllerStyle(controller, 'tab:gray', '-'))
+    if controller in CONTROLLER_STYLE:
+        return CONTROLLER_STYLE[controller]
+    names = registry.names()
+    if controller in names:
+        return _spec_style(names.index(controller), registry.get(controller))
+    return ControllerStyle(controller, 'tab:gray', '-')
 
 
 def label(controller: str) -> str:
