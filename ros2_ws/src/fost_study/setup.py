@@ -32,6 +32,7 @@ setup(
             'run_study = fost_study.run_study:main',
             'tune = fost_study.tune:console_main',
             'tune_campaign = fost_study.tune_campaign:console_main',
+            'tune_live = fost_study.tune_live:main',
             'delay_robustness = fost_study.delay_robustness:main',
             'reproduce = fost_study.reproduce:main',
             'analyze = fost_study.analysis.cli:main',

@@ -26,7 +26,9 @@ driver with ``joint_state_broadcaster`` and ``forward_command_controller`` loade
   ``command_timeout`` for the command answering each state it publishes and integrates one
   period with it (delay-free at any machine load, at most ``rate``), stamps on the driver's own
   clock (wall time at the start plus ``k / rate``); ``publish_clock`` also puts that clock on
-  ``/clock``, so that a controller with ``use_sim_time`` times its trajectories by it.
+  ``/clock``, so that a controller with ``use_sim_time`` times its trajectories by it;
+  ``paced`` false drops the cap of ``rate`` cycles per second of wall time (each cycle as soon
+  as the last is answered: the same loop faster than real time, e.g. for live tuning).
 * Options a real arm has: ``joint_damping``, ``joint_friction``, ``encoder_resolution``,
   ``command_delay`` (cycles), ``period_jitter``; the torque saturates at ``effort_limit``.
 * Divergence of the engine (``|thetadot| > max_velocity`` or non-finite): logged, the node
@@ -130,6 +132,10 @@ PARAMETERS: dict[str, tuple[Any, str, bool, tuple[float, float] | None]] = {
                     'published, waiting up to command_timeout; delay-free under any load, at '
                     'most rate cycles per second; stamps on the driver\'s clock (start + k / '
                     'rate).', True, None),
+    'paced': (True, 'With synchronous: true, at most rate cycles per second of wall time; false, '
+              'each cycle as soon as the previous one is answered (a simulated arm faster '
+              'than real time: the same loop, stamps on its own clock). Ignored without '
+              'synchronous.', True, None),
     'publish_clock': (False, 'Also publish /clock (rosgraph_msgs/Clock) with the stamp of '
                       'each state, for nodes with use_sim_time (with synchronous: the '
                       'controller then times its trajectories on the arm\'s clock), every '
@@ -208,6 +214,7 @@ class MujocoDriverNode(GraphNode):
         self._clock_pub = (self.create_publisher(Clock, '/clock', QOS_CLOCK)
                            if v['publish_clock'] else None)
         self._clock_every = max(1, round(float(v['clock_period']) * float(v['rate'])))
+        self._paced = bool(v['paced']) or not bool(v['synchronous'])
         self._sub = (None if 'commands' in self.wired else self.create_subscription(
             Float64MultiArray, self._topic, self.on_command, QOS_DATA))
         self._lock = threading.Lock()
@@ -224,6 +231,7 @@ class MujocoDriverNode(GraphNode):
             f'{arm.encoder_resolution:g} rad, command_delay {cfg.command_delay} cycles, '
             f'jitter {cfg.period_jitter:g} s, '
             f'{"synchronous (waits for each answer)" if cfg.synchronous else "wall-clock"}'
+            f'{", unpaced" if not self._paced else ""}'
             f'{", /clock out" if self._clock_pub is not None else ""}; '
             f'/joint_states out, commands {where}; '
             f'on loss of commands for {cfg.command_timeout:g} s: {cfg.timeout_action} '
@@ -329,7 +337,8 @@ class MujocoDriverNode(GraphNode):
                 self._answer.wait(timeout if timeout > 0 else None)
                 if self._stop.is_set():
                     return
-            now = time.perf_counter() if due is None else wait_until(due, 0.0)
+            now = (time.perf_counter() if due is None or not self._paced
+                   else wait_until(due, 0.0))
             if self._stop.is_set():
                 return
             try:

@@ -48,6 +48,10 @@ mujoco_driver:
     # Rotational inertia given to each link (kg*m^2), (1e-15, 1e-6]: MuJoCo refuses the point
     # masses' zero. (ro)
     min_inertia: 1.0e-12
+    # With synchronous: true, at most rate cycles per second of wall time; false, each cycle as
+    # soon as the previous one is answered (a simulated arm faster than real time: the same loop,
+    # stamps on its own clock). Ignored without synchronous. (ro)
+    paced: true
     # Each cycle starts up to this long after its slot (s, uniform, seeded), [0, 1/rate). (ro)
     period_jitter: 0.0
     # Also publish /clock (rosgraph_msgs/Clock) with the stamp of each state, for nodes with

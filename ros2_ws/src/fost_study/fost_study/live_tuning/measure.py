@@ -1,0 +1,182 @@
+"""The sim-to-real measurement: how much of the gap the live tuner closes on a mismatched arm.
+
+``python -m fost_study.live_tuning.measure --out DIR`` (see ``--help``). The arm: the MuJoCo
+driver's engine with :class:`~.mismatch.Mismatch` (m3 = 0.125 kg, joint friction, a one-cycle
+command delay), stepped with the controller by :class:`~.direct_arm.DirectArm` (the
+``driver_host`` loop without the middleware, faster than real time). Start: a shipped gain set
+tuned offline on the nominal model. The best reachable OBF on the mismatched model: an offline
+CMA-ES run on that same model (``--reference-episodes`` episodes, a wider step) from the same
+start; OBF_ref = its best. For each search and seed the live tuner runs ``--episodes``
+episodes; the gap closed after ``n`` episodes is
+``(OBF_start - OBF_best(n)) / (OBF_start - OBF_ref)``. Every run is a live tuning record
+(resumable: a rerun continues it); ``summary.json``, ``summary.md`` and ``gap_closed.png`` are
+written from the records.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ['gap_closed', 'main']
+
+_Q0 = (0.0, -0.7071067811865476, -1.0)
+
+
+def _start_gains(path: Path) -> tuple[list[float], str]:
+    from fost_controller.params_file import read_params_file
+
+    from fost_study.tuning.space import FIELDS
+
+    p = read_params_file(path, 'fostfpid')
+    return [float(g[f]) for g in p.gains for f in FIELDS], p.alpha_integral or 'inside'
+
+
+def _one(job: dict[str, Any]) -> str:
+    """Run (or resume) one record; return its path."""
+    import tempfile
+
+    from arm_sim.mujoco_arm import MujocoArmConfig
+
+    from fost_study.live_tuning.config import EpisodeConfig, Limits, SearchConfig
+    from fost_study.live_tuning.direct_arm import DirectArm
+    from fost_study.live_tuning.mismatch import Mismatch, payload_urdf
+    from fost_study.live_tuning.runner import run_live
+    from fost_study.tuning.space import build_space
+
+    try:
+        os.nice(10)
+    except OSError:
+        pass
+    mm = Mismatch(**job['mismatch'])
+    urdf = payload_urdf(Path(job['urdf']), mm.m3, Path(tempfile.mkdtemp()) / 'arm_m3.urdf')
+    x, alpha = _start_gains(Path(job['gains']))
+    arm = DirectArm('fostfpid', x, MujocoArmConfig(str(urdf), friction=mm.friction),
+                    command_delay=mm.command_delay, q0=_Q0, alpha_integral=alpha)
+    out = Path(job['record'])
+    run_live(arm, build_space('fostfpid'), x, EpisodeConfig(duration=job['duration']),
+             Limits(), SearchConfig(**job['search']), out,
+             arm_info={'backend': 'direct', 'mismatch': mm.to_dict(),
+                       'gains_file': Path(job['gains']).name},
+             log=lambda s: None)
+    return str(out)
+
+
+def gap_closed(record: dict[str, Any], obf_ref: float,
+               at: Sequence[int]) -> dict[int, float]:
+    """``{n: (OBF_0 - best of episodes 0..n) / (OBF_0 - obf_ref)}`` of a live record."""
+    eps = record['episodes']
+    obf0 = eps[0]['obf']
+    out = {}
+    for n in at:
+        best = min(e['obf'] for e in eps[:n + 1] if e['obf'] is not None)
+        out[n] = (obf0 - best) / (obf0 - obf_ref)
+    return out
+
+
+def _summarize(out: Path, runs: dict[str, list[Path]], ref: Path, at: Sequence[int]) -> None:
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    rref = json.loads(ref.read_text())
+    obf_ref = rref['best']['obf']
+    obf0 = rref['episodes'][0]['obf']
+    table: dict[str, Any] = {'obf_start': obf0, 'obf_ref': obf_ref,
+                             'reference_episodes': len(rref['episodes']) - 1, 'searches': {}}
+    fig, ax = plt.subplots(figsize=(5.5, 3.4))
+    for name, paths in runs.items():
+        recs = [json.loads(p.read_text()) for p in paths]
+        per = [gap_closed(r, obf_ref, at) for r in recs]
+        aborts = sum(1 for r in recs for e in r['episodes'] if e['abort'] is not None)
+        table['searches'][name] = {
+            'seeds': len(recs),
+            'median': {n: float(np.median([g[n] for g in per])) for n in at},
+            'min': {n: float(np.min([g[n] for g in per])) for n in at},
+            'max': {n: float(np.max([g[n] for g in per])) for n in at},
+            'aborts': aborts,
+            'episodes': sum(len(r['episodes']) - 1 for r in recs),
+            'best_obf_median': float(np.median([r['best']['obf'] for r in recs])),
+        }
+        n_max = min(len(r['episodes']) for r in recs) - 1
+        curves = np.array([[list(gap_closed(r, obf_ref, [n]).values())[0]
+                            for n in range(n_max + 1)] for r in recs])
+        line, = ax.plot(np.arange(n_max + 1), np.median(curves, axis=0), label=name)
+        ax.fill_between(np.arange(n_max + 1), curves.min(axis=0), curves.max(axis=0),
+                        color=line.get_color(), alpha=0.2)
+    ax.axhline(0.5, color='k', lw=0.6, ls='--')
+    ax.set_xlabel('live episodes')
+    ax.set_ylabel('share of the gap closed')
+    ax.set_title('Live tuning on the mismatched arm (median, min-max of seeds)', fontsize=9)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / 'gap_closed.png', dpi=120)
+    (out / 'summary.json').write_text(json.dumps(table, indent=1) + '\n')
+    lines = [f'OBF of the start gains on the mismatched arm: {obf0:.6g}; best reachable '
+             f'(offline CMA-ES on the mismatched model, {table["reference_episodes"]} '
+             f'episodes): {obf_ref:.6g}', '',
+             '| search | seeds | ' + ' | '.join(f'{n} episodes' for n in at)
+             + ' | aborts / episodes |',
+             '|---|---|' + '---|' * len(at) + '---|']
+    for name, s in table['searches'].items():
+        cells = ' | '.join(f'{100 * s["median"][n]:.0f} % ({100 * s["min"][n]:.0f}-'
+                           f'{100 * s["max"][n]:.0f})' for n in at)
+        lines.append(f'| {name} | {s["seeds"]} | {cells} | {s["aborts"]} / {s["episodes"]} |')
+    (out / 'summary.md').write_text('\n'.join(lines) + '\n')
+    print('\n'.join(lines))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the measurement (see the module docstring); returns the exit status."""
+    from fost_study.live_tuning.mismatch import Mismatch
+
+    root = Path(__file__).resolve().parents[5]
+    ap = argparse.ArgumentParser(prog='measure', description=__doc__.split('\n')[0])
+    ap.add_argument('--out', type=Path, required=True)
+    ap.add_argument('--gains', type=Path,
+                    default=root / 'ros2_ws/src/fost_controller/config/fostfpid_delay.yaml')
+    ap.add_argument('--urdf', type=Path,
+                    default=root / 'ros2_ws/src/arm_sim/urdf/three_link_arm.urdf')
+    ap.add_argument('--seeds', type=int, default=5)
+    ap.add_argument('--episodes', type=int, default=100)
+    ap.add_argument('--duration', type=float, default=10.0, help='tuning trajectory (s)')
+    ap.add_argument('--reference-episodes', type=int, default=400)
+    ap.add_argument('--searches', default='cma,bayes')
+    ap.add_argument('--jobs', type=int, default=2)
+    ap.add_argument('--summary-only', action='store_true')
+    args = ap.parse_args(argv)
+    mm = Mismatch()
+    rec_dir = args.out / 'records'
+    base = {'urdf': str(args.urdf), 'gains': str(args.gains), 'duration': args.duration,
+            'mismatch': {'m3': mm.m3, 'friction': mm.friction,
+                         'command_delay': mm.command_delay}}
+    ref = rec_dir / 'reference_offline.json'
+    jobs = [{**base, 'record': str(ref),
+             'search': {'search': 'cma', 'episodes': args.reference_episodes, 'seed': 0,
+                        'sigma': 0.1, 'order_sigma': 0.05}}]
+    runs: dict[str, list[Path]] = {}
+    for name in args.searches.split(','):
+        for seed in range(args.seeds):
+            p = rec_dir / f'{name}_seed{seed}.json'
+            runs.setdefault(name, []).append(p)
+            jobs.append({**base, 'record': str(p),
+                         'search': {'search': name, 'episodes': args.episodes, 'seed': seed}})
+    if not args.summary_only:
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            for path in pool.map(_one, jobs):
+                print(f'[measure] done {path}', flush=True)
+    _summarize(args.out, runs, ref, [n for n in (25, 50, 100) if n <= args.episodes])
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,208 @@
+"""The live tuning loop: episode by episode on an :class:`~.backend.Arm`, recorded, resumable.
+
+Per episode ``i`` (0 = the start gains, then ``SearchConfig.episodes`` candidates):
+
+1. the search proposes a candidate (clipped into the box) and its 18 gains are set at once;
+2. the tuning trajectory (:func:`.plan.tuning_knots`) is sent started at ``t0 = now + lead``
+   (on the stamp grid) and the loop runs to ``t0 + duration``; every sample is checked by a
+   :class:`.safety.SafetyMonitor`: a crossed limit aborts the episode at that sample, then the
+   **safe policy** runs at once: the best gains so far are set again and the arm holds where it
+   is; the candidate is discarded (told the search's ``fail_value``, never the best) and the
+   search's step shrinks;
+3. a complete episode is scored by :func:`.scoring.score` (``compute_metrics`` on the
+   reference, ``/joint_states`` positions and the commands of the samples stamped
+   ``t0 ... t0 + duration - h``);
+4. the episode is appended to the record, which is written atomically
+   (:func:`.record.write_record`);
+5. with the best gains the arm returns to the trajectory's start (:func:`.plan.move_knots`, then
+   ``settle`` s held).
+
+Resuming (the same ``record`` path and setup): the recorded episodes are replayed into the
+search (each proposal must equal the recorded one) and the run continues with the next.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fost_study.live_tuning.backend import Arm, Samples
+from fost_study.live_tuning.config import EpisodeConfig, Limits, SearchConfig
+from fost_study.live_tuning.plan import Knots, move_knots, tuning_knots
+from fost_study.live_tuning.record import load_record, new_record, write_record
+from fost_study.live_tuning.safety import Abort, SafetyMonitor
+from fost_study.live_tuning.scoring import score
+from fost_study.live_tuning.search import make_search, start_coordinates
+from fost_study.tuning.space import SearchSpace
+
+__all__ = ['FAIL_FACTOR', 'LiveError', 'run_live']
+
+#: An aborted candidate is told ``FAIL_FACTOR`` times the start gains' OBF.
+FAIL_FACTOR = 10.0
+
+
+class LiveError(RuntimeError):
+    """The run cannot go on safely.
+
+    The start gains crossed a limit, the return to the start failed, or a resumed record does
+    not replay.
+    """
+
+
+def _after(now: float, lead: float, h: float) -> float:
+    """Return ``now + ceil(lead / h) h``: ``lead`` s after ``now``, on the arm's grid."""
+    return now + math.ceil(lead / h - 1e-9) * h
+
+
+class _Episodes:
+    """Plays episodes and returns to the start on one arm."""
+
+    def __init__(self, arm: Arm, episode: EpisodeConfig, limits: Limits,
+                 log: Callable[[str], None]) -> None:
+        self.arm, self.cfg, self.limits, self.log = arm, episode, limits, log
+        self.h = float(arm.h)
+        self.knots = tuning_knots(episode)
+        self.n = round(episode.duration / self.h)
+        self.ref = self.knots.reference(np.arange(self.n) * self.h)
+        self.start = self.knots.positions[0]
+
+    def play(self, x18: NDArray[np.float64], best: NDArray[np.float64]) -> dict[str, Any]:
+        """Run one episode with ``x18``; on an abort, the safe policy with ``best``."""
+        arm, h = self.arm, self.h
+        arm.set_gains(x18)
+        t0 = _after(arm.now(), self.cfg.lead, h)
+        arm.send(self.knots, t0)
+        mon = SafetyMonitor(self.limits, h)
+
+        def check(t: float, y: NDArray[np.float64], yd: NDArray[np.float64],
+                  u: NDArray[np.float64]) -> Abort | None:
+            k = round((t - t0) / h)
+            if k < 0:
+                return None
+            return mon.check(k * h, self.ref[k], y, yd, u)
+
+        s = arm.run(t0 - h, t0 + self.n * h, check)
+        if s.abort is not None:
+            arm.set_gains(best)  # the safe policy: best gains, hold where the arm is
+            # (stamped now: it replaces the candidate's trajectory at once, the reference going
+            # from where it is to the arm's position in ``lead`` s)
+            arm.send(Knots(np.array([self.cfg.lead]), arm.position()[None, :],
+                           np.zeros((1, 3))), arm.now())
+            return {'abort': s.abort.to_dict(), 'obf': None, 'iae': None, 'iacco': None}
+        k = np.round((s.t - t0) / h).astype(int)
+        if k.size != self.n + 1 or np.any(k != np.arange(-1, self.n)):
+            missing = self.n + 1 - k.size
+            return {'abort': {'limit': 'samples', 'time': None, 'value': float(missing),
+                              'bound': 0.0}, 'obf': None, 'iae': None, 'iacco': None}
+        m = score(self.ref, s.theta[1:], s.u[1:], h, s.u[0])
+        return {'abort': None, 'obf': float(m.obf), 'iae': float(m.iae_total),
+                'iacco': float(m.iacco_total)}
+
+    def home(self, best: NDArray[np.float64]) -> None:
+        """With the gains ``best`` move to the trajectory's start and hold it ``settle`` s."""
+        arm, h = self.arm, self.h
+        arm.set_gains(best)
+        move = move_knots(arm.position(), self.start, self.cfg.move)
+        t0 = _after(arm.now(), self.cfg.lead, h)
+        arm.send(move, t0)
+        curve = move.curve()
+        mon = SafetyMonitor(self.limits, h)
+
+        def check(t: float, y: NDArray[np.float64], yd: NDArray[np.float64],
+                  u: NDArray[np.float64]) -> Abort | None:
+            return mon.check(t - t0, curve.sample(max(t - t0, 0.0))[0], y, yd, u)
+
+        s: Samples = arm.run(t0, t0 + self.cfg.move + self.cfg.settle, check)
+        if s.abort is not None:
+            raise LiveError(f'the return to the start with the best gains crossed a limit '
+                            f'({s.abort.to_dict()}); the arm holds the move with them')
+
+
+def _setup(space: SearchSpace, x18: Sequence[float], episode: EpisodeConfig, limits: Limits,
+           search: SearchConfig, arm_info: dict[str, Any]) -> dict[str, Any]:
+    return {'controller': space.controller, 'start_gains': [float(v) for v in x18],
+            'box': space.to_dict(), 'search': search.to_dict(), 'limits': limits.to_dict(),
+            'episode': episode.to_dict(), 'arm': arm_info}
+
+
+def run_live(arm: Arm, space: SearchSpace, x18: Sequence[float], episode: EpisodeConfig,
+             limits: Limits, search: SearchConfig, record_path: Path,
+             arm_info: dict[str, Any] | None = None,
+             log: Callable[[str], None] = print,
+             stop_after: int | None = None) -> dict[str, Any]:
+    """Tune ``arm`` live from the gains ``x18`` (see the module notes); return the record.
+
+    ``stop_after``: play at most this many episodes in this call (tests: a run cut short).
+    """
+    x_start = np.asarray(x18, dtype=float)
+    start_coordinates(space, x_start)  # the start must lie in the box
+    setup = _setup(space, x_start, episode, limits, search, arm_info or {})
+    rec = load_record(record_path, setup) if record_path.exists() else new_record(setup)
+    eps = rec['episodes']
+    if eps:
+        log(f'[tune_live] resuming {record_path}: {len(eps)} episodes recorded')
+    play = _Episodes(arm, episode, limits, log)
+    best_x = np.array(rec['best']['gains']) if rec['best'] else x_start
+    best_obf = rec['best']['obf'] if rec['best'] else math.inf
+    played = 0
+
+    def add(entry: dict[str, Any], wall: float) -> None:
+        nonlocal best_x, best_obf
+        if entry['obf'] is not None and entry['obf'] < best_obf:
+            best_obf, best_x = entry['obf'], np.array(entry['gains'])
+            rec['best'] = {'index': entry['index'], 'obf': best_obf, 'gains': entry['gains']}
+        entry['best_obf'] = best_obf
+        eps.append(entry)
+        rec['timing'].append(wall)
+        write_record(record_path, rec)
+
+    play.home(best_x)
+    if not eps:
+        w0 = time.perf_counter()
+        res = play.play(x_start, x_start)
+        if res['abort'] is not None:
+            rec['episodes'].append({'index': 0, 'w': None, 'gains': x_start.tolist(), **res,
+                                    'scale': 1.0, 'best_obf': None})
+            write_record(record_path, rec)
+            raise LiveError(f'the start gains crossed a limit ({res["abort"]}): tune offline '
+                            'first or loosen the limits')
+        add({'index': 0, 'w': None, 'gains': x_start.tolist(), **res, 'scale': 1.0},
+            time.perf_counter() - w0)
+        log(f'[tune_live] episode 0 (start gains): OBF {res["obf"]:.6g}')
+        played += 1
+        play.home(best_x)
+    obf0 = eps[0]['obf']
+    s = make_search(space, x_start, search, FAIL_FACTOR * obf0)
+    for e in eps[1:]:  # replay into the search
+        w = s.ask()
+        if not np.array_equal(w, np.array(e['w'])):
+            raise LiveError(f'{record_path}: episode {e["index"]} does not replay (another '
+                            'search library version?); start a new record')
+        s.tell(w, e['obf'])
+    while len(eps) <= search.episodes and (stop_after is None or played < stop_after):
+        i = len(eps)
+        w = s.ask()
+        _, x = s.candidate(w)
+        w0 = time.perf_counter()
+        res = play.play(x, best_x)
+        s.tell(w, res['obf'])
+        entry = {'index': i, 'w': w.tolist(), 'gains': x.tolist(), **res, 'scale': s.scale()}
+        if res['abort'] is not None:
+            a = res['abort']
+            log(f'[tune_live] episode {i}/{search.episodes}: ABORTED ({a["limit"]} '
+                f'{a["value"]} > {a["bound"]} at {a["time"]} s): best gains set, holding; '
+                f'candidate discarded, step x{s.scale():.3g}')
+            rec.setdefault('aborts', []).append({'index': i, **a})
+        play.home(best_x)
+        add(entry, time.perf_counter() - w0)
+        if res['abort'] is None:
+            log(f'[tune_live] episode {i}/{search.episodes}: OBF {res["obf"]:.6g} '
+                f'(best {best_obf:.6g}, gap to start {best_obf / obf0 - 1:+.1%})')
+        played += 1
+    return rec
