@@ -1,9 +1,10 @@
 """The control laws the node can run, behind one interface: the fuzzy family and the baselines.
 
-:func:`make_law` builds, for a ``controller_type`` of :data:`fost_controller.core.gains.
-CONTROLLERS`, a :class:`ControlLaw` whose :meth:`ControlLaw.step` maps one paired sample to the
-unsaturated command and the per-joint internals that ``fost_msgs/ControllerState`` reports, in
-the row order of :data:`STATE_FIELDS` (a row the law does not have is NaN):
+:func:`make_law` builds, for a ``controller_type`` of the registry
+(:mod:`fost_controller.registry`, whose spec's ``make_law`` it calls), a :class:`ControlLaw`
+whose :meth:`ControlLaw.step` maps one paired sample to the unsaturated command and the
+per-joint internals that ``fost_msgs/ControllerState`` reports, in the row order of
+:data:`STATE_FIELDS` (a row the law does not have is NaN):
 
 ``fostfpid``, ``fofpid``, ``iostfpid``
     :class:`~fost_controller.core.controllers.FostController` (eqs. 36-42): every row.
@@ -19,7 +20,9 @@ the row order of :data:`STATE_FIELDS` (a row the law does not have is NaN):
     ``error_derivative`` ed = rd - qd (rad/s), ``integral`` I (rad*s),
     ``effort_unsaturated`` tau (N*m).
 
-The baselines saturate (and wind up) against ``+-effort_limit``, the node's clip.
+The baselines saturate (and wind up) against ``+-effort_limit``, the node's clip. The
+built-in specs use :func:`fuzzy_law`, :func:`pid_law` and :func:`computed_torque_law`; another
+package's spec brings its own factory (a :class:`ControlLaw` subclass).
 """
 
 from __future__ import annotations

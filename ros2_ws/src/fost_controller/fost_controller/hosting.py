@@ -17,19 +17,21 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from fost_controller.core.gains import BASELINES, FUZZY_CONTROLLERS
+from fost_controller import registry
 
 __all__ = ['CONTROLLER_TYPES', 'attach', 'check_controller_type', 'load_controller']
 
-#: Every name :func:`fost_controller.control_laws.make_law` builds a law for.
-CONTROLLER_TYPES: tuple[str, ...] = FUZZY_CONTROLLERS + BASELINES
+#: Every name :func:`fost_controller.control_laws.make_law` builds a law for (the registry's,
+#: read at import; :func:`check_controller_type` asks the registry).
+CONTROLLER_TYPES: tuple[str, ...] = registry.names()
 
 
 def check_controller_type(name: str) -> str:
     """Return ``name`` if a law of that ``controller_type`` exists, else ``ValueError``."""
-    if name not in CONTROLLER_TYPES:
+    known = registry.names()
+    if name not in known:
         raise ValueError(f'controller {name!r} is not a controller_type of fost_controller; '
-                         f'valid: {", ".join(CONTROLLER_TYPES)}')
+                         f'valid: {", ".join(known)}')
     return name
 
 
