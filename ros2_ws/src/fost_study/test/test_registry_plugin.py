@@ -21,6 +21,7 @@ from __future__ import annotations
 import importlib
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -161,6 +162,28 @@ def test_run_study_offline_runs_the_plugin(plugin: registry.ControllerSpec,
     (row,) = [r for r in rows if r['controller'] == 'pd_gravity']
     assert row['obf'] == pytest.approx(_episode_by_hand(0.3), rel=1e-9)
     assert (out / 'figures' / 'tracking_tracking_T0.3.png').is_file()
+
+
+@pytest.mark.slow
+@pytest.mark.graph
+def test_run_study_graph_equals_offline_for_the_plugin(
+        plugin: registry.ControllerSpec, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Through the node graph (lockstep, own processes) pd_gravity's OBF is the offline one."""
+    from fost_study.run_study import main
+
+    site = next(p for p in sys.path if (Path(p) / 'pd_gravity_controller.py').is_file())
+    monkeypatch.setenv('PYTHONPATH', os.pathsep.join([site, os.environ.get('PYTHONPATH', '')]))
+    params = tmp_path / 'params'
+    params.mkdir()
+    gains_file(params / 'pd_gravity.yaml')
+    obf = {}
+    for mode in ('graph', 'offline'):
+        argv = ['tracking', '--controllers', 'pd_gravity', '--params-dir', str(params),
+                '--duration', '0.3', '--no-figures', '--out', str(tmp_path / mode)]
+        assert main(argv + (['--offline', '--no-ensemble'] if mode == 'offline' else [])) == 0
+        rows = json.loads((tmp_path / mode / 'summary.json').read_text())['rows']
+        obf[mode] = [r['obf'] for r in rows if r['controller'] == 'pd_gravity']
+    assert obf['graph'] == obf['offline'] and len(obf['graph']) == 1
 
 
 def test_tune_runs_the_plugin(plugin: registry.ControllerSpec, tmp_path: Path) -> None:
