@@ -37,6 +37,10 @@ class EpisodeConfig:
         Return to the start: length of the move from where the arm is to the start (s, (0, 60]).
     settle : float
         Return to the start: hold the start this long after the move (s, (0, 60]).
+    tail : float
+        After the tuning trajectory's last point, one more knot ``tail`` s later brings the
+        reference to rest (a cubic from ``(r(T), r'(T))`` to ``(r(T) + r'(T) tail / 2, 0)``);
+        not scored, it spares the arm the stop of a held last point (s, (0, 10]).
     knot_step : float
         Knot spacing of the tuning trajectory message (s, (0, 1]); the knots carry the
         reference's exact velocities, so the cubic Hermite curve the controller samples is
@@ -48,6 +52,7 @@ class EpisodeConfig:
     lead: float = 0.05
     move: float = 1.0
     settle: float = 0.5
+    tail: float = 0.5
     knot_step: float = 0.1
 
     def __post_init__(self) -> None:
@@ -55,6 +60,7 @@ class EpisodeConfig:
         _positive('lead', self.lead, 5.0)
         _positive('move', self.move, 60.0)
         _positive('settle', self.settle, 60.0)
+        _positive('tail', self.tail, 10.0)
         _positive('knot_step', self.knot_step, 1.0)
 
     def to_dict(self) -> dict[str, Any]:

@@ -124,6 +124,9 @@ class DirectArm:
         """Answer state ``k`` and integrate to state ``k + 1``; return ``u_k`` (N·m)."""
         t_ns = k * round(self.h * NS_PER_S)
         ref: Any = self._schedule.sample(t_ns)
+        if ref is None:  # as the node: a hold scheduled later than now, hold the measurement
+            self._schedule.hold(self._y, None, t_ns, 'first_state')
+            ref = self._schedule.sample(t_ns)
         v, _ = self._law.step(ref.position, ref.velocity, self._y, self._yd)
         u = np.clip(v, -self._limit, self._limit)
         self._u = u

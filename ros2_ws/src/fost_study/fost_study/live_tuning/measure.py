@@ -49,7 +49,7 @@ def _one(job: dict[str, Any]) -> str:
     from fost_study.live_tuning.config import EpisodeConfig, Limits, SearchConfig
     from fost_study.live_tuning.direct_arm import DirectArm
     from fost_study.live_tuning.mismatch import Mismatch, payload_urdf
-    from fost_study.live_tuning.runner import run_live
+    from fost_study.live_tuning.runner import LiveError, run_live
     from fost_study.tuning.space import build_space
 
     try:
@@ -62,11 +62,14 @@ def _one(job: dict[str, Any]) -> str:
     arm = DirectArm('fostfpid', x, MujocoArmConfig(str(urdf), friction=mm.friction),
                     command_delay=mm.command_delay, q0=_Q0, alpha_integral=alpha)
     out = Path(job['record'])
-    run_live(arm, build_space('fostfpid'), x, EpisodeConfig(duration=job['duration']),
-             Limits(), SearchConfig(**job['search']), out,
-             arm_info={'backend': 'direct', 'mismatch': mm.to_dict(),
-                       'gains_file': Path(job['gains']).name},
-             log=lambda s: None)
+    try:
+        run_live(arm, build_space('fostfpid'), x, EpisodeConfig(duration=job['duration']),
+                 Limits(), SearchConfig(**job['search']), out,
+                 arm_info={'backend': 'direct', 'mismatch': mm.to_dict(),
+                           'gains_file': Path(job['gains']).name},
+                 log=lambda s: None)
+    except LiveError as exc:  # the run stopped safely: its record ends there
+        return f'{out} stopped: {exc}'
     return str(out)
 
 
@@ -76,7 +79,7 @@ def gap_closed(record: dict[str, Any], obf_ref: float,
     eps = record['episodes']
     obf0 = eps[0]['obf']
     out = {}
-    for n in at:
+    for n in at:  # a run stopped early keeps its best
         best = min(e['obf'] for e in eps[:n + 1] if e['obf'] is not None)
         out[n] = (obf0 - best) / (obf0 - obf_ref)
     return out
@@ -107,7 +110,7 @@ def _summarize(out: Path, runs: dict[str, list[Path]], ref: Path, at: Sequence[i
             'episodes': sum(len(r['episodes']) - 1 for r in recs),
             'best_obf_median': float(np.median([r['best']['obf'] for r in recs])),
         }
-        n_max = min(len(r['episodes']) for r in recs) - 1
+        n_max = max(len(r['episodes']) for r in recs) - 1
         curves = np.array([[list(gap_closed(r, obf_ref, [n]).values())[0]
                             for n in range(n_max + 1)] for r in recs])
         line, = ax.plot(np.arange(n_max + 1), np.median(curves, axis=0), label=name)

@@ -1,16 +1,19 @@
 """What an episode plays: the tuning trajectory, the move back to its start, their references.
 
 The tuning trajectory is the paper's reference (eqs. 43-45), ``r_i(t) = A sin(omega t + phi_i)``
-over ``[0, duration]``, sent as a ``trajectory_msgs/JointTrajectory`` whose knots every
-``knot_step`` carry the exact positions and velocities ``A omega cos(omega t + phi_i)``; the
-controller interpolates them with the cubic Hermite curve of
-:class:`fost_controller.core.trajectory.HermiteTrajectory`. The score's reference is that same
-curve sampled at each state's stamp (what the controller tracks), so scoring uses no model.
+over ``[0, duration]`` (then brought to rest in ``tail`` s, not scored), sent as a
+``trajectory_msgs/JointTrajectory`` whose knots every ``knot_step`` carry the exact positions
+and velocities ``A omega cos(omega t + phi_i)``; the controller interpolates them with the
+cubic Hermite curve of :class:`fost_controller.core.trajectory.HermiteTrajectory`. The score's
+reference is that same curve sampled at each state's stamp (what the controller should track),
+so scoring uses no model.
 The first knot is at ``time_from_start`` 0: the controller then starts the curve exactly at the
 message's stamp, without a knot of its own.
 
-The return to the start is a cubic Hermite move from where the arm is, at rest, to ``r(0)``
-with the reference velocity ``r'(0)`` zeroed (the arm waits there at rest), then held.
+The return to the start is one point, ``r(0)`` at rest, ``move`` s after the message's stamp:
+the controller starts it from its reference at that stamp (position and velocity), so the move
+is smooth; the first return of a run, from wherever the arm is, starts from the arm's position
+at rest (:func:`move_knots`).
 """
 
 from __future__ import annotations
@@ -57,6 +60,10 @@ def tuning_knots(episode: EpisodeConfig, reference: ReferenceConfig | None = Non
     c = ref.config
     pos = ref.value(t)
     vel = c.amplitude * c.omega * np.cos(c.omega * t[:, None] + np.asarray(c.phases))
+    tail = episode.tail
+    t = np.append(t, episode.duration + tail)
+    pos = np.vstack([pos, pos[-1] + vel[-1] * tail / 2.0])
+    vel = np.vstack([vel, np.zeros(3)])
     return Knots(t, pos, vel)
 
 

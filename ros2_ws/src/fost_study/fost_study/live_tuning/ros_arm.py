@@ -24,7 +24,9 @@ processed sample's stamp on ``gate`` (``builtin_interfaces/Time``, as a recorder
 progress), so the plant never runs more than ``W`` steps past the tuner; before it sets gains or
 sends a trajectory the tuner waits until the plant is held and its last state answered. Every
 action then lands at a defined cycle and a run is repeatable exactly. Start the tuner before
-the plant (it waits for the first states).
+the plant (it waits for the first states), and give the controller a ``state_timeout`` (and
+the plant a ``lockstep_timeout``) longer than the tuner's pauses (a few seconds): a held loop
+is no loss of input.
 """
 
 from __future__ import annotations
@@ -209,6 +211,7 @@ class RosArm:
     def position(self) -> NDArray[np.float64]:
         """Joint positions (rad) of the newest answered state."""
         self._wait_first()
+        self._wait_held()
         return self._newest_pos.copy()
 
     def set_gains(self, x18: Sequence[float]) -> None:

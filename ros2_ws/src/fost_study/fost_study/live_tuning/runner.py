@@ -14,8 +14,8 @@ Per episode ``i`` (0 = the start gains, then ``SearchConfig.episodes`` candidate
    ``t0 ... t0 + duration - h``);
 4. the episode is appended to the record, which is written atomically
    (:func:`.record.write_record`);
-5. with the best gains the arm returns to the trajectory's start (:func:`.plan.move_knots`, then
-   ``settle`` s held).
+5. with the best gains the arm returns to the trajectory's start (a move the controller starts
+   from its reference, then ``settle`` s held).
 
 Resuming (the same ``record`` path and setup): the recorded episodes are replayed into the
 search (each proposal must equal the recorded one) and the run continues with the next.
@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from fost_controller.core.trajectory import NS_PER_S, ReferenceSchedule, TrajectoryPoints
 from numpy.typing import NDArray
 
 from fost_study.live_tuning.backend import Arm, Samples
@@ -61,7 +62,12 @@ def _after(now: float, lead: float, h: float) -> float:
 
 
 class _Episodes:
-    """Plays episodes and returns to the start on one arm."""
+    """Plays episodes and returns to the start on one arm.
+
+    A copy of the controller's reference schedule (:class:`ReferenceSchedule`, fed the same
+    messages at the same stamps) gives the reference of every sample, also of the moves the
+    controller starts from its own reference.
+    """
 
     def __init__(self, arm: Arm, episode: EpisodeConfig, limits: Limits,
                  log: Callable[[str], None]) -> None:
@@ -71,13 +77,25 @@ class _Episodes:
         self.n = round(episode.duration / self.h)
         self.ref = self.knots.reference(np.arange(self.n) * self.h)
         self.start = self.knots.positions[0]
+        self.mirror = ReferenceSchedule(3)
+
+    def _send(self, knots: Knots, t0: float) -> None:
+        """Send ``knots`` started at ``t0`` (after the newest state) to the arm and the copy."""
+        now = self.arm.now()
+        self.mirror.accept(TrajectoryPoints(knots.times, knots.positions, knots.velocities),
+                           round(t0 * NS_PER_S), round(now * NS_PER_S) + 1)
+        self.arm.send(knots, t0)
+
+    def _reference(self, t: float) -> NDArray[np.float64]:
+        p = self.mirror.sample(round(t * NS_PER_S))
+        return self.start if p is None else p.position
 
     def play(self, x18: NDArray[np.float64], best: NDArray[np.float64]) -> dict[str, Any]:
         """Run one episode with ``x18``; on an abort, the safe policy with ``best``."""
         arm, h = self.arm, self.h
         arm.set_gains(x18)
         t0 = _after(arm.now(), self.cfg.lead, h)
-        arm.send(self.knots, t0)
+        self._send(self.knots, t0)
         mon = SafetyMonitor(self.limits, h)
 
         def check(t: float, y: NDArray[np.float64], yd: NDArray[np.float64],
@@ -89,11 +107,12 @@ class _Episodes:
 
         s = arm.run(t0 - h, t0 + self.n * h, check)
         if s.abort is not None:
-            arm.set_gains(best)  # the safe policy: best gains, hold where the arm is
-            # (stamped now: it replaces the candidate's trajectory at once, the reference going
-            # from where it is to the arm's position in ``lead`` s)
-            arm.send(Knots(np.array([self.cfg.lead]), arm.position()[None, :],
-                           np.zeros((1, 3))), arm.now())
+            # the safe policy: the best gains, then hold where the arm is (from the next
+            # stamps on: it replaces the candidate's trajectory), for ``lead`` s
+            arm.set_gains(best)
+            t_hold = _after(arm.now(), 2 * h, h)
+            self._send(Knots(np.zeros(1), arm.position()[None, :], np.zeros((1, 3))), t_hold)
+            arm.run(t_hold, t_hold + self.cfg.lead, None)
             return {'abort': s.abort.to_dict(), 'obf': None, 'iae': None, 'iacco': None}
         k = np.round((s.t - t0) / h).astype(int)
         if k.size != self.n + 1 or np.any(k != np.arange(-1, self.n)):
@@ -104,19 +123,23 @@ class _Episodes:
         return {'abort': None, 'obf': float(m.obf), 'iae': float(m.iae_total),
                 'iacco': float(m.iacco_total)}
 
-    def home(self, best: NDArray[np.float64]) -> None:
-        """With the gains ``best`` move to the trajectory's start and hold it ``settle`` s."""
+    def home(self, best: NDArray[np.float64], first: bool = False) -> None:
+        """With the gains ``best`` move to the trajectory's start and hold it ``settle`` s.
+
+        ``first``: from the arm's position at rest (the controller's reference is unknown);
+        else from the controller's reference at the move's start (a smooth move).
+        """
         arm, h = self.arm, self.h
         arm.set_gains(best)
-        move = move_knots(arm.position(), self.start, self.cfg.move)
         t0 = _after(arm.now(), self.cfg.lead, h)
-        arm.send(move, t0)
-        curve = move.curve()
+        move = (move_knots(arm.position(), self.start, self.cfg.move) if first else
+                Knots(np.array([self.cfg.move]), self.start[None, :], np.zeros((1, 3))))
+        self._send(move, t0)
         mon = SafetyMonitor(self.limits, h)
 
         def check(t: float, y: NDArray[np.float64], yd: NDArray[np.float64],
                   u: NDArray[np.float64]) -> Abort | None:
-            return mon.check(t - t0, curve.sample(max(t - t0, 0.0))[0], y, yd, u)
+            return mon.check(t - t0, self._reference(t), y, yd, u)
 
         s: Samples = arm.run(t0, t0 + self.cfg.move + self.cfg.settle, check)
         if s.abort is not None:
@@ -162,7 +185,7 @@ def run_live(arm: Arm, space: SearchSpace, x18: Sequence[float], episode: Episod
         rec['timing'].append(wall)
         write_record(record_path, rec)
 
-    play.home(best_x)
+    play.home(best_x, first=True)
     if not eps:
         w0 = time.perf_counter()
         res = play.play(x_start, x_start)
