@@ -136,7 +136,7 @@ def pid_law(ctx: LawContext) -> ControlLaw:
     return _PidLaw(PidController(PidConfig(
         kp=list(ctx.per_joint('kp')), ki=list(ctx.per_joint('ki')),
         kd=list(ctx.per_joint('kd')), h=ctx.h, tf=list(ctx.per_joint('tf')), u_min=-lim,
-        u_max=lim, n_joints=len(ctx.joints))))
+        u_max=lim, n_joints=len(ctx.joints), antiwindup=ctx.antiwindup, tt=ctx.tt)))
 
 
 def computed_torque_law(ctx: LawContext) -> ControlLaw:
@@ -144,7 +144,8 @@ def computed_torque_law(ctx: LawContext) -> ControlLaw:
     lim = float(ctx.effort_limit)
     return _ComputedTorqueLaw(ComputedTorqueController(ComputedTorqueConfig(
         model=ctx.model, kp=list(ctx.per_joint('kp')), kd=list(ctx.per_joint('kd')),
-        ki=list(ctx.per_joint('ki')), h=ctx.h, u_min=-lim, u_max=lim)))
+        ki=list(ctx.per_joint('ki')), h=ctx.h, u_min=-lim, u_max=lim, antiwindup=ctx.antiwindup,
+        tt=ctx.tt, g=ctx.g, rdd_source=ctx.rdd_source)))
 
 
 def make_law(controller_type: str, h: float, memory: int, joints: Sequence[str],

@@ -13,7 +13,7 @@ entry point's name::
 
 A spec without a batch kernel (``kernel = None``) runs in the simulator through a Python loop
 over its core object (:attr:`ControllerSpec.make_law`), so an outside controller needs no numba
-code. ROS-free: numpy and the standard library only.
+code. ROS-free: numpy, the standard library and the core's arm model only.
 """
 
 from __future__ import annotations
@@ -26,6 +26,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
+
+from fost_controller.core.arm_model import DEFAULT_G
 
 __all__ = [
     'ENTRY_POINT_GROUP',
@@ -229,7 +231,7 @@ class LawContext:
     antiwindup: str = 'conditional'
     tt: float | None = None
     rdd_source: str = 'finite_difference'
-    g: float = 9.8
+    g: float = DEFAULT_G
 
     def per_joint(self, name: str) -> tuple[float, ...]:
         """Gain ``name`` of every joint."""
