@@ -4,7 +4,8 @@ The graph runs as one ``graph_container`` process (its nodes talk over DDS, as s
 processes do; one process keeps the runs short on a loaded machine) and this test process is
 the unrelated second process of the issue: a node named ``rogue`` on the domain (from the start;
 in the policy-stop cases it joins in the middle of the run) that answers every state the plant
-publishes from step 20 on, racing the genuine writer:
+publishes from step 20 on, racing the genuine writer, on every input at once (one publisher per
+input; the policy-stop cases attack one input):
 
 * on the plant's commands: ``[50, -50, 20]`` N·m, tagged with the stamp of the state it answers
   (the lockstep tag), with a forged ``hmac128`` tag or with no tag at all;
@@ -13,10 +14,10 @@ publishes from step 20 on, racing the genuine writer:
 
 What must hold, per case (``--mode lockstep`` and ``realtime``):
 
-* default policy (a run key, ``writer_policy`` auto = reject): the run FINISHES; the node
-  attacked counts every message the rogue sent as ``rejected_unauthenticated`` (exactly: none was
-  acted on; the plant counts those after the end as ``after_finish``) and names ``/rogue`` as an
-  unexpected writer; the lockstep run equals the offline simulator (1e-9 rad, the run without
+* default policy (a run key, ``writer_policy`` auto = reject): the run FINISHES; each node
+  counts every message the rogue sent to its inputs as ``rejected_unauthenticated`` (exactly:
+  none was acted on; the plant counts those after the end as ``after_finish``) and names
+  ``/rogue`` as an unexpected writer once per input attacked; the lockstep run equals the offline simulator (1e-9 rad, the run without
   the rogue) and the plant accepted exactly the controller's N commands; in realtime (readers
   keep the last 10 messages: a backlog is stale data, and part of a flood is lost there, never
   applied) at least one rogue message was rejected, never more than were sent, and no applied
@@ -93,14 +94,14 @@ def _forge_state(stamp_ns: int, position: tuple[float, ...], codec: JointStateCo
 
 @dataclass
 class Rogue:
-    """The unrelated process: collects the plant's states, attacks one input once joined."""
+    """The unrelated process: collects the plant's states, attacks its targets once joined."""
 
-    target: str
+    targets: tuple[str, ...]
     forged: bool
     join_at: int | None = None
-    #: send on every ``every``-th state (1: a message per step, a 1 kHz flood)
+    #: send on every ``every``-th state (1: a message per step, a 1 kHz flood per target)
     every: int = 1
-    sent: int = 0
+    sent: dict[str, int] = field(default_factory=dict)
     states: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = field(default_factory=dict)
     status: tuple[int, str] | None = None
     counters: dict[str, dict[str, int]] = field(default_factory=dict)
@@ -112,12 +113,11 @@ class Rogue:
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('rogue', context=self.context)
         self.lock = threading.Lock()
-        self.pub: Any = None
-        topic, _ = TARGETS[self.target]
-        self.topic = topic
-        self.type = Float64MultiArray if self.target == 'commands' else JointState
-        self.codec = JointStateCodec(JOINTS, 3, 3 if self.target == 'joint_states' else 0,
-                                     frame_id=FORGED if self.forged else '')
+        self.pubs: dict[str, Any] = {}
+        self.sent = dict.fromkeys(self.targets, 0)
+        self.codecs = {t: JointStateCodec(JOINTS, 3, 3 if t == 'joint_states' else 0,
+                                          frame_id=FORGED if self.forged else '')
+                       for t in self.targets if t != 'commands'}
         self.node.create_subscription(RunStatus, '/plant/status', self._on_status, QOS_LATCHED)
         for name in ('plant', 'fost_controller', 'reference'):
             self.node.create_subscription(NodeCounters, f'/{name}/counters',
@@ -125,10 +125,15 @@ class Rogue:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         if self.join_at is None:
-            self.pub = self.node.create_publisher(self.type, self.topic, RELIABLE)
+            self._join()
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.running = True
         self.thread.start()
+
+    def _join(self) -> None:
+        for t in self.targets:
+            msg_type = Float64MultiArray if t == 'commands' else JointState
+            self.pubs[t] = self.node.create_publisher(msg_type, TARGETS[t][0], RELIABLE)
 
     def subscribe_states(self) -> None:
         """Subscribe /joint_states: the plant's last awaited subscriber (it starts the run)."""
@@ -154,22 +159,30 @@ class Rogue:
             return  # our own forgery, heard back
         k = round(js.stamp_ns / H_NS)
         self.states[k] = (js.position, js.effort)
-        if self.join_at is not None and k >= self.join_at and self.pub is None:
-            self.pub = self.node.create_publisher(self.type, self.topic, RELIABLE)
-        pub = self.pub
-        if (pub is None or self.stop_sending or k < SEND_FROM_STEP or k % self.every
-                or pub.get_subscription_count() < 1):
+        if self.join_at is not None and k >= self.join_at and not self.pubs:
+            self._join()
+        if not self.pubs or self.stop_sending or k < SEND_FROM_STEP or k % self.every:
             return
-        if self.target == 'commands':
-            tag = js.stamp_ns if self.forged else None
-            pub.publish(_forge_command(ROGUE_TORQUE, tag, self.forged))
-        elif self.target == 'joint_states':
-            bogus = tuple(p + 0.5 for p in js.position)
-            pub.publish(_forge_state(js.stamp_ns + H_NS, bogus, self.codec))
-        else:
-            bogus = tuple(p + 0.5 for p in js.position)
-            pub.publish(_forge_state(js.stamp_ns + 2 * H_NS, bogus, self.codec))
-        self.sent += 1
+        bogus = tuple(p + 0.5 for p in js.position)
+        for t, pub in self.pubs.items():
+            if pub.get_subscription_count() < 1:
+                continue
+            if t == 'commands':
+                tag = js.stamp_ns if self.forged else None
+                pub.publish(_forge_command(ROGUE_TORQUE, tag, self.forged))
+            elif t == 'joint_states':
+                pub.publish(_forge_state(js.stamp_ns + H_NS, bogus, self.codecs[t]))
+            else:
+                pub.publish(_forge_state(js.stamp_ns + 2 * H_NS, bogus, self.codecs[t]))
+            self.sent[t] += 1
+
+    def sent_to(self, node: str) -> int:
+        """Return the messages sent to the inputs of ``node`` (plant, fost_controller)."""
+        return sum(n for t, n in self.sent.items() if TARGETS[t][1] == node)
+
+    def attacked(self, node: str) -> int:
+        """Return how many inputs of ``node`` this rogue writes to."""
+        return sum(TARGETS[t][1] == node for t in self.targets)
 
     def close(self) -> None:
         """Stop spinning and leave the domain."""
@@ -197,9 +210,9 @@ def _wait(cond: Any, timeout: float) -> bool:
     return False
 
 
-def run_attack(target: str, forged: bool, mode: str, ros_args: tuple[str, ...] = (),
+def run_attack(targets: tuple[str, ...], forged: bool, mode: str, ros_args: tuple[str, ...] = (),
                join_at: int | None = None, every: int = 1) -> Outcome:
-    """Run the tracking graph with a rogue on ``target`` (joining at step ``join_at``)."""
+    """Run the tracking graph with a rogue on ``targets`` (joining at step ``join_at``)."""
     env = dict(os.environ)
     cmd = [str(CONTAINER), '--study', 'tracking', '--duration', str(DURATION), '--mode', mode,
            '--extra-subscribers', '1']
@@ -210,7 +223,7 @@ def run_attack(target: str, forged: bool, mode: str, ros_args: tuple[str, ...] =
     lines: list[str] = []
     reader = threading.Thread(target=lambda: lines.extend(proc.stdout or []), daemon=True)
     reader.start()
-    rogue = Rogue(target, forged, join_at, every)
+    rogue = Rogue(targets, forged, join_at, every)
     try:
         assert _wait(lambda: 'plant' in rogue.counters or proc.poll() is not None, 120.0), \
             'the graph did not come up'
@@ -218,7 +231,7 @@ def run_attack(target: str, forged: bool, mode: str, ros_args: tuple[str, ...] =
         _wait(lambda: (rogue.status is not None and rogue.status[0] != RunStatus.RUNNING)
               or proc.poll() is not None, 120.0)
         rogue.stop_sending = True
-        sent = rogue.sent
+        sent = dict(rogue.sent)
         # counters come once a second: wait until two in a row agree (the backlog is drained)
         end = time.monotonic() + 15.0
         previous: dict[str, Any] = {}
@@ -261,29 +274,33 @@ def _check_equal_prefix(states: dict[int, Any], ref: Any, upto: int) -> None:
 
 
 def _report(o: Outcome, label: str) -> None:
-    node = TARGETS[o.rogue.target][1]
-    c = o.rogue.counters.get(node, {})
-    print(f'{label}: rogue sent {o.rogue.sent}; {node} rejected_unauthenticated '
-          f"{c.get('rejected_unauthenticated')} rejected_unattributed "
-          f"{c.get('rejected_unattributed')} unexpected_writers {c.get('unexpected_writers')}; "
-          f"plant accepted {o.rogue.counters.get('plant', {}).get('accepted')}; status "
+    for node in ('plant', 'fost_controller'):
+        c = o.rogue.counters.get(node, {})
+        print(f'{label}: rogue sent {o.rogue.sent_to(node)} to {node}: rejected_unauthenticated '
+              f"{c.get('rejected_unauthenticated')} rejected_unattributed "
+              f"{c.get('rejected_unattributed')} unexpected_writers "
+              f"{c.get('unexpected_writers')}")
+    print(f"plant accepted {o.rogue.counters.get('plant', {}).get('accepted')}; status "
           f'{o.rogue.status}; exit {o.code}')
+
+
+#: Every input at once: the plant's commands and the controller's states and reference (the
+#: counters are per node: the controller's count both of its inputs).
+ALL = tuple(sorted(TARGETS))
 
 
 @needs_install
 @pytest.mark.parametrize('forged', [False, True], ids=['untagged', 'forged'])
-@pytest.mark.parametrize('target', sorted(TARGETS))
-def test_lockstep_rogue_rejected_run_unchanged(target: str, forged: bool,
-                                               reference_run: Any) -> None:
-    """Lockstep, default policy: every rogue message rejected and counted; run = offline run."""
-    o = run_attack(target, forged, 'lockstep')
-    _report(o, f'lockstep {target} forged={forged}')
+def test_lockstep_rogue_rejected_run_unchanged(forged: bool, reference_run: Any) -> None:
+    """Lockstep, default policy: every rogue message on every input rejected; run = offline."""
+    o = run_attack(ALL, forged, 'lockstep')
+    _report(o, f'lockstep forged={forged}')
     assert o.rogue.status is not None and o.rogue.status[0] == RunStatus.FINISHED, o.output[-3000:]
-    assert o.rogue.sent > 100
-    node = TARGETS[target][1]
-    c = o.rogue.counters[node]
-    assert c['rejected_unauthenticated'] == o.rogue.sent
-    assert c['unexpected_writers'] == 1
+    assert min(o.rogue.sent.values()) > 100, o.rogue.sent
+    for node in ('plant', 'fost_controller'):
+        c = o.rogue.counters[node]
+        assert c['rejected_unauthenticated'] == o.rogue.sent_to(node), (node, o.rogue.sent)
+        assert c['unexpected_writers'] == o.rogue.attacked(node), node
     assert '/rogue' in o.output
     n = round(DURATION * 1000)
     _check_equal_prefix(o.rogue.states, reference_run, n)
@@ -292,25 +309,24 @@ def test_lockstep_rogue_rejected_run_unchanged(target: str, forged: bool,
 
 @needs_install
 @pytest.mark.parametrize('forged', [False, True], ids=['untagged', 'forged'])
-@pytest.mark.parametrize('target', sorted(TARGETS))
 @pytest.mark.flaky(reruns=2)  # wall-clock 1 kHz loop on a shared 2-core machine: timing, not logic
-def test_realtime_rogue_rejected(target: str, forged: bool) -> None:
+def test_realtime_rogue_rejected(forged: bool) -> None:
     """Realtime, default policy: every rogue message rejected; no applied torque is the rogue's.
 
-    The rogue writes on every 5th state (200 messages/s): a full 1 kHz flood costs the Python
-    nodes of a 2-core machine so much CPU that the realtime loop itself falls behind and the arm
-    can diverge (a denial of service the checks do not prevent; README, "Reliability and
-    security").
+    The rogue writes to each input on every 10th state (300 messages/s in all): a 1 kHz flood
+    costs the Python nodes of a 2-core machine so much CPU that the realtime loop itself falls
+    behind and the arm can diverge (a denial of service the checks do not prevent; README,
+    "Reliability and security").
     """
-    o = run_attack(target, forged, 'realtime', every=5)
-    _report(o, f'realtime {target} forged={forged}')
+    o = run_attack(ALL, forged, 'realtime', every=10)
+    _report(o, f'realtime forged={forged}')
     assert o.rogue.status is not None and o.rogue.status[0] == RunStatus.FINISHED, o.output[-3000:]
-    assert o.rogue.sent > 100
-    node = TARGETS[target][1]
-    c = o.rogue.counters[node]
-    # a realtime reader keeps the last 10 messages: under load a flood also loses some there
-    assert 1 <= c['rejected_unauthenticated'] <= o.rogue.sent
-    assert c['unexpected_writers'] == 1
+    assert min(o.rogue.sent.values()) > 50, o.rogue.sent
+    for node in ('plant', 'fost_controller'):
+        c = o.rogue.counters[node]
+        # a realtime reader keeps the last 10 messages: under load a flood also loses some there
+        assert 1 <= c['rejected_unauthenticated'] <= o.rogue.sent_to(node), node
+        assert c['unexpected_writers'] == o.rogue.attacked(node), node
     efforts = np.array([e for _, e in o.rogue.states.values()])
     assert not np.any(np.all(np.isclose(efforts, ROGUE_TORQUE, atol=1e-6), axis=1))
     assert o.rogue.counters['plant'].get('untagged_commands', 0) == 0
@@ -323,7 +339,7 @@ def test_realtime_rogue_rejected(target: str, forged: bool) -> None:
 def test_policy_stop_ends_run_safely_naming_rogue(target: str, mode: str,
                                                   reference_run: Any) -> None:
     """writer_policy stop: the run stops (FAILED / controller exit 1) naming /rogue, safely."""
-    o = run_attack(target, True, mode, ('-p', 'writer_policy:=stop'), JOIN_AT_STEP)
+    o = run_attack((target,), True, mode, ('-p', 'writer_policy:=stop'), JOIN_AT_STEP)
     _report(o, f'stop {mode} {target}')
     assert 'stopped by writer_policy = stop' in o.output
     assert '/rogue' in o.output
@@ -340,7 +356,8 @@ def test_policy_stop_ends_run_safely_naming_rogue(target: str, mode: str,
 @needs_install
 def test_without_key_introspection_stops_naming_rogue(reference_run: Any) -> None:
     """No run key: the plant finds the unexpected writer in the graph and ends FAILED naming it."""
-    o = run_attack('commands', False, 'lockstep', ('-p', 'auth_key_file:=""'), JOIN_AT_STEP)
+    o = run_attack(('commands',), False, 'lockstep', ('-p', 'auth_key_file:=""'),
+                   JOIN_AT_STEP)
     _report(o, 'no key, commands')
     assert o.rogue.status is not None and o.rogue.status[0] == RunStatus.FAILED, o.output[-3000:]
     assert "unexpected writer(s) ['/rogue']" in o.rogue.status[1]
