@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from fost_study import rate_cost
+
 __all__ = ['ENSEMBLE', 'LOSS_FACTOR', 'delay_table', 'main', 'tolerated_delay']
 
 #: Size of the ensemble (the gains and perturbed copies).
@@ -79,12 +81,12 @@ def tolerated_delay(rows: dict[int, dict[str, Any]]) -> int | None:
     return best
 
 
-def delay_table(params_dir: Path, controllers: Sequence[str], delays: Sequence[int],
-                duration: float = 10.0) -> dict[str, Any]:
-    """Every controller, set and delay: ensemble figures and the tolerated delay."""
+def gain_sets(params_dir: Path,
+              controllers: Sequence[str]) -> dict[str, tuple[str, str, Path, Any]]:
+    """Return ``'<controller>:<set>' -> (controller, set, file, gains)`` of the files found."""
     from fost_controller.params_file import check_params_file, read_params_file
 
-    out: dict[str, Any] = {}
+    out: dict[str, tuple[str, str, Path, Any]] = {}
     for c in controllers:
         for name, pattern in GAIN_SETS.items():
             path = params_dir / pattern.format(controller=c)
@@ -92,15 +94,25 @@ def delay_table(params_dir: Path, controllers: Sequence[str], delays: Sequence[i
                 continue
             check_params_file(path, c)  # YAML, node key and types, naming file and line
             gains = [tuple(g.values()) for g in read_params_file(path, c).gains]
-            rows = {int(d): summarise(ensemble_obf(c, gains, int(d), duration=duration))
-                    for d in delays}
-            out[f'{c}:{name}'] = {'controller': c, 'set': name, 'file': str(path),
-                                  'delays': {str(d): r for d, r in rows.items()},
-                                  'tolerated_delay': tolerated_delay(rows)}
+            out[f'{c}:{name}'] = (c, name, path, gains)
     return out
 
 
-def _fmt(r: dict[str, Any]) -> str:
+def delay_table(params_dir: Path, controllers: Sequence[str], delays: Sequence[int],
+                duration: float = 10.0) -> dict[str, Any]:
+    """Every controller, set and delay: ensemble figures and the tolerated delay."""
+    out: dict[str, Any] = {}
+    for key, (c, name, path, gains) in gain_sets(params_dir, controllers).items():
+        rows = {int(d): summarise(ensemble_obf(c, gains, int(d), duration=duration))
+                for d in delays}
+        out[key] = {'controller': c, 'set': name, 'file': str(path),
+                    'delays': {str(d): r for d, r in rows.items()},
+                    'tolerated_delay': tolerated_delay(rows)}
+    return out
+
+
+def format_cell(r: dict[str, Any]) -> str:
+    """Return an ensemble's median, with its range where it is chaotic, or 'diverged'."""
     if not math.isfinite(r['median']):
         return 'diverged'
     text = f'{r["median"]:.3g}'
@@ -115,7 +127,7 @@ def markdown(table: dict[str, Any], delays: Sequence[int]) -> str:
         ' | tolerated d |'
     lines = [head, '|' + '---|' * (len(delays) + 3)]
     for entry in table.values():
-        cells = [_fmt(entry['delays'][str(d)]) for d in delays]
+        cells = [format_cell(entry['delays'][str(d)]) for d in delays]
         tol = entry['tolerated_delay']
         lines.append(f'| {label(entry["controller"])} | {entry["set"]} | ' + ' | '.join(cells)
                      + f' | {"none" if tol is None else tol} |')
@@ -173,6 +185,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument('--controllers', default=','.join(CONTROLLERS),
                     help=f'comma list (default {",".join(CONTROLLERS)})')
     ap.add_argument('--duration', type=float, default=10.0, help='episode length, s')
+    ap.add_argument('--no-rates', action='store_true',
+                    help='skip the rate table (OBF at 1000 / 500 / 250 Hz, fost_study.rate_cost)')
     args = ap.parse_args(argv)
     ctrls = [c.strip() for c in args.controllers.split(',') if c.strip()]
     bad = [c for c in ctrls if c not in CONTROLLERS]
@@ -185,16 +199,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     delays = [int(d) for d in LOOP_DELAY_STEPS]
     try:
         table = delay_table(params_dir, ctrls, delays, args.duration)
+        rates = None if args.no_rates else rate_cost.rate_table(
+            gain_sets(params_dir, ctrls), duration=args.duration)
     except ParamsFileError as exc:
         print(f'scripts/delay_robustness: error: {exc}', file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     md = markdown(table, delays)
-    (args.out / 'delay_robustness.md').write_text(
-        '# Tracking OBF against loop delay\n\n' + __doc__.split('\n\n', 1)[1] + '\n' + md
-        + '\n', encoding='utf8')
+    text = '# Tracking OBF against loop delay\n\n' + __doc__.split('\n\n', 1)[1] + '\n' + md
+    if rates is not None:
+        rate_md = rate_cost.rate_markdown(rates)
+        text += ('\n\n# Tracking OBF against the loop rate\n\n'
+                 + rate_cost.__doc__.split('\n\n', 1)[1] + '\n' + rate_md)
+        md += '\n\n' + rate_md
+    (args.out / 'delay_robustness.md').write_text(text + '\n', encoding='utf8')
     (args.out / 'delay_robustness.json').write_text(json.dumps(table, indent=2) + '\n',
                                                    encoding='utf8')
+    if rates is not None:
+        (args.out / 'rate_cost.json').write_text(json.dumps(rates, indent=2) + '\n',
+                                                 encoding='utf8')
     figure(table, delays, args.out / 'delay_robustness.png')
     print(md)
     return 0

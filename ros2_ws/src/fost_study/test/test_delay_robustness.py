@@ -1,11 +1,13 @@
 """scripts/delay_robustness: OBF against loop delay per gain set, chaos ensembles, tolerance.
 
 The tolerance and chaos rules are checked on constructed figures; a short run through the
-tool checks its table against single episodes of the simulator.
+tool checks its delay table against single episodes of the simulator and its rate table
+(fost_study.rate_cost) against the per-episode class engine at h = 1 / rate.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import shutil
@@ -52,6 +54,21 @@ def test_tool_table_matches_single_episodes(tmp_path: Path) -> None:
         assert table['fofpid:paper']['delays'][str(d)]['obf'] == float(ep.metrics.obf)
     assert (tmp_path / 'o' / 'delay_robustness.png').stat().st_size > 0
     assert 'tolerated d' in (tmp_path / 'o' / 'delay_robustness.md').read_text()
+    # the rate table: the first member at 500 / 250 Hz is the per-episode simulator at h = 1/rate
+    rates = json.loads((tmp_path / 'o' / 'rate_cost.json').read_text())
+    assert set(rates) == {'fofpid:paper', 'fofpid:delay'}
+    from fost_study.readings import DEFAULT, simulation_config
+    row = rates['fofpid:paper']
+    for rate in (1000, 500, 250):
+        h = 1.0 / rate
+        cfg = simulation_config(dataclasses.replace(DEFAULT, noise_hold=h), study='tracking',
+                                duration=0.2, h=h, controller='fofpid')
+        ep = simulate([JointGains(*g) for g in gains], StudyCase('tracking', 0.0, 0, 0.2, h),
+                      cfg, record=False, controller_type='fofpid', engine='classes')
+        assert math.isclose(row['rates'][str(rate)]['obf'], float(ep.metrics.obf), rel_tol=1e-9)
+        assert row['cost'][str(rate)] == row['rates'][str(rate)]['median'] / row['rates'][
+            '1000']['median']
+    assert '500 Hz' in (tmp_path / 'o' / 'delay_robustness.md').read_text()
 
 
 def test_bad_arguments_exit_2_with_a_reason(tmp_path: Path, capsys) -> None:  # noqa: ANN001

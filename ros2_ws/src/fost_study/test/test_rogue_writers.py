@@ -17,11 +17,11 @@ What must hold, per case (``--mode lockstep`` and ``realtime``):
 * default policy (a run key, ``writer_policy`` auto = reject): the run FINISHES; each node
   counts every message the rogue sent to its inputs as ``rejected_unauthenticated`` (exactly:
   none was acted on; the plant counts those after the end as ``after_finish``) and names
-  ``/rogue`` as an unexpected writer once per input attacked; the lockstep run equals the offline simulator (1e-9 rad, the run without
-  the rogue) and the plant accepted exactly the controller's N commands; in realtime (readers
-  keep the last 10 messages: a backlog is stale data, and part of a flood is lost there, never
-  applied) at least one rogue message was rejected, never more than were sent, and no applied
-  torque is the rogue's;
+  ``/rogue`` as an unexpected writer once per input attacked; the lockstep run equals the
+  offline simulator (1e-9 rad, the run without the rogue) and the plant accepted exactly the
+  controller's N commands; in realtime (readers keep the last 10 messages: a backlog is stale
+  data, and part of a flood is lost there, never applied) at least one rogue message was
+  rejected, never more than were sent, and no applied torque is the rogue's;
 * ``writer_policy:=stop``: the run stops safely, FAILED (or the controller exits 1) naming
   ``/rogue``, and every state before the stop equals the offline run;
 * no run key (``auth_key_file:=''``, attribution by graph introspection only, policy stop): the
