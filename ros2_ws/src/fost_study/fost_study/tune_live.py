@@ -68,7 +68,9 @@ def make_parser() -> argparse.ArgumentParser:
                    help='the box (natural units; as scripts/tune): never left')
     g = p.add_argument_group('episode')
     g.add_argument('--duration', type=float, default=e.duration, help='tuning trajectory (s)')
-    g.add_argument('--lead', type=float, default=e.lead, help='start delay of a trajectory (s)')
+    g.add_argument('--lead', type=float, default=0.2,
+                   help='a trajectory starts this long after the newest state the tuner has '
+                        '(s; more than its lag behind the arm)')
     g.add_argument('--move', type=float, default=e.move, help='return move (s)')
     g.add_argument('--settle', type=float, default=e.settle, help='hold after the return (s)')
     g = p.add_argument_group('safety limits (abort the episode at once)')

@@ -71,7 +71,7 @@ class FakeArm:
         self.x = np.array(x18, dtype=float)
         self.calls.append(('set_gains', self.x.copy()))
 
-    def send(self, knots: Any, t0: float) -> None:
+    def send(self, knots: Any, t0: float, immediate: bool = False) -> None:
         """Schedule a trajectory as the controller node does."""
         self.calls.append(('send', t0))
         if knots.times.size > 2:

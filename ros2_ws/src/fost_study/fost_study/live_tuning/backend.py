@@ -58,8 +58,12 @@ class Arm(Protocol):
     def set_gains(self, x18: Sequence[float]) -> None:
         """Set the 18 gains (``kp1, kd1, kupd1, kupi1, mu1, lam1, kp2, ...``) at once."""
 
-    def send(self, knots: Knots, t0: float) -> None:
-        """Send the trajectory ``knots`` started at stamp ``t0`` (s)."""
+    def send(self, knots: Knots, t0: float, immediate: bool = False) -> None:
+        """Send the trajectory ``knots`` started at stamp ``t0`` (s).
+
+        ``immediate`` (the safe policy's hold): the arm may start it on reception instead, so
+        that a message that comes late is not refused as past.
+        """
 
     def run(self, t_from: float, t_end: float, check: Check | None) -> Samples:
         """Run the loop until the state stamped ``t_end`` (s) was answered.

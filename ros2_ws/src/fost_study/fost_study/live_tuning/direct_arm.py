@@ -87,8 +87,11 @@ class DirectArm:
         for i, g in enumerate(vector_gains(x18)):
             self._law.set_gains(i, g)
 
-    def send(self, knots: Knots, t0: float) -> None:
-        """Schedule ``knots`` from stamp ``t0`` (s), as the node takes a trajectory message."""
+    def send(self, knots: Knots, t0: float, immediate: bool = False) -> None:
+        """Schedule ``knots`` from stamp ``t0`` (s), as the node takes a trajectory message.
+
+        Nothing is late here: ``immediate`` changes nothing.
+        """
         points = TrajectoryPoints(knots.times, knots.positions, knots.velocities)
         now_ns = self._k * round(self.h * NS_PER_S)
         self._schedule.accept(points, round(t0 * NS_PER_S), now_ns)

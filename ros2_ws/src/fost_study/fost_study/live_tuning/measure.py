@@ -4,10 +4,12 @@
 driver's engine with :class:`~.mismatch.Mismatch` (m3 = 0.125 kg, joint friction, a one-cycle
 command delay), stepped with the controller by :class:`~.direct_arm.DirectArm` (the
 ``driver_host`` loop without the middleware, faster than real time). Start: a shipped gain set
-tuned offline on the nominal model. The best reachable OBF on the mismatched model: an offline
-CMA-ES run on that same model (``--reference-episodes`` episodes, a wider step) from the same
-start; OBF_ref = its best. For each search and seed the live tuner runs ``--episodes``
-episodes; the gap closed after ``n`` episodes is
+tuned offline on the nominal model. The best reachable OBF on the mismatched model
+(:mod:`.reference`): offline CMA-ES on the project's simulator with m3 and the delay
+(``--reference-episodes`` episodes, a wider step) from the same start, its gains checked by one
+live episode on the mismatched arm; OBF_ref = the better of that check and the best live
+result of all runs (so the share is of the gap to the best known). For each search and seed
+the live tuner runs ``--episodes`` episodes; the gap closed after ``n`` episodes is
 ``(OBF_start - OBF_best(n)) / (OBF_start - OBF_ref)``. Every run is a live tuning record
 (resumable: a rerun continues it); ``summary.json``, ``summary.md`` and ``gap_closed.png`` are
 written from the records.
@@ -42,13 +44,8 @@ def _start_gains(path: Path) -> tuple[list[float], str]:
 
 def _one(job: dict[str, Any]) -> str:
     """Run (or resume) one record; return its path."""
-    import tempfile
-
-    from arm_sim.mujoco_arm import MujocoArmConfig
-
     from fost_study.live_tuning.config import EpisodeConfig, Limits, SearchConfig
-    from fost_study.live_tuning.direct_arm import DirectArm
-    from fost_study.live_tuning.mismatch import Mismatch, payload_urdf
+    from fost_study.live_tuning.mismatch import Mismatch
     from fost_study.live_tuning.runner import LiveError, run_live
     from fost_study.tuning.space import build_space
 
@@ -57,19 +54,53 @@ def _one(job: dict[str, Any]) -> str:
     except OSError:
         pass
     mm = Mismatch(**job['mismatch'])
-    urdf = payload_urdf(Path(job['urdf']), mm.m3, Path(tempfile.mkdtemp()) / 'arm_m3.urdf')
     x, alpha = _start_gains(Path(job['gains']))
-    arm = DirectArm('fostfpid', x, MujocoArmConfig(str(urdf), friction=mm.friction),
-                    command_delay=mm.command_delay, q0=_Q0, alpha_integral=alpha)
+    if 'reference' in job:
+        return _reference_job(job, mm, x, alpha)
+    arm = _arm(job, mm, x, alpha)
     out = Path(job['record'])
     try:
-        run_live(arm, build_space('fostfpid'), x, EpisodeConfig(duration=job['duration']),
+        run_live(arm, build_space('fostfpid'), x,
+                 EpisodeConfig(duration=job['duration'], lead=0.05),
                  Limits(), SearchConfig(**job['search']), out,
                  arm_info={'backend': 'direct', 'mismatch': mm.to_dict(),
                            'gains_file': Path(job['gains']).name},
                  log=lambda s: None)
     except LiveError as exc:  # the run stopped safely: its record ends there
         return f'{out} stopped: {exc}'
+    return str(out)
+
+
+def _arm(job: dict[str, Any], mm: Any, x: Sequence[float], alpha: str) -> Any:
+    """Return the mismatched arm of ``job`` with the controller at gains ``x``."""
+    import tempfile
+
+    from arm_sim.mujoco_arm import MujocoArmConfig
+
+    from fost_study.live_tuning.direct_arm import DirectArm
+    from fost_study.live_tuning.mismatch import payload_urdf
+
+    urdf = payload_urdf(Path(job['urdf']), mm.m3, Path(tempfile.mkdtemp()) / 'arm_m3.urdf')
+    return DirectArm('fostfpid', x, MujocoArmConfig(str(urdf), friction=mm.friction),
+                     command_delay=mm.command_delay, q0=_Q0, alpha_integral=alpha)
+
+
+def _reference_job(job: dict[str, Any], mm: Any, x: Sequence[float], alpha: str) -> str:
+    """Offline CMA-ES on the simulator's mismatched model, then one live episode (the check)."""
+    from fost_study.live_tuning.config import EpisodeConfig, Limits
+    from fost_study.live_tuning.record import write_record
+    from fost_study.live_tuning.reference import offline_reference
+    from fost_study.live_tuning.runner import episodes_on
+
+    out = Path(job['record'])
+    if out.exists():
+        return str(out)
+    ref = offline_reference(x, mm.m3, mm.command_delay, **job['reference'])
+    arm = _arm(job, mm, ref['gains'], alpha)
+    res = episodes_on(arm, EpisodeConfig(duration=job['duration'], lead=0.05), Limits(),
+                      ref['gains'])
+    write_record(out, {'format': 'fost_live_tuning_reference/1', **ref,
+                       'check_on_arm': res, 'mismatch': mm.to_dict()})
     return str(out)
 
 
@@ -92,13 +123,18 @@ def _summarize(out: Path, runs: dict[str, list[Path]], ref: Path, at: Sequence[i
     import matplotlib.pyplot as plt
 
     rref = json.loads(ref.read_text())
-    obf_ref = rref['best']['obf']
-    obf0 = rref['episodes'][0]['obf']
-    table: dict[str, Any] = {'obf_start': obf0, 'obf_ref': obf_ref,
-                             'reference_episodes': len(rref['episodes']) - 1, 'searches': {}}
+    live = {name: [json.loads(p.read_text()) for p in paths] for name, paths in runs.items()}
+    obf0 = next(iter(live.values()))[0]['episodes'][0]['obf']
+    obf_check = rref['check_on_arm']['obf']
+    best_live = min(r['best']['obf'] for recs in live.values() for r in recs)
+    obf_ref = min(x for x in (obf_check, best_live) if x is not None)
+    table: dict[str, Any] = {'obf_start': obf0, 'obf_ref': obf_ref, 'obf_offline_check': obf_check,
+                             'obf_best_live': best_live, 'offline': {
+                                 k: rref[k] for k in ('reading', 'episodes', 'obf_sim_start',
+                                                      'obf_sim', 'sigma', 'popsize')},
+                             'searches': {}}
     fig, ax = plt.subplots(figsize=(5.5, 3.4))
-    for name, paths in runs.items():
-        recs = [json.loads(p.read_text()) for p in paths]
+    for name, recs in live.items():
         per = [gap_closed(r, obf_ref, at) for r in recs]
         aborts = sum(1 for r in recs for e in r['episodes'] if e['abort'] is not None)
         table['searches'][name] = {
@@ -124,9 +160,11 @@ def _summarize(out: Path, runs: dict[str, list[Path]], ref: Path, at: Sequence[i
     fig.tight_layout()
     fig.savefig(out / 'gap_closed.png', dpi=120)
     (out / 'summary.json').write_text(json.dumps(table, indent=1) + '\n')
-    lines = [f'OBF of the start gains on the mismatched arm: {obf0:.6g}; best reachable '
-             f'(offline CMA-ES on the mismatched model, {table["reference_episodes"]} '
-             f'episodes): {obf_ref:.6g}', '',
+    lines = [f'OBF of the start gains on the mismatched arm: {obf0:.6g}; far end of the gap '
+             f'{obf_ref:.6g} = the better of the offline gains checked on the arm '
+             f'({obf_check}) and the best live result ({best_live:.6g}); offline: '
+             f'{rref["reading"]}, {rref["episodes"]} episodes (simulator OBF '
+             f'{rref["obf_sim_start"]:.4g} -> {rref["obf_sim"]:.4g})', '',
              '| search | seeds | ' + ' | '.join(f'{n} episodes' for n in at)
              + ' | aborts / episodes |',
              '|---|---|' + '---|' * len(at) + '---|']
@@ -152,9 +190,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument('--seeds', type=int, default=5)
     ap.add_argument('--episodes', type=int, default=100)
     ap.add_argument('--duration', type=float, default=10.0, help='tuning trajectory (s)')
-    ap.add_argument('--reference-episodes', type=int, default=400)
+    ap.add_argument('--reference-episodes', type=int, default=3000,
+                    help='episodes of the offline CMA-ES on the simulator')
     ap.add_argument('--searches', default='cma,bayes')
-    ap.add_argument('--jobs', type=int, default=2)
+    ap.add_argument('--jobs', type=int, default=3)
     ap.add_argument('--summary-only', action='store_true')
     args = ap.parse_args(argv)
     mm = Mismatch()
@@ -164,8 +203,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                          'command_delay': mm.command_delay}}
     ref = rec_dir / 'reference_offline.json'
     jobs = [{**base, 'record': str(ref),
-             'search': {'search': 'cma', 'episodes': args.reference_episodes, 'seed': 0,
-                        'sigma': 0.1, 'order_sigma': 0.05}}]
+             'reference': {'budget': args.reference_episodes, 'sigma': 0.1, 'popsize': 24,
+                           'seed': 0, 'duration': args.duration}}]
     runs: dict[str, list[Path]] = {}
     for name in args.searches.split(','):
         for seed in range(args.seeds):

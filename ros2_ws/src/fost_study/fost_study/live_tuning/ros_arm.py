@@ -227,14 +227,17 @@ class RosArm:
         if not res.result.successful:
             raise ArmError(f'{self.remote} refused the gains: {res.result.reason}')
 
-    def send(self, knots: Knots, t0: float) -> None:
-        """Publish ``knots`` as a JointTrajectory started at ``t0`` (s since the first stamp)."""
+    def send(self, knots: Knots, t0: float, immediate: bool = False) -> None:
+        """Publish ``knots`` as a JointTrajectory started at ``t0`` (s since the first stamp).
+
+        ``immediate``: header stamp 0, the node starts it on reception (never refused as past).
+        """
         from builtin_interfaces.msg import Duration
         from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
         self._wait_held()
         msg = JointTrajectory()
-        stamp = (self._epoch or 0) + round(t0 * _NS)
+        stamp = 0 if immediate else (self._epoch or 0) + round(t0 * _NS)
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, _NS)
         msg.joint_names = list(self.joints)
         for t, p, v in zip(knots.times, knots.positions, knots.velocities, strict=True):

@@ -42,7 +42,7 @@ from fost_study.live_tuning.scoring import score
 from fost_study.live_tuning.search import make_search, start_coordinates
 from fost_study.tuning.space import SearchSpace
 
-__all__ = ['FAIL_FACTOR', 'LiveError', 'run_live']
+__all__ = ['FAIL_FACTOR', 'LiveError', 'episodes_on', 'run_live']
 
 #: An aborted candidate is told ``FAIL_FACTOR`` times the start gains' OBF.
 FAIL_FACTOR = 10.0
@@ -79,12 +79,12 @@ class _Episodes:
         self.start = self.knots.positions[0]
         self.mirror = ReferenceSchedule(3)
 
-    def _send(self, knots: Knots, t0: float) -> None:
+    def _send(self, knots: Knots, t0: float, immediate: bool = False) -> None:
         """Send ``knots`` started at ``t0`` (after the newest state) to the arm and the copy."""
         now = self.arm.now()
         self.mirror.accept(TrajectoryPoints(knots.times, knots.positions, knots.velocities),
                            round(t0 * NS_PER_S), round(now * NS_PER_S) + 1)
-        self.arm.send(knots, t0)
+        self.arm.send(knots, t0, immediate)
 
     def _reference(self, t: float) -> NDArray[np.float64]:
         p = self.mirror.sample(round(t * NS_PER_S))
@@ -111,7 +111,8 @@ class _Episodes:
             # stamps on: it replaces the candidate's trajectory), for ``lead`` s
             arm.set_gains(best)
             t_hold = _after(arm.now(), 2 * h, h)
-            self._send(Knots(np.zeros(1), arm.position()[None, :], np.zeros((1, 3))), t_hold)
+            self._send(Knots(np.zeros(1), arm.position()[None, :], np.zeros((1, 3))), t_hold,
+                       immediate=True)
             arm.run(t_hold, t_hold + self.cfg.lead, None)
             return {'abort': s.abort.to_dict(), 'obf': None, 'iae': None, 'iacco': None}
         k = np.round((s.t - t0) / h).astype(int)
@@ -145,6 +146,15 @@ class _Episodes:
         if s.abort is not None:
             raise LiveError(f'the return to the start with the best gains crossed a limit '
                             f'({s.abort.to_dict()}); the arm holds the move with them')
+
+
+def episodes_on(arm: Arm, episode: EpisodeConfig, limits: Limits,
+                x18: Sequence[float]) -> dict[str, Any]:
+    """Return to the start and score one episode of the gains ``x18`` (no search, no record)."""
+    play = _Episodes(arm, episode, limits, lambda s: None)
+    x = np.asarray(x18, dtype=float)
+    play.home(x, first=True)
+    return play.play(x, x)
 
 
 def _setup(space: SearchSpace, x18: Sequence[float], episode: EpisodeConfig, limits: Limits,
