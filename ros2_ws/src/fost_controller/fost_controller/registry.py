@@ -22,7 +22,7 @@ import importlib.metadata
 import math
 import re
 import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
@@ -40,7 +40,6 @@ __all__ = [
     'KernelSpec',
     'LawContext',
     'baseline_names',
-    'check_names',
     'fuzzy_names',
     'get',
     'is_builtin',
@@ -474,12 +473,3 @@ def fuzzy_names() -> tuple[str, ...]:
 def baseline_names() -> tuple[str, ...]:
     """Return the registered controllers of the baseline family (built-in and plugins)."""
     return tuple(s.name for s in specs() if s.family == 'baseline')
-
-
-def check_names(values: Sequence[str], what: str) -> tuple[str, ...]:
-    """``values`` as a tuple if each is registered, else ``ValueError`` naming ``what``."""
-    known = names()
-    bad = [v for v in values if v not in known]
-    if bad:
-        raise ValueError(f'{what}: unknown controller(s) {bad}; registered: {list(known)}')
-    return tuple(values)
