@@ -32,7 +32,8 @@ TOOLS = {'run_graph': 'fost_study.run_graph:main', 'run_study': 'fost_study.run_
          'tune': 'fost_study.tune:console_main', 'analyze': 'fost_study.analysis.cli:main',
          'reproduce': 'fost_study.reproduce:main', 'param': 'fost_controller.param_cli:main',
          'tune_campaign': 'fost_study.tune_campaign:console_main',
-         'delay_robustness': 'fost_study.delay_robustness:main'}
+         'delay_robustness': 'fost_study.delay_robustness:main',
+         'tune_live': 'fost_study.tune_live:main'}
 
 
 @pytest.mark.parametrize('package', ['arm_sim', 'fost_controller', 'fost_study'])

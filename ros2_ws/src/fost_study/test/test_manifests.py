@@ -31,7 +31,7 @@ ROSDEP_KEYS = {
 #: only by an optional stand-in (mujoco: arm_sim's mujoco_driver_node and its engine; cma: the
 #: tuner's CMA-ES).
 PIP_ONLY = {'numba', 'rosbags', 'mcap', 'mcap_ros2', 'distributed', 'dask', 'foxglove',
-            'mujoco', 'cma'}
+            'mujoco', 'cma', 'optuna'}
 ROS_PACKAGES = {
     'rclpy', 'std_msgs', 'std_srvs', 'sensor_msgs', 'rosgraph_msgs', 'rcl_interfaces',
     'builtin_interfaces', 'fost_msgs', 'fost_ros', 'arm_sim', 'fost_controller', 'fost_study',
