@@ -80,8 +80,8 @@ def _kernel_breakdown(n: int) -> dict[str, float]:
     """Per closed-loop-step cost (us) of the two kernels the fused loop calls, timed in numba."""
     from arm_sim._jit import njit, rk4_step
     from arm_sim.dynamics import ArmParams
-    from fost_controller.core._jit import controller_step
     from fost_controller.core.controllers import ControllerConfig, FostController, pack
+    from fost_controller.core.kernels_controller import controller_step
     from fost_study.simulator import DEFAULT_GAINS
 
     @njit(cache=True, nogil=True)

@@ -1,6 +1,6 @@
 """Numba kernels of one step of the baselines: discrete PID and computed torque.
 
-Plain Python that :func:`~._jit.njit` compiles when numba is importable (and runs unchanged,
+Plain Python that :func:`~.jit.njit` compiles when numba is importable (and runs unchanged,
 only slower, when it is not), so that a fused ``@njit`` episode loop elsewhere can call them.
 They compute what :class:`~.pid.PidController` and
 :class:`~.computed_torque.ComputedTorqueController` compute (same equations, same anti-windup
@@ -24,7 +24,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ._jit import njit
+from .jit import njit
 
 __all__ = [
     'AW_BACK_CALCULATION',

@@ -21,7 +21,7 @@ serves all three controllers; :attr:`FostController.orders` shows the effective 
 the ``L``-sample rectangular sum ``h sum U``.
 
 Two interchangeable backends: ``'kernel'`` (default; one call of the numba kernel
-:func:`~._jit.controller_step_all` per step on the packed arrays of :func:`pack`) and
+:func:`~.kernels_controller.controller_step_all` per step on the packed arrays of :func:`pack`) and
 ``'numpy'`` (the plain reference built from :class:`~.gl.GLOperator` and
 :meth:`~.fuzzy.MamdaniLayer.evaluate`, also the naive benchmark baseline).
 """
@@ -38,23 +38,6 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._jit import (
-    FLAG_ALPHA_INSIDE,
-    FLAG_GL_BLOCKED,
-    GL_BLOCK,
-    KIND_FOFPID,
-    KIND_FOSTFPID,
-    KIND_IOSTFPID,
-    N_OUT,
-    STATUS_BAD_R,
-    STATUS_BAD_Y,
-    WORK_TAIL0,
-    controller_step,
-    controller_step_all,
-    gl_block_refresh,
-    reset_loop,
-    set_loop_gains,
-)
 from .exact import pow_exact
 from .fuzzy import (
     LAYER1_CONFIG,
@@ -65,6 +48,20 @@ from .fuzzy import (
     make_layer2,
 )
 from .gl import GLOperator, gl_weights, validate_h, validate_memory
+from .kernel_layout import (
+    FLAG_ALPHA_INSIDE,
+    FLAG_GL_BLOCKED,
+    GL_BLOCK,
+    KIND_FOFPID,
+    KIND_FOSTFPID,
+    KIND_IOSTFPID,
+    N_OUT,
+    STATUS_BAD_R,
+    STATUS_BAD_Y,
+    WORK_TAIL0,
+)
+from .kernels_controller import controller_step, controller_step_all, reset_loop, set_loop_gains
+from .kernels_gl import gl_block_refresh
 
 __all__ = [
     'ALPHA_INTEGRAL',
@@ -115,7 +112,7 @@ class ControllerType(str, Enum):  # noqa: UP042 - (str, Enum) by design
 
     @property
     def kind(self) -> int:
-        """Integer code used by the kernels (``_jit.KIND_*``)."""
+        """Integer code used by the kernels (``kernel_layout.KIND_*``)."""
         return _KINDS[self]
 
 
@@ -199,11 +196,12 @@ class ControllerConfig:
     gl_scheme : {'direct', 'blocked'}
         How the kernel backend evaluates the two GL sums of eq. 20 (the numpy backend always
         sums directly). ``'direct'`` (default): one sequential sum of the ``L`` terms per step
-        (:func:`~._jit.gl_dot`), ``L`` dependent multiply-adds. ``'blocked'``: the same ``L``
-        products, the newest :data:`~._jit.GL_BLOCK` summed every step and the older ones once
-        per block of that many steps, vectorised (:func:`~._jit.gl_blocked`); equal to the
-        direct sum to rounding (bit-equal for ``memory <= GL_BLOCK``), ~10x faster at
-        ``memory = 10_000``. Use it for long memories (full memory of an episode).
+        (:func:`~.kernels_gl.gl_dot`), ``L`` dependent multiply-adds. ``'blocked'``: the same
+        ``L`` products, the newest :data:`~.kernel_layout.GL_BLOCK` summed every step and the
+        older ones once per block of that many steps, vectorised
+        (:func:`~.kernels_gl.gl_blocked`); equal to the direct sum to rounding (bit-equal for
+        ``memory <= GL_BLOCK``), ~10x faster at ``memory = 10_000``.
+        Use it for long memories (full memory of an episode).
 
     """
 
@@ -285,9 +283,9 @@ class Packed(NamedTuple):
       output grid; ``fz_mf`` (2, T, M) output MFs; ``fz_rul`` (2, T, T) int64
       [DE term, E term] -> output term; ``fz_mid`` (2,) output-universe centre.
 
-    Use :func:`~._jit.set_loop_gains` (needs ``h``) to change one loop's gains inside numba
-    and :func:`~._jit.reset_loop` to clear one loop's history. See the ``_jit`` module
-    docstring for the full table.
+    Use :func:`~.kernels_controller.set_loop_gains` (needs ``h``) to change one loop's gains
+    inside numba and :func:`~.kernels_controller.reset_loop` to clear one loop's history. See
+    :mod:`.kernel_layout` for the full table.
 
     In a fused ``@njit`` loop, unpack the tuple into locals once, before the time loop
     (``kind, gains, ..., fz_mid = packed``): reading NamedTuple fields at every call measured
@@ -403,8 +401,8 @@ class FostController:
     gains : sequence of JointGains
         One per loop (``N = len(gains)``; 3 for the arm, ``P * 3`` for a batch).
     backend : {'kernel', 'numpy'}
-        ``'kernel'``: one call of :func:`~._jit.controller_step_all` per step (numba, or plain
-        Python without numba). ``'numpy'``: the vectorised reference.
+        ``'kernel'``: one call of :func:`~.kernels_controller.controller_step_all` per step
+        (numba, or plain Python without numba). ``'numpy'``: the vectorised reference.
 
     Notes
     -----
@@ -664,7 +662,7 @@ def pack(controller: FostController) -> Packed:
     """Packed arrays of ``controller`` for a fused numba loop (see :class:`Packed`).
 
     For the ``'kernel'`` backend these are the controller's *live* arrays: stepping them with
-    :func:`~._jit.controller_step` advances the controller itself (copy them with
+    :func:`~.kernels_controller.controller_step` advances the controller itself (copy them with
     ``Packed(*(np.copy(a) if isinstance(a, np.ndarray) else a for a in p))`` for an
     independent state). For the ``'numpy'`` backend a snapshot is built from its state.
     """

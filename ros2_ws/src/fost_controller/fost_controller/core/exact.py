@@ -27,10 +27,10 @@ as :mod:`decimal`. This module builds on those only:
 * :func:`exp_fast`: ``exp`` of an array from ``+ - *``, two table look-ups and an exact scaling
   (Tang's table method), max error ~0.51 ulp, ~20 numpy operations per call; the per-step
   membership ``exp`` of the numpy backend. Its scalar twin in the numba kernels,
-  :func:`fost_controller.core._jit.exp_fast`, performs the same operations in the same order
+  :func:`~.kernels_exact.exp_fast`, performs the same operations in the same order
   and so returns the same bits.
 * The constant tables of both exps and of the double-double ``pow`` of the kernels
-  (:func:`fost_controller.core._jit.pow_pos`), computed with :mod:`fractions` / :mod:`decimal`
+  (:func:`~.kernels_exact.pow_pos`), computed with :mod:`fractions` / :mod:`decimal`
   at import (a few ms).
 """
 
@@ -127,7 +127,7 @@ def pow_exact(base: ArrayLike, exponent: ArrayLike) -> NDArray[np.float64]:
 
 
 # ------------------------------------------------------------------------------------------
-# Tables of the table-driven exps (exp_fast here and in _jit; the double-double pow of _jit)
+# Tables of the table-driven exps (exp_fast here and in kernels_exact; its double-double pow)
 # ------------------------------------------------------------------------------------------
 def _dd(value: Fraction | Decimal) -> tuple[float, float]:
     """``value`` as a double-double ``hi + lo`` (``hi`` nearest double, ``lo`` nearest rest)."""
@@ -180,7 +180,7 @@ POW2 = np.ldexp(1.0, np.arange(-1022, 1024))
 EXP_MAX = 709.79
 EXP_MIN = -745.2
 
-# Double-double constants of _jit.pow_pos: ln 2, atanh-series and exp-series coefficients.
+# Double-double constants of kernels_exact.pow_pos: ln 2, atanh-series and exp-series coefficients.
 #: ``ln 2`` as a double-double.
 LN2_DD = _dd(_LN2_DEC)
 #: Terms of ``atanh(s)/s = sum_k z^k / (2k + 1)``, ``z = s^2 <= 0.0295``: 20 reach 1e-33.
@@ -219,7 +219,7 @@ def exp_fast(x: ArrayLike) -> NDArray[np.float64]:
     result is subnormal). Max error ~0.51 ulp (the correctly rounded value in all but ~1 in
     1000 arguments). NaN stays NaN, ``x > 709.79`` gives inf, ``x < -745.2`` gives 0.
 
-    Bit-identical to the scalar :func:`fost_controller.core._jit.exp_fast` of the kernels (same
+    Bit-identical to the scalar :func:`~.kernels_exact.exp_fast` of the kernels (same
     operations in the same order). Returns a float64 array of the shape of ``x``. About 30
     numpy operations per call whatever the size (the per-step memberships of the numpy backend
     are 2 calls on a few dozen elements).

@@ -8,7 +8,7 @@ as zero. Integer orders use the same operator: ``g = 1`` is the backward differe
 ``(x_k - x_{k-1}) / h`` and ``g = -1`` the ``L``-sample rectangular sum ``h sum x``.
 
 This module is the plain-numpy reference; the controller kernel uses
-:func:`fost_controller.core._jit.gl_dot` on the same ring-buffer layout. The scale ``h^-g`` is
+:func:`~.kernels_gl.gl_dot` on the same ring-buffer layout. The scale ``h^-g`` is
 :func:`~.exact.pow_exact` (correctly rounded, the same on every CPU; numpy's array ``**``
 rounds differently on AVX-512 and AVX2/SSE machines).
 """

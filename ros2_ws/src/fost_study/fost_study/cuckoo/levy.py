@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from fost_controller.core._jit import pow_pos
+from fost_controller.core.kernels_exact import pow_pos
 
 from fost_study.cuckoo.config import FloatArray, _check_real
 

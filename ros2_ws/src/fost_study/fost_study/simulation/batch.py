@@ -13,7 +13,6 @@ from numbers import Integral
 from typing import Any
 
 import numpy as np
-from fost_controller.core._jit import N_OUT
 from fost_controller.core.controllers import (
     ControllerConfig,
     ControllerType,
@@ -22,6 +21,7 @@ from fost_controller.core.controllers import (
     Packed,
     pack,
 )
+from fost_controller.core.kernel_layout import N_OUT
 from numpy.typing import ArrayLike
 
 from .baselines import baseline_batch

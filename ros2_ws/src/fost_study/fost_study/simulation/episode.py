@@ -14,8 +14,8 @@ from collections.abc import Sequence
 import numpy as np
 from arm_sim.dynamics import Plant, PlantConfig, PlantDivergedError
 from arm_sim.signals import Reference
-from fost_controller.core._jit import N_OUT
 from fost_controller.core.controllers import ControllerType, FostController, JointGains, pack
+from fost_controller.core.kernel_layout import N_OUT
 from fost_controller.core.metrics import compute_metrics
 from numpy.typing import ArrayLike
 

@@ -22,8 +22,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from arm_sim._jit import rk4_step
-from fost_controller.core._jit import controller_step, njit, set_loop_gains
 from fost_controller.core.controllers import Packed
+from fost_controller.core.jit import njit
+from fost_controller.core.kernels_controller import controller_step, set_loop_gains
 from fost_controller.core.metrics import W1, W2
 from numpy.typing import NDArray
 

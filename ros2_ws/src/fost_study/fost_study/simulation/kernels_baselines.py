@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from fost_controller.core._jit import njit
 from fost_controller.core._jit_baselines import (
     CT_OUT_E,
     CT_OUT_ED,
@@ -31,6 +30,7 @@ from fost_controller.core._jit_baselines import (
     pid_reset,
     pid_step,
 )
+from fost_controller.core.jit import njit
 
 from .kernels import (
     LOG_CTRL0,

@@ -345,7 +345,7 @@ def pow10(Z: np.ndarray) -> np.ndarray:
     equal to :func:`fost_controller.core.exact.pow_exact`) gives the same bits everywhere; about
     1 us a value (a generation of 90 x 18 values: 2 ms).
     """
-    from fost_controller.core._jit import pow_pos
+    from fost_controller.core.kernels_exact import pow_pos
 
     Z = np.asarray(Z, dtype=np.float64)
     flat = [pow_pos(10.0, z) for z in Z.ravel().tolist()]

@@ -1,0 +1,105 @@
+"""Packed layout of the fuzzy controllers' kernels: codes, flags and output rows.
+
+The controller state and parameters are plain arrays, one row per SISO loop ``i`` (``N`` loops:
+3 joints for a node, ``P * 3`` flattened for a batch of ``P`` particles). ``T`` is the number of
+fuzzy terms (7), ``M`` the number of output-grid points (101), ``L`` the GL memory (100).
+The argument order of :func:`~.kernels_controller.controller_step` after ``(i, r, y)`` is
+exactly the field order of :class:`fost_controller.core.controllers.Packed` (what
+:func:`~.controllers.pack` returns) followed by ``out``:
+
+
+====== ============ ======= =================================================================
+name   shape        dtype   meaning
+====== ============ ======= =================================================================
+kind   scalar       int     controller code | option flags: bits 0-1 (``kind & KIND_MASK``)
+                            0 = FOSTFPID, 1 = FOFPID (alpha = 1, layer II skipped),
+                            2 = IOSTFPID; flag :data:`FLAG_ALPHA_INSIDE` (4): alpha inside the
+                            integral, ``u = alpha kupd U + kupi I^lam[alpha U]`` (``ubuf``
+                            then holds ``alpha U``); without it ``u = alpha (kupd U + kupi
+                            I^lam[U])`` (eq. 41 as printed, the default); flag
+                            :data:`FLAG_GL_BLOCKED` (8): both GL sums by ``gl_blocked``
+gains  (N, 6)       float64 columns kp, kd, kupd, kupi, mu, lam (*effective* orders: 1, 1 for
+                            IOSTFPID whatever the user's JointGains said)
+wd     (N, L)       float64 GL weights of order +mu (differentiator), ``gl_weights(mu, L)``
+wi     (N, L)       float64 GL weights of order -lam (integrator), ``gl_weights(-lam, L)``
+hd     (N,)         float64 h ** -mu   (scale of the GL derivative, eq. 20)
+hi     (N,)         float64 h ** lam   (scale of the GL integral,   eq. 20)
+ebuf   (N, L)       float64 state: ring buffer of the error e (zeros before the start)
+ubuf   (N, L)       float64 state: ring buffer of the layer-I output U
+pos    (N,)         int64   state: ring index the *next* sample is written to, 0 <= pos < L
+work   (N, 3 T)     float64 scratch of ``mamdani_eval`` (per loop, so loops may run on
+                            different threads): [0:T] mu of E, [T:2T] mu of DE, [2T:3T]
+                            output-term strengths; ``controller_step`` leaves it untouched
+                            (its scratch is on the stack). With :data:`FLAG_GL_BLOCKED`:
+                            (N, 3 T + 2 B), B = :data:`GL_BLOCK`, and [3T:3T+B], [3T+B:3T+2B]
+                            hold the tails of the current block of D^mu and I^lam (state)
+fz_uin (2,)         float64 input universe (lo, hi) of E and DE, both layers
+fz_cin (2, T)       float64 input MF centres, row 0 = layer I, row 1 = layer II
+fz_kin (2,)         float64 1 / (2 sigma_in^2) of the Gaussian input MFs, per layer
+fz_grd (2, M)       float64 output grid (M evenly spaced points of the output universe)
+fz_mf  (2, T, M)    float64 output MFs sampled on the grid
+fz_rul (2, T, T)    int64   rule table: fz_rul[layer, DE term, E term] -> output term index
+fz_mid (2,)         float64 centre of the output universe (returned if all strengths are 0)
+out    (8, N)       float64 output rows: e, de, E, DE, U, alpha, integral, u (see OUT_*)
+====== ============ ======= =================================================================
+
+The ring buffers hold the sample of step ``k`` at index ``(pos0 + k) % L``; the GL sum of step
+``k`` is ``sum_{j<L} w[j] * buf[(p - j) % L]`` with ``p`` the index just written.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    'FLAG_ALPHA_INSIDE',
+    'FLAG_GL_BLOCKED',
+    'GL_BLOCK',
+    'KIND_FOFPID',
+    'KIND_FOSTFPID',
+    'KIND_IOSTFPID',
+    'KIND_MASK',
+    'N_OUT',
+    'OUT_ALPHA',
+    'OUT_DE',
+    'OUT_DE_SAT',
+    'OUT_E',
+    'OUT_E_SAT',
+    'OUT_INTEGRAL',
+    'OUT_U',
+    'OUT_U_FUZZY',
+    'STATUS_BAD_R',
+    'STATUS_BAD_Y',
+    'STATUS_OK',
+    'WORK_TAIL0',
+]
+
+# Controller kinds (the ``kind`` argument of the kernels: ``kind & KIND_MASK``).
+KIND_FOSTFPID = 0
+KIND_FOFPID = 1
+KIND_IOSTFPID = 2
+#: Bits of ``kind`` that hold the controller kind; the higher bits are option flags.
+KIND_MASK = 3
+#: Flag of ``kind``: alpha acts inside the integral, ``u = alpha kupd U + kupi I^lam[alpha U]``.
+FLAG_ALPHA_INSIDE = 4
+#: Flag of ``kind``: both GL sums by the blocked scheme ``gl_blocked`` (long memories).
+FLAG_GL_BLOCKED = 8
+#: Head length ``B`` (samples) of ``gl_blocked``: the newest ``B`` terms are summed every
+#: step, the older ones once per block of ``B`` steps.
+GL_BLOCK = 64
+#: First column of the GL tails in ``work`` (after the 3 T = 21 columns of mamdani_eval).
+WORK_TAIL0 = 21
+
+# Rows of the (8, N) output buffer.
+OUT_E = 0  # e = r - y
+OUT_DE = 1  # de = D^mu e
+OUT_E_SAT = 2  # E = sat(kp e)
+OUT_DE_SAT = 3  # DE = sat(kd de)
+OUT_U_FUZZY = 4  # U = FLC_I(E, DE)
+OUT_ALPHA = 5  # alpha = FLC_II(E, DE) (1 for FOFPID)
+OUT_INTEGRAL = 6  # I = I^lam[U] (I^lam[alpha U] with FLAG_ALPHA_INSIDE)
+OUT_U = 7  # u = alpha (kupd U + kupi I) (alpha (kupd U) + kupi I with FLAG_ALPHA_INSIDE)
+N_OUT = 8
+
+# Return codes of controller_step_all.
+STATUS_OK = 0
+STATUS_BAD_R = 1
+STATUS_BAD_Y = 2
