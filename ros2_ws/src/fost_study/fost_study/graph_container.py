@@ -64,6 +64,7 @@ from fost_study.readings import (
     node_parameters,
     reading_from_args,
 )
+from fost_study.writer_wiring import use_run_key, wire_writers, write_run_key
 
 __all__ = [
     'HANDLERS',
@@ -358,8 +359,6 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False, intra_process: boo
                [t for r, t in s.inputs.items() if r not in s.wired_inputs])
     plant.parameters['wait_for_subscribers'] = (subs + (1 if opts.record else 0)
                                                 + int(opts.extra_subscribers))
-    from fost_study.security import wire_writers
-
     wire_writers(specs)  # allowed_writers: the wiring (README, "Reliability and security")
     return specs
 
@@ -563,8 +562,6 @@ def main(args: list[str] | None = None) -> int:
     if not specs:
         parser.error(f'--nodes {ns.nodes!r}: none of them is in the plan '
                      f'{[s.name for s in plan]}')
-    from fost_study.security import use_run_key, write_run_key
-
     key_dir = tempfile.mkdtemp(prefix='graph_container_')  # mode 0700
     if ns.auth_key_file:
         use_run_key(specs, Path(ns.auth_key_file).resolve())

@@ -159,7 +159,7 @@ def build_children(args: argparse.Namespace, opts: Any, tmp: Path) -> tuple[list
         extra.append(viz_spec(specs, args.view_port, args.view_rate))
     from fost_ros.input_guard import write_private
 
-    from fost_study.security import write_run_key
+    from fost_study.writer_wiring import write_run_key
 
     key = write_run_key(specs + extra, tmp)  # per-run key, 0600 in the 0700 temp dir
     params = tmp / 'params.yaml'

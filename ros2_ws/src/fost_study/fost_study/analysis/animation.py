@@ -34,6 +34,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
+from .cases import case_name, disturbance, order_runs  # noqa: E402
 from .run import RunData, arm_params_of  # noqa: E402
 from .style import colour, label  # noqa: E402
 
@@ -95,8 +96,6 @@ def write_animation(runs: RunData | Sequence[RunData], path: Path, *, fps: float
 
     """
     from arm_sim.dynamics import link_tip_positions
-
-    from .figures import disturbance
 
     runs = [runs] if isinstance(runs, RunData) else list(runs)
     if not fps > 0 or not max_seconds > 0:
@@ -195,10 +194,8 @@ def write_animation(runs: RunData | Sequence[RunData], path: Path, *, fps: float
 
 def write_animations(runs: Sequence[RunData], out: Path, **kwargs: float) -> list[Path]:
     """``arm_<case>.gif`` in ``out`` for every case, all its runs side by side."""
-    from .figures import _case_name, _order
-
     cases: dict[str, list[RunData]] = {}
-    for run in _order(runs):
-        cases.setdefault(_case_name(run), []).append(run)
+    for run in order_runs(runs):
+        cases.setdefault(case_name(run), []).append(run)
     return [write_animation(group, Path(out) / f'arm_{case}.gif', **kwargs)  # type: ignore[arg-type]
             for case, group in cases.items()]

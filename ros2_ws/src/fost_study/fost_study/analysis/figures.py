@@ -37,7 +37,6 @@ where it survives) (Figs. 23, 24, 30, 38, 44).
 from __future__ import annotations
 
 import math
-import re
 from collections import defaultdict
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -50,6 +49,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
+from .animation import write_animations  # noqa: E402
+from .cases import case_name as _case_name  # noqa: E402
+from .cases import disturbance  # noqa: E402
+from .cases import order_runs as _order  # noqa: E402
+from .cases import slug as _slug  # noqa: E402
 from .paper import load_paper_tables, paper_row, paper_study  # noqa: E402
 from .report import controller_key  # noqa: E402
 from .run import RunData  # noqa: E402
@@ -68,22 +72,6 @@ _X_LABEL = {'input_disturbance': 'disturbance magnitude A (N·m)',
 _WINDOW = dict(color='0.85', alpha=0.6, lw=0, zorder=0)
 
 
-def _slug(text: str) -> str:
-    return re.sub(r'[^A-Za-z0-9._+-]+', '_', text).strip('_') or 'run'
-
-
-def _case_name(run: RunData) -> str:
-    if run.case_id:
-        return _slug(run.case_id)
-    if run.study and run.magnitude is not None:
-        return _slug(f'{run.study}_{run.magnitude:g}')
-    return _slug(run.study or Path(run.source).name or 'run')
-
-
-def _order(runs: Sequence[RunData]) -> list[RunData]:
-    return sorted(runs, key=lambda r: (controller_key(r.controller), r.source))
-
-
 def _title(run: RunData) -> str:
     study = (run.study or '').replace('_', ' ')
     return f'{study}, {case_label(run.study, run.magnitude, run.case_id)}'.strip(', ')
@@ -93,27 +81,6 @@ def _save(fig: Any, path: Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
-
-
-def disturbance(run: RunData) -> tuple[str, np.ndarray, tuple[float, float] | None] | None:
-    """Return the disturbance of ``run``'s study as ``(name, d, window)``, or None.
-
-    ``d`` (shape ``(N,)``, link 1; every link gets the same) is taken from the recorded
-    signals: ``tau - u`` (N·m) in the input-disturbance study, ``y - theta`` (rad) in the
-    output-disturbance and noise studies. ``window`` is ``(first, last + h)`` of the steps
-    where ``d != 0`` in the disturbance studies (s), None for the noise, which acts throughout.
-    """
-    if run.study == 'input_disturbance':
-        name, d = 'input disturbance d (N·m)', run.tau[:, 0] - run.u[:, 0]
-    elif run.study == 'output_disturbance':
-        name, d = 'output disturbance od (rad)', run.y[:, 0] - run.theta[:, 0]
-    elif run.study == 'noise':
-        return 'sensor noise y - theta (rad)', run.y[:, 0] - run.theta[:, 0], None
-    else:
-        return None
-    on = np.nonzero(np.abs(d) > 1e-12)[0]
-    window = (float(run.t[on[0]]), float(run.t[on[-1]]) + run.h) if on.size else None
-    return name, d, window
 
 
 def _scored(run: RunData) -> tuple[np.ndarray, str]:
@@ -495,8 +462,6 @@ def write_figures(runs: Sequence[RunData], rows: Sequence[dict[str, Any]], out: 
         if per_case is True or (per_case and name in per_case):
             files += case_figures(group, out)
             if animate:
-                from .animation import write_animations
-
                 files += write_animations(group, out)
     files += study_figures(rows, out)
     return files
