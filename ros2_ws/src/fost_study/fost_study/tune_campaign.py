@@ -95,6 +95,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f'scripts/tune_campaign: error: {exc}', file=sys.stderr)
         return 2
+    if (args.report_only or args.no_run) and not (args.out / 'runs').is_dir():
+        print(f'scripts/tune_campaign: error: --out {args.out}: no runs there (no runs/ '
+              'directory); run the campaign without --report-only / --no-run first',
+              file=sys.stderr)
+        return 2
     deadline = time.monotonic() + 60.0 * args.max_minutes
     missing = 0
     if not (args.report_only or args.no_run):

@@ -51,6 +51,15 @@ def test_max_minutes_stops_before_the_next_run(tmp_path: Path) -> None:
     assert not list(tmp_path.glob('runs/*/run*.json'))
 
 
+def test_report_without_runs_is_refused(tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    """--report-only or --no-run on a directory without runs exits 2 naming it; nothing written."""
+    for flag in ('--report-only', '--no-run'):
+        assert tune_campaign.main(['--out', str(tmp_path / 'none'), flag]) == 2
+        assert 'no runs there' in capsys.readouterr().err
+    assert not (tmp_path / 'none').exists()
+
+
 def test_bad_groups_are_refused() -> None:
     """Unknown controller, reading or objective, and duplicates, exit 2 with a reason."""
     for g in ('bogus', 'fofpid:nope', 'fofpid:default:x', 'fofpid,fofpid'):
