@@ -7,12 +7,13 @@ command delay), stepped with the controller by :class:`~.direct_arm.DirectArm` (
 tuned offline on the nominal model. The best reachable OBF on the mismatched model
 (:mod:`.reference`): offline CMA-ES on the project's simulator with m3 and the delay
 (``--reference-episodes`` episodes, a wider step) from the same start, its gains checked by one
-live episode on the mismatched arm; OBF_ref = the better of that check and the best live
-result of all runs (so the share is of the gap to the best known). For each search and seed
-the live tuner runs ``--episodes`` episodes; the gap closed after ``n`` episodes is
-``(OBF_start - OBF_best(n)) / (OBF_start - OBF_ref)``. Every run is a live tuning record
-(resumable: a rerun continues it); ``summary.json``, ``summary.md`` and ``gap_closed.png`` are
-written from the records.
+live episode on the mismatched arm; then ``--refine-episodes`` of CMA-ES on the mismatched arm
+itself from the best gains of the first live run (``cma``, seed 0). OBF_ref = the best of the
+check, the best live result and the refinement (the share is of the gap to the best known OBF).
+For each search and seed the live tuner runs ``--episodes`` episodes; the gap closed after ``n``
+episodes is ``(OBF_start - OBF_best(n)) / (OBF_start - OBF_ref)``. Every run is a live tuning
+record (resumable: a rerun continues it); ``summary.json``, ``summary.md`` and
+``gap_closed.png`` are written from the records.
 """
 
 from __future__ import annotations
@@ -116,7 +117,35 @@ def gap_closed(record: dict[str, Any], obf_ref: float,
     return out
 
 
-def _summarize(out: Path, runs: dict[str, list[Path]], ref: Path, at: Sequence[int]) -> None:
+def refine_job(base: dict[str, Any], runs: dict[str, list[Path]], refine: Path,
+               args: argparse.Namespace) -> dict[str, Any]:
+    """Return the refinement's job: CMA-ES on the arm from the first live run's best gains.
+
+    (The first run, ``cma`` seed 0, so that the refinement can start as soon as it is done.)
+    """
+    first = json.loads(next(iter(runs.values()))[0].read_text())
+    gains = refine.with_name('refine_start_gains.yaml')
+    _write_gains(gains, first['best']['gains'], Path(args.gains))
+    return {**base, 'gains': str(gains), 'record': str(refine),
+            'search': {'search': 'cma', 'episodes': args.refine_episodes, 'seed': 0,
+                       'sigma': 0.05, 'order_sigma': 0.025}}
+
+
+def _write_gains(path: Path, x18: Sequence[float], like: Path) -> None:
+    """Write ``x18`` as a controller params file with the settings of ``like``."""
+    import dataclasses
+
+    from fost_controller.params_file import read_params_file, write_params_file
+
+    from fost_study.tuning.records import vector_gains
+
+    p = read_params_file(like, 'fostfpid')
+    write_params_file(path, dataclasses.replace(
+        p, gains=vector_gains(x18), header=('The best gains of the live runs (measure.py)',)))
+
+
+def _summarize(out: Path, runs: dict[str, list[Path]], ref: Path, at: Sequence[int],
+               refine: Path | None) -> None:
     import matplotlib
 
     matplotlib.use('Agg')
@@ -127,9 +156,11 @@ def _summarize(out: Path, runs: dict[str, list[Path]], ref: Path, at: Sequence[i
     obf0 = next(iter(live.values()))[0]['episodes'][0]['obf']
     obf_check = rref['check_on_arm']['obf']
     best_live = min(r['best']['obf'] for recs in live.values() for r in recs)
-    obf_ref = min(x for x in (obf_check, best_live) if x is not None)
+    obf_refine = json.loads(refine.read_text())['best']['obf'] if refine else None
+    obf_ref = min(x for x in (obf_check, best_live, obf_refine) if x is not None)
     table: dict[str, Any] = {'obf_start': obf0, 'obf_ref': obf_ref, 'obf_offline_check': obf_check,
-                             'obf_best_live': best_live, 'offline': {
+                             'obf_best_live': best_live, 'obf_refine': obf_refine,
+                             'offline': {
                                  k: rref[k] for k in ('reading', 'episodes', 'obf_sim_start',
                                                       'obf_sim', 'sigma', 'popsize')},
                              'searches': {}}
@@ -161,10 +192,10 @@ def _summarize(out: Path, runs: dict[str, list[Path]], ref: Path, at: Sequence[i
     fig.savefig(out / 'gap_closed.png', dpi=120)
     (out / 'summary.json').write_text(json.dumps(table, indent=1) + '\n')
     lines = [f'OBF of the start gains on the mismatched arm: {obf0:.6g}; far end of the gap '
-             f'{obf_ref:.6g} = the better of the offline gains checked on the arm '
-             f'({obf_check}) and the best live result ({best_live:.6g}); offline: '
-             f'{rref["reading"]}, {rref["episodes"]} episodes (simulator OBF '
-             f'{rref["obf_sim_start"]:.4g} -> {rref["obf_sim"]:.4g})', '',
+             f'{obf_ref:.6g} = the best of: the offline gains checked on the arm '
+             f'({obf_check}; {rref["reading"]}, {rref["episodes"]} episodes, simulator OBF '
+             f'{rref["obf_sim_start"]:.4g} -> {rref["obf_sim"]:.4g}), the best live result '
+             f'({best_live:.6g}) and offline CMA-ES on the arm from it ({obf_refine})', '',
              '| search | seeds | ' + ' | '.join(f'{n} episodes' for n in at)
              + ' | aborts / episodes |',
              '|---|---|' + '---|' * len(at) + '---|']
@@ -193,6 +224,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument('--reference-episodes', type=int, default=3000,
                     help='episodes of the offline CMA-ES on the simulator')
     ap.add_argument('--searches', default='cma,bayes')
+    ap.add_argument('--refine-episodes', type=int, default=200,
+                    help='episodes of the offline CMA-ES on the mismatched arm from the best '
+                         'gains of the first live run (0: none)')
     ap.add_argument('--jobs', type=int, default=3)
     ap.add_argument('--summary-only', action='store_true')
     args = ap.parse_args(argv)
@@ -212,11 +246,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             runs.setdefault(name, []).append(p)
             jobs.append({**base, 'record': str(p),
                          'search': {'search': name, 'episodes': args.episodes, 'seed': seed}})
+    refine = rec_dir / 'reference_refine.json'
     if not args.summary_only:
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             for path in pool.map(_one, jobs):
                 print(f'[measure] done {path}', flush=True)
-    _summarize(args.out, runs, ref, [n for n in (25, 50, 100) if n <= args.episodes])
+        if args.refine_episodes:
+            print(f'[measure] done {_one(refine_job(base, runs, refine, args))}', flush=True)
+    _summarize(args.out, runs, ref, [n for n in (25, 50, 100) if n <= args.episodes],
+               refine if refine.exists() else None)
     return 0
 
 
