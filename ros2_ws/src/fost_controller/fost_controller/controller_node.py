@@ -1,108 +1,15 @@
 """ROS 2 node of the arm controller: FOSTFPID / FOFPID / IOSTFPID or a baseline (step 5).
 
-The node adapts messages and parameters to the control law of ``controller_type``
-(:mod:`fost_controller.control_laws`: :class:`~fost_controller.core.controllers.FostController`
-of ``docs/design.md``, or the baselines ``pid`` and ``computed_torque``, the latter on the
-nominal model of ``robot_description``); no control maths lives here. One control cycle answers
-one joint state, a measurement ``y_k`` (``sensor_msgs/JointState`` on ``joint_states``, relative,
-so the launcher remaps it, e.g. to ``/joint_states/measured``), with a reference ``r_k`` per
-``reference_mode`` (read-only; the source of each cycle's reference is
-``ControllerState.reference_source`` on ``~/state``):
-
-* ``auto`` (default, a deployed controller): the newest of a latest-value
-  ``sensor_msgs/JointState`` on ``reference_topic`` (held until the next one, its stamp not
-  used) and a ``trajectory_msgs/JointTrajectory`` on ``~/joint_trajectory``
-  (:meth:`ControllerNode.on_trajectory`, as ``joint_trajectory_controller`` takes it: joints by
-  name, ``time_from_start`` from the header stamp (zero = on reception), cubic Hermite between
-  the points, a new message replacing the rest of the current one, its last point held;
-  :mod:`fost_controller.core.trajectory`), sampled at the node clock's time of the state;
-  ``latest`` / ``trajectory``: only the one;
-* ``paired`` (the lockstep graphs set it, with ``lockstep``): the JointState reference with the
-  **identical** stamp ``t_k`` (:class:`fost_ros.pairing.StampPairer`); when no fresh one came for
-  ``state_timeout`` while the states are fresh, the states are answered with its last point held
-  (``held``, counted ``reference_losses``) until it returns;
-* no reference yet (every mode but ``paired``): the position measured at the first joint state is
-  held (``first_state``). A lost or ended reference is held; the node never sends zero torque
-  while the joint states are fresh.
-
-Then the law's step (``FostController.step(r_k, y_k)``; ``computed_torque`` also takes the
-  velocities of both messages, which it then requires); ``u_k = clip(u, +-effort_limit)``
-  (N·m) goes out on ``~/commands`` (``std_msgs/Float64MultiArray``, ordered as ``joints``,
-  tagged ``joints@<sec>.<nanosec>`` with ``t_k`` when ``lockstep`` is true) and the loop
-  internals on ``~/state`` (``fost_msgs/ControllerState``, header stamp ``t_k``).
-
-Inputs are validated (:func:`fost_ros.validation.validate_joint_state`: names are mapped to the
-``joints`` order; unknown, missing or duplicate names, wrong lengths and non-finite values are
-rejected, counted and never acted on). Stamps only move forward: a state whose stamp equals the
-last answered one is answered again with the *same* command object (the plant re-publishes
-state 0 at start-up until it is answered; the controller is never stepped twice for one
-stamp and the ControllerState of that cycle is not repeated); older stamps are rejected
-(``stale_stamps``).
-
-Parameters (all with descriptors; ``ros2 param describe`` shows units and ranges):
-``controller_type``, ``joints``, ``h``, ``memory``, ``alpha_integral``, ``gl_scheme``,
-``reference_topic``, ``reference_mode`` (read-only, structural);
-``<joint>.kp|kd|kupd|kupi|mu|lambda`` (gains, validated through
-:class:`~fost_controller.core.controllers.JointGains`), ``effort_limit``, ``state_timeout``,
-``timeout_policy``, ``timeout_rate``, ``lockstep``, ``publish_state``, declared in
-:mod:`fost_controller.controller_params`; ``config/controller.yaml`` documents all of them.
-Gains a launch does not set default to :data:`fost_controller.core.gains.DEFAULT_GAINS` (joint
-``i``; joints beyond its length take its last entry). Updates are validated in the on-set
-callback and *staged* in the post-set callback; the control cycle
-applies everything staged before it computes, so an atomic multi-parameter set takes effect at
-one cycle boundary. Changing gains keeps the error/U history (``FostController.set_gains``).
-An integer set on a double parameter is converted (``ros2 param set ... joint1.kp 250``); every
-accepted change is logged (``old -> new``) and, as rclpy does, published on
-``/parameter_events``. The start log names the controller, the reference and the gains in force.
-
-Services and diagnostics: ``~/reset`` (``std_srvs/Trigger``) clears, between cycles, the
-error/U histories, the cycle counter, the last answered stamp (so a plant restarted at t = 0 is
-answered, not rejected as stale) and the inputs waiting for a partner; ``~/counters``
-(``fost_msgs/NodeCounters``, transient local, :class:`fost_ros.graph_node.GraphNode`) once per
-second of wall time: ``cycles``, ``commands``, ``repeated_states``, ``repeated_references``,
-``stale_stamps``, ``rejected_*`` (``rejected_reference_*`` for the reference stream),
-``unpaired_dropped``, ``irregular_intervals``, ``watchdog_trips``, ``timeout_commands``,
-``param_rejections``, ``references``, ``trajectories`` (accepted), ``rejected_trajectory_*``
-(``names``, ``length``, ``nonfinite``, ``times``, ``empty``, ``past``: refused, with the reason
-logged), ``reference_losses``.
-
-Input loss (:mod:`fost_controller.input_watchdog`, :mod:`fost_controller.input_loss`): a real
-effort interface keeps applying the last command it got, so silence is unsafe. Once the first cycle
-has run, when no valid, fresh joint state has arrived for ``state_timeout`` seconds of **wall**
-time, or the joint states only repeat the last answered stamp for that long (frozen stamps, in
-every mode; a repeated stamp is answered with the same command until then, the lockstep plant's
-re-publish of state 0), the node trips: it counts
-``watchdog_trips``, discards the inputs waiting for a partner, logs the reason (then once a second
-while it lasts) and, per ``timeout_policy``, publishes at ``timeout_rate`` (wall clock; 0 = 1/h) an
-**untagged** command (it answers no state): ``zero`` torques (default), ``hold`` (the last
-command's values again) or, with ``none``, nothing (the previous behaviour, unsafe with such an
-interface). Each such command is counted (``timeout_commands``) and, with ``publish_state``,
-reported on ``~/state``: ``header.frame_id = 'timeout_policy <policy>: <reason>'`` (empty in normal
-cycles), the stamp from the system clock (no joint state is answered), ``effort`` the command, the
-loop internals NaN. While tripped, repeated stamps are not answered. The next normal command (a
-fresh state answered) resumes control with the history kept. Wall
-time, because in lockstep the plant publishes ``/clock``: when the loop stops, simulated time stops
-with it and a sim-time watchdog could never expire. Everything else follows the node clock, which
-is ``/clock`` when ``use_sim_time`` is set (the graph sets it). :meth:`ControllerNode.close` (what
-SIGINT/SIGTERM lead to in ``main`` and in a composing container) publishes one final untagged zero
-command before the node goes.
-
-Composition (``graph_container``): ``ControllerNode(wired_inputs=('joint_states',
-'reference'))`` creates no subscription for the named inputs; the container calls
-:meth:`ControllerNode.on_joint_state` / :meth:`ControllerNode.on_reference` directly and
-connects to :attr:`ControllerNode.commands_out` / :attr:`ControllerNode.state_out`
-(:class:`fost_ros.composition.Outlet`). The handlers take CDR bytes (the subscriptions are raw and
-decode with :class:`fost_ros.cdr.JointStateCodec`) or message objects; the command goes out
-as CDR bytes (a raw sink gets them, another a fresh message). The ControllerState message is
-preallocated and refilled every cycle, so an in-process sink must copy what it keeps before it
-returns; it is filled and written only while it has a reader (a subscription or a sink). The
-handlers are thread-safe; the node publishes outside its lock, the state message before the
-command.
+Adapts messages and parameters to the law of ``controller_type`` (:mod:`.control_laws`; no
+control maths here): each joint state ``y_k`` (stamp ``t_k``) is answered with ``u_k =
+clip(law.step(r_k, y_k), +-effort_limit)`` (N·m) on ``~/commands`` and the loop internals on
+``~/state``, ``r_k`` per ``reference_mode``. Validated and counted inputs, stamps that only move
+forward, parameter updates applied at a cycle boundary, a wall-clock input watchdog: see
+``docs/design.md``, "Nodes in detail"; parameters: ``controller_node --help``.
 """
 
 from __future__ import annotations
 
-import math
 import sys
 import threading
 import time
@@ -110,7 +17,7 @@ from collections.abc import Collection
 from typing import Any
 
 import numpy as np
-from fost_msgs.msg import ControllerState, JointControllerState
+from fost_msgs.msg import ControllerState
 from fost_ros.cdr import JointStateData, encode_command_cdr, joint_state_codec
 from fost_ros.composition import Outlet
 from fost_ros.graph_node import GraphNode
@@ -118,7 +25,7 @@ from fost_ros.input_guard import LOCKSTEP_INPUT_QOS, InputGuard
 from fost_ros.pairing import StampPairer
 from fost_ros.qos import QOS_DATA, QOS_DATA_PUB
 from fost_ros.runtime import ExitRequest, node_main, steady_clock
-from fost_ros.stamps import encode_command, ns_to_stamp
+from fost_ros.stamps import encode_command
 from fost_ros.validation import Rejected, validate_joint_state
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -131,6 +38,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from fost_controller import registry
 from fost_controller.control_laws import ControlLaw, make_law
+from fost_controller.controller_log import gains_message, reference_description
 from fost_controller.controller_params import (
     GAIN_PARAMETERS,
     declare_gains,
@@ -138,11 +46,11 @@ from fost_controller.controller_params import (
     declare_structure,
     gain_layout,
 )
-from fost_controller.core.controllers import JointGains
-from fost_controller.core.gains import check_effort_limit
+from fost_controller.controller_state import StateMessages
 from fost_controller.core.trajectory import ReferenceSchedule, TrajectoryError, validate_points
 from fost_controller.input_loss import InputLossMixin
-from fost_controller.input_watchdog import InputWatchdog, check_timeout_policy
+from fost_controller.input_watchdog import InputWatchdog
+from fost_controller.param_requests import coerce_request, request_refusal
 
 __all__ = ['GAIN_PARAMETERS', 'WIRABLE_INPUTS', 'ControllerNode', 'main']
 
@@ -153,30 +61,16 @@ _COUNTER_NAMES = (
     'cycles', 'commands', 'repeated_states', 'repeated_references', 'stale_stamps',
     'rejected_names', 'rejected_length', 'rejected_nonfinite', 'rejected_encoding',
     'rejected_reference_names', 'rejected_reference_length', 'rejected_reference_nonfinite',
-    'rejected_reference_encoding',
-    'unpaired_dropped', 'irregular_intervals', 'watchdog_trips', 'timeout_commands',
-    'param_rejections', 'references', 'trajectories', 'rejected_trajectory_names',
-    'rejected_trajectory_length', 'rejected_trajectory_nonfinite', 'rejected_trajectory_times',
-    'rejected_trajectory_empty', 'rejected_trajectory_past', 'reference_losses',
+    'rejected_reference_encoding', 'unpaired_dropped', 'irregular_intervals', 'watchdog_trips',
+    'timeout_commands', 'param_rejections', 'references', 'trajectories',
+    'rejected_trajectory_names', 'rejected_trajectory_length', 'rejected_trajectory_nonfinite',
+    'rejected_trajectory_times', 'rejected_trajectory_empty', 'rejected_trajectory_past',
+    'reference_losses',
 )
 #: A command as sent: CDR bytes, the values (N*m) and the lockstep tag (ns) or None.
 _Command = tuple[bytes, list[float], int | None]
 #: A validated sample: positions (rad) and velocities (rad/s, None when absent), joint order.
 _Sample = tuple[np.ndarray, np.ndarray | None]
-
-
-def _check_baseline_gain(value: Any) -> None:
-    """Raise ``ValueError`` unless a baseline gain is a finite float >= 0."""
-    if not isinstance(value, float) or not math.isfinite(value) or value < 0.0:
-        raise ValueError(f'must be a finite float >= 0, got {value!r}')
-
-
-def _params_files(argv: list[str]) -> list[str]:
-    """Return the ``--params-file`` arguments of a command line (after ``--ros-args``)."""
-    if '--ros-args' not in argv:
-        return []
-    rest = argv[argv.index('--ros-args') + 1:]
-    return [rest[i + 1] for i, a in enumerate(rest[:-1]) if a == '--params-file']
 
 
 class ControllerNode(InputLossMixin, GraphNode):
@@ -215,6 +109,7 @@ class ControllerNode(InputLossMixin, GraphNode):
         self._param_accepts = 0
         self._gain_specs: dict[str, tuple[int, str]] = {}  # '<joint>.<suffix>' -> (i, field)
         self._gain_values: list[dict[str, float]] = []  # committed gains, per joint
+        self._live_gains = True  # the family's, once controller_type is read
         # registered first, so the on-set callback also validates the declared values
         self.add_pre_set_parameters_callback(self._pre_set_parameters)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -285,13 +180,8 @@ class ControllerNode(InputLossMixin, GraphNode):
         self._cmd: _Command | None = None  # the last command sent
         self._js_codec = joint_state_codec(tuple(joints), n, n)  # the plant's (others parse too)
         self._ref_codec = joint_state_codec(tuple(joints), n, 0)
-        self._state_msg = ControllerState(controller_type=self._ctype)
         self._traj_sub: Any = None
-        self._joint_msgs = [JointControllerState(name=j) for j in joints]
-        self._state_msg.joints = self._joint_msgs
-        self._loss_msg = ControllerState(controller_type=self._ctype)
-        self._loss_joints = [JointControllerState(name=j) for j in joints]
-        self._loss_msg.joints = self._loss_joints
+        self._state_msgs = StateMessages(self._ctype, joints)
         self._system_clock = Clock(clock_type=ClockType.SYSTEM_TIME)
 
         # ---- interfaces
@@ -325,23 +215,16 @@ class ControllerNode(InputLossMixin, GraphNode):
         self._start_watchdog()
         self._ready = True
         self.start_counters(before=self._sync_param_rejections)
-        sources = {'paired': f"'{reference_topic}' paired by stamp",
-                   'latest': f"'{reference_topic}' (latest value)",
-                   'trajectory': f"'{self._traj_topic()}' (JointTrajectory)",
-                   'auto': f"'{reference_topic}' (latest value) or '{self._traj_topic()}' "
-                           '(JointTrajectory), the newest'}
+        source = reference_description(self._ref_mode, reference_topic, self._traj_topic())
         self.get_logger().info(
             f'{self._ctype} controller on joints {list(joints)}, '
             f'h = {self._h:g} s, L = {self._memory} ({st.gl_scheme}, alpha '
             f'{st.alpha_integral} the integral), effort_limit = '
             f'{self._effort_limit:g} N*m, lockstep = {self._lockstep}, reference_mode '
-            f'{self._ref_mode}: {sources[self._ref_mode]}, wired inputs {sorted(wired)}, '
+            f'{self._ref_mode}: {source}, wired inputs {sorted(wired)}, '
             f'on joint-state loss {self._timeout_policy} after {self._state_timeout:g} s; '
             f'{self._guard.describe()}')
-        files = _params_files(sys.argv)
-        self.get_logger().info(
-            f"gains ({'params files ' + ', '.join(files) if files else 'no params file'} on "
-            f'the command line; a gain no file sets is the default): {self._gains_text()}')
+        self.get_logger().info(gains_message(sys.argv, self._joints, self._gain_values))
 
     def _traj_topic(self) -> str:
         """Return the resolved name of ``~/joint_trajectory``."""
@@ -349,18 +232,8 @@ class ControllerNode(InputLossMixin, GraphNode):
             return self._traj_sub.topic_name
         return self.resolve_topic_name('~/joint_trajectory')
 
-    def _gains_text(self) -> str:
-        """Return the gains in force, ``joint1: kp=... kd=...; ...`` (ROS names)."""
-        inverse = {f: s for s, f in GAIN_PARAMETERS.items()}
-        return '; '.join(
-            f'{j}: ' + ' '.join(f'{inverse.get(f, f)}={v:.10g}' for f, v in g.items())
-            for j, g in zip(self._joints, self._gain_values, strict=True))
-
     def _stop_for_writer(self, reason: str) -> None:
-        """Stop for the input guard (writer_policy stop): one zero command, then silence.
-
-        The zero command answers the next state; the process then exits 1 with ``reason``.
-        """
+        """Stop for the input guard (writer_policy stop): one zero command, exit 1 (``reason``)."""
         with self._lock:
             tag = (None if not self._lockstep or self._last_ns is None
                    else self._last_ns + self._h_ns)
@@ -608,17 +481,7 @@ class ControllerNode(InputLossMixin, GraphNode):
         state = None
         # the state is filled and written only when someone reads it (~40 us a cycle)
         if self._publish_state and self.state_out.observed:
-            state = self._state_msg
-            ns_to_stamp(ns, state.header.stamp)
-            state.cycle = self._cycle_index
-            state.reference_source = source
-            for jm, ri, yi, ui, col in zip(self._joint_msgs, r.tolist(), y.tolist(), u.tolist(),
-                                           rows.T.tolist(), strict=True):
-                jm.reference = ri
-                jm.measured = yi
-                (jm.error, jm.error_derivative, jm.fuzzy_e, jm.fuzzy_de, jm.layer1_output,
-                 jm.alpha, jm.integral, jm.effort_unsaturated) = col
-                jm.effort = ui
+            state = self._state_msgs.cycle(ns, self._cycle_index, source, r, y, u, rows)
         self._cycle_index += 1
         self._counters.inc('cycles')
         self._counters.inc('commands')
@@ -644,60 +507,16 @@ class ControllerNode(InputLossMixin, GraphNode):
 
     # ------------------------------------------------------------------ parameters
     def _pre_set_parameters(self, params: list[Parameter]) -> list[Parameter]:
-        # every runtime set request passes here; accepted ones reach the post-set callback.
-        # An integer where a double is declared is converted (what `ros2 param set ... 250`
-        # sends); rclpy's type check comes after this callback.
+        # every runtime set request passes here; accepted ones reach the post-set callback
         self._param_attempts += 1
-        unknown = [p.name for p in params if not self.has_parameter(p.name)]
-        if unknown:  # rclpy refuses them next, with a reason that does not name them
-            self.get_logger().warning(f'parameter change rejected: undeclared {unknown}')
-        out = []
-        for p in params:
-            if (p.type_ == Parameter.Type.INTEGER and self.has_parameter(p.name)
-                    and self.get_parameter(p.name).type_ == Parameter.Type.DOUBLE):
-                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
-            out.append(p)
-            if self.has_parameter(p.name):  # rclpy refuses these next: say it here too
-                d = self.describe_parameter(p.name)
-                fr = d.floating_point_range[0] if d.floating_point_range else None
-                if d.read_only:
-                    why = 'read-only (set at start-up only)'
-                elif (fr is not None and p.type_ == Parameter.Type.DOUBLE
-                      and not fr.from_value <= p.value <= fr.to_value):
-                    why = f'out of range [{fr.from_value:g}, {fr.to_value:g}]'
-                else:
-                    continue
-                self.get_logger().warning(f'parameter change rejected: {p.name}={p.value!r}: '
-                                          f'{why}')
-        return out
-
-    @staticmethod
-    def _check_option(name: str, value: Any) -> None:
-        if name == 'effort_limit':
-            check_effort_limit(value)
+        return coerce_request(self, params)
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        proposed: dict[int, dict[str, float]] = {}
-        for p in params:
-            spec = self._gain_specs.get(p.name)
-            try:
-                if spec is not None:
-                    i, cfield = spec
-                    candidate = proposed.setdefault(i, dict(self._gain_values[i]))
-                    candidate[cfield] = p.value
-                    if not self._live_gains:  # read-only at run time: the declared values
-                        _check_baseline_gain(p.value)
-                    else:
-                        JointGains(**candidate)
-                elif p.name == 'effort_limit':
-                    self._check_option(p.name, p.value)
-                elif p.name == 'timeout_policy':
-                    check_timeout_policy(p.value)
-            except ValueError as exc:
-                reason = f'{p.name}={p.value!r}: {exc}'
-                self._counters.last_rejection = f'param_rejections: {reason}'
-                self.get_logger().warning(f'parameter change rejected: {reason}')
-                return SetParametersResult(successful=False, reason=reason)
+        reason = request_refusal(params, self._gain_specs, self._gain_values, self._live_gains)
+        if reason is not None:
+            self._counters.last_rejection = f'param_rejections: {reason}'
+            self.get_logger().warning(f'parameter change rejected: {reason}')
+            return SetParametersResult(successful=False, reason=reason)
         if self._ready:
             self._param_note = [(p.name, self.get_parameter(p.name).value, p.value)
                                 for p in params]

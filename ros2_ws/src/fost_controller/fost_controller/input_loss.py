@@ -17,7 +17,6 @@ node provides the lock, the watchdog, the outlets, the counters and the options.
 
 from __future__ import annotations
 
-import math
 import time
 
 from fost_msgs.msg import ControllerState
@@ -133,16 +132,10 @@ class InputLossMixin:
         """Fill ``~/state`` for a command of ``timeout_policy`` (None: nobody reads it)."""
         if not (self._publish_state and self.state_out.observed):
             return None
-        msg = self._loss_msg
-        msg.header.stamp = self._system_clock.now().to_msg()
-        msg.header.frame_id = f'timeout_policy {self._timeout_policy}: {self._trip_reason}'
-        msg.cycle = self._cycle_index
-        nan = math.nan
-        for jm, u in zip(self._loss_joints, values, strict=True):
-            (jm.reference, jm.measured, jm.error, jm.error_derivative, jm.fuzzy_e, jm.fuzzy_de,
-             jm.layer1_output, jm.alpha, jm.integral) = (nan,) * 9
-            jm.effort_unsaturated = jm.effort = u
-        return msg
+        return self._state_msgs.loss(
+            self._system_clock.now().to_msg(),
+            f'timeout_policy {self._timeout_policy}: {self._trip_reason}', self._cycle_index,
+            values)
 
     def close(self) -> None:
         """Stop the watchdog, publish one final untagged zero command, then close the base."""

@@ -1,107 +1,13 @@
-r"""Recorder: write the arm graph's topics to a self-describing, crash-safe rosbag2 (MCAP/SQLite3).
+"""Recorder: write the arm graph's topics to a self-describing, crash-safe rosbag2 (MCAP/SQLite3).
 
-``rosbag2``/``ros2 bag`` are not installable next to the ROS 2 wheels, so the project records
-with rclpy + rosbags: every subscription is ``raw=True`` (the callback receives the CDR bytes
-as published, nothing is deserialised) and the bytes go straight into a
-:class:`fost_study.bag_writer.DurableWriter` (``rosbags.rosbag2.Writer`` with storage that is
-flushed on demand, see Crash safety below). Each connection is
-added with a typestore that knows the Jazzy standard types and the ``fost_msgs`` types
-(:func:`fost_study.analysis.typestore.project_typestore`), so the bag carries every
-message definition and RIHS01 hash and can be read without this workspace.
-
-Parameters
-----------
-output : str
-    Bag directory to create (required). An existing path is never overwritten: the node
-    refuses to start with an error naming it.
-topics : string array
-    Topic names or glob patterns (``fnmatch``; ``*`` also matches ``/``). Default: every topic
-    of ``docs/design.md`` (:data:`DEFAULT_TOPICS`, the counters as ``/*/counters``). Names of
-    known type are subscribed at once; the others (and pattern matches) as soon as they appear
-    in the graph, which is polled every ``poll_period`` seconds.
-storage : str
-    ``mcap`` (default) or ``sqlite3``.
-compression : str
-    ``none`` (default) or ``zstd``: MCAP chunks (storage-level) or SQLite3 messages
-    (message-level) compressed with zstd; about 3x smaller, read by rosbags and by ``mcap``.
-run_config : str
-    JSON object describing the run (controller type, gains, study, case, seed, revision, ...).
-    Stored as the bag's ``custom_data['run_config']`` in ``metadata.yaml`` and as
-    ``run_config.json`` beside it (written when the bag is opened, so it survives a crash).
-    On the command line a JSON object must be quoted as a YAML string:
-    ``-p "run_config:='{\"study\": \"tracking\"}'"``; ``run_config_file`` avoids that.
-run_config_file : str
-    Path of a JSON file with the run configuration (used when ``run_config`` is empty/``{}``).
-qos_depth : int
-    History depth of the subscriptions (default 1000; >= 1).
-poll_period : float
-    Graph polling period for topics that appear later (s of wall time, default 0.5; > 0).
-counters_period : float
-    Period of ``~/counters`` (``fost_msgs/NodeCounters``, s of wall time, default 1.0; > 0).
-flush_period : float
-    Longest time (s of wall time, default 0.5; > 0) a received message stays only in the
-    recorder's memory: a SIGKILL loses at most the messages received in the last
-    ``flush_period`` (see Crash safety).
-fsync : bool
-    Also wait for the disk on every flush (default false): only needed to survive a power cut
-    or an OS crash, not a killed recorder.
-progress_topic : str
-    Where the recorder reports how far its bag is **on disk** (``builtin_interfaces/msg/Time``:
-    the stamp of the latest ``/joint_states`` message flushed), after every flush that added
-    one; default ``/recorder/progress``, empty = off. A lockstep plant with
-    ``recorder_window > 0`` never runs more than that many steps ahead of it, so a recording
-    is lossless however fast the graph runs (flow control, see ``docs/design.md``), and a
-    killed recorder has the stamps it reported on disk.
-progress_every : int
-    Flush (and report progress) at the latest after this many ``/joint_states`` messages
-    (default 20; >= 1), so the flow control does not wait for ``flush_period``.
-executor : str
-    ``events`` (default: rclpy's experimental C++ ``EventsExecutor``, about 1.5x the
-    throughput here) or ``single`` (``SingleThreadedExecutor``). Either is lossless behind a
-    lockstep plant's flow control (``recorder_window``, set by ``scripts/run_graph --record``);
-    without it (realtime mode, another graph) a recorder that cannot keep up loses what falls
-    out of the publishers' history (1000 samples on the data path), and the analysis refuses
-    such a bag ("messages lost").
-
-``/tf``
--------
-Where the ``tf2_msgs`` Python package is missing (no ``ros-jazzy-*`` wheel), no node can
-publish ``/tf``; the recorder then writes it itself (:mod:`fost_study.derived_tf`): for every
-recorded ``/joint_states``, once a ``/robot_description`` (the state publisher's URDF) has been
-recorded, the ``tf2_msgs/msg/TFMessage`` of the URDF's joint chain at those positions, with the
-joint state's stamp and receive time (counted ``written:/tf``).
-
-Message time
-------------
-The bag timestamp of a message is its **receive time on the node's clock**, the semantics of
-``ros2 bag record``: simulated time when ``use_sim_time`` is true (the latest ``/clock``; 0 before
-the first one), wall time otherwise. Analysis never uses it: it aligns the steps by the
-``header.stamp`` inside the messages (and the ``joints@<sec>.<nanosec>`` tag of the commands).
-
-QoS: reliable, volatile, depth ``qos_depth``; ``/plant/status`` transient local (its latched
-status is delivered even when the recorder starts later). If a publisher of a recorded topic
-offers only best effort, the subscription is re-created best effort (a reliable reader would
-receive nothing from it).
-
-Shutdown
---------
-SIGINT and SIGTERM only set a flag; the spin loop then drains what the middleware has already
-delivered (until ``0.2 s`` without a message, at most ``2 s``) and the writer is closed in a
-``finally``, which writes the MCAP summary and ``metadata.yaml``: the bag is complete.
-
-Crash safety
-------------
-A ``SIGKILL`` cannot be handled: the bag then has no ``metadata.yaml`` (the analysis calls it
-truncated) and the MCAP file no summary, but everything flushed is on disk and
-``scripts/analyze --salvage BAG --out FIXED`` (:mod:`fost_study.salvage`) copies it into a
-complete bag. The schema and channel records (SQLite3: definitions and topics, committed) of a
-topic are on disk before its first message. The writer is flushed (MCAP: the pending chunk is
-closed and written; SQLite3: the transaction is committed) when the oldest message not yet on
-disk is ``flush_period / 2`` old (checked on every message and by a ``flush_period / 4`` timer),
-after ``progress_every`` ``/joint_states`` messages, and when an MCAP chunk passes 1 MiB.
-``recorder.json`` (written beside the storage on open) records ``flush_period`` for the
-salvage report.
-
+Every subscription is ``raw=True``: the CDR bytes as published go straight into a
+:class:`fost_study.bag_writer.DurableWriter` (flushed when the oldest unflushed message is
+``flush_period / 2`` old, after ``progress_every`` joint states and at 1 MiB MCAP chunks), with
+the message definitions of :func:`fost_study.analysis.typestore.project_typestore`. Bag time is
+the receive time on the node's clock; ``/recorder/progress`` reports the stamp of the latest
+``/joint_states`` on disk (the lockstep plant's flow control); ``/tf`` is derived here
+(:mod:`fost_study.derived_tf`) where no node can publish it. Parameters, message time,
+shutdown and crash safety: ``docs/design.md``, "Nodes in detail" (and ``recorder_node --help``).
 """
 
 from __future__ import annotations
