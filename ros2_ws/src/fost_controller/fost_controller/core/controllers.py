@@ -33,7 +33,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from numbers import Real
-from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -59,9 +58,11 @@ from .kernel_layout import (
     STATUS_BAD_R,
     STATUS_BAD_Y,
     WORK_TAIL0,
+    Packed,
 )
 from .kernels_controller import controller_step, controller_step_all, reset_loop, set_loop_gains
 from .kernels_gl import gl_block_refresh
+from .step_result import STEP_FIELDS, StepResult
 
 __all__ = [
     'ALPHA_INTEGRAL',
@@ -98,10 +99,6 @@ DEFAULT_ALPHA_INTEGRAL = 'inside'
 
 #: Evaluation schemes of the GL sums of the kernel backend (:attr:`ControllerConfig.gl_scheme`).
 GL_SCHEMES = ('direct', 'blocked')
-
-#: Names of the rows of the step output, in order (see :class:`StepResult`).
-STEP_FIELDS = ('e', 'de', 'E', 'DE', 'U', 'alpha', 'integral', 'u')
-
 
 class ControllerType(str, Enum):  # noqa: UP042 - (str, Enum) by design
     """The three controllers compared in the paper."""
@@ -261,122 +258,6 @@ class ControllerConfig:
         """Columns of the kernels' ``work`` array: 3 T, plus 2 GL_BLOCK tails if blocked."""
         extra = 2 * GL_BLOCK if self.gl_scheme == 'blocked' else 0
         return 3 * self.layer1.n_terms + extra
-
-
-class Packed(NamedTuple):
-    """Packed parameters and state of ``N`` loops, in the argument order of the kernels.
-
-    ``controller_step(i, r_i, y_i, *packed, out)`` and
-    ``controller_step_all(r, y, *packed, out)``; ``out`` is float64 (8, N), rows
-    :data:`STEP_FIELDS`. Shapes (T = 7 terms, M = 101 grid points, L = memory):
-
-    * ``kind`` int: 0 FOSTFPID, 1 FOFPID, 2 IOSTFPID, with the option flags of
-      :attr:`ControllerConfig.kind_code` (``FLAG_ALPHA_INSIDE``);
-    * ``gains`` (N, 6): kp, kd, kupd, kupi, mu, lam (effective orders);
-    * ``wd``, ``wi`` (N, L): GL weights of order +mu and -lam; ``hd`` = h^-mu, ``hi`` = h^lam
-      (N,);
-    * state: ``ebuf``, ``ubuf`` (N, L) ring buffers of e and U, ``pos`` (N,) int64 next write
-      index; ``work`` (N, 3T) scratch (``(N, 3T + 2 GL_BLOCK)`` for ``gl_scheme =
-      'blocked'``: the GL tails of the current block, state);
-    * fuzzy tables (row 0 = layer I, row 1 = layer II): ``fz_uin`` (2,) input universe lo, hi;
-      ``fz_cin`` (2, T) input centres; ``fz_kin`` (2,) 1/(2 sigma_in^2); ``fz_grd`` (2, M)
-      output grid; ``fz_mf`` (2, T, M) output MFs; ``fz_rul`` (2, T, T) int64
-      [DE term, E term] -> output term; ``fz_mid`` (2,) output-universe centre.
-
-    Use :func:`~.kernels_controller.set_loop_gains` (needs ``h``) to change one loop's gains
-    inside numba and :func:`~.kernels_controller.reset_loop` to clear one loop's history. See
-    :mod:`.kernel_layout` for the full table.
-
-    In a fused ``@njit`` loop, unpack the tuple into locals once, before the time loop
-    (``kind, gains, ..., fz_mid = packed``): reading NamedTuple fields at every call measured
-    ~25 % slower. Loops ``i`` are independent (each has its own ``work`` row), so threads may
-    share the arrays as long as each loop index is stepped by one thread only.
-    """
-
-    kind: int
-    gains: NDArray[np.float64]
-    wd: NDArray[np.float64]
-    wi: NDArray[np.float64]
-    hd: NDArray[np.float64]
-    hi: NDArray[np.float64]
-    ebuf: NDArray[np.float64]
-    ubuf: NDArray[np.float64]
-    pos: NDArray[np.int64]
-    work: NDArray[np.float64]
-    fz_uin: NDArray[np.float64]
-    fz_cin: NDArray[np.float64]
-    fz_kin: NDArray[np.float64]
-    fz_grd: NDArray[np.float64]
-    fz_mf: NDArray[np.float64]
-    fz_rul: NDArray[np.int64]
-    fz_mid: NDArray[np.float64]
-
-
-class StepResult:
-    """Signals of one step, each of shape (N,): e, de, E, DE, U, alpha, integral, u.
-
-    A thin read-only view of an (8, N) array (:attr:`array`, rows :data:`STEP_FIELDS`). Unless
-    the step was taken with ``copy=False`` it owns its data; with ``copy=False`` it views the
-    controller's output buffer, which the next step overwrites.
-    """
-
-    __slots__ = ('_data',)
-
-    def __init__(self, data: NDArray[np.float64]) -> None:
-        self._data = data
-
-    @property
-    def array(self) -> NDArray[np.float64]:
-        """The (8, N) data, rows in :data:`STEP_FIELDS` order."""
-        return self._data
-
-    @property
-    def e(self) -> NDArray[np.float64]:
-        """Tracking error ``r - y`` (rad)."""
-        return self._data[0]
-
-    @property
-    def de(self) -> NDArray[np.float64]:
-        """GL derivative ``D^mu e`` (rad/s^mu)."""
-        return self._data[1]
-
-    @property
-    def E(self) -> NDArray[np.float64]:  # noqa: N802 - the paper's symbol
-        """Saturated fuzzy input ``sat(kp e)``."""
-        return self._data[2]
-
-    @property
-    def DE(self) -> NDArray[np.float64]:  # noqa: N802 - the paper's symbol
-        """Saturated fuzzy input ``sat(kd de)``."""
-        return self._data[3]
-
-    @property
-    def U(self) -> NDArray[np.float64]:  # noqa: N802 - the paper's symbol
-        """Layer-I output in [-1, 1]."""
-        return self._data[4]
-
-    @property
-    def alpha(self) -> NDArray[np.float64]:
-        """Layer-II output in [0, 1] (1 for FOFPID)."""
-        return self._data[5]
-
-    @property
-    def integral(self) -> NDArray[np.float64]:
-        """GL integral ``I^lam[U]`` (``I^lam[alpha U]`` with ``alpha_integral = 'inside'``)."""
-        return self._data[6]
-
-    @property
-    def u(self) -> NDArray[np.float64]:
-        """Unsaturated torque (N·m): ``alpha (kupd U + kupi I)``, or ``alpha kupd U + kupi I``."""
-        return self._data[7]
-
-    def as_dict(self) -> dict[str, NDArray[np.float64]]:
-        """``{field: array (N,)}`` for the fields of :data:`STEP_FIELDS`."""
-        return {name: self._data[k] for k, name in enumerate(STEP_FIELDS)}
-
-    def __repr__(self) -> str:
-        inner = ', '.join(f'{k}={v!r}' for k, v in self.as_dict().items())
-        return f'StepResult({inner})'
 
 
 def _fuzzy_tables(l1: MamdaniLayer, l2: MamdaniLayer) -> tuple[NDArray, ...]:

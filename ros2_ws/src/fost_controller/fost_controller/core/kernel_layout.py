@@ -49,6 +49,11 @@ The ring buffers hold the sample of step ``k`` at index ``(pos0 + k) % L``; the 
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
 __all__ = [
     'FLAG_ALPHA_INSIDE',
     'FLAG_GL_BLOCKED',
@@ -66,6 +71,7 @@ __all__ = [
     'OUT_INTEGRAL',
     'OUT_U',
     'OUT_U_FUZZY',
+    'Packed',
     'STATUS_BAD_R',
     'STATUS_BAD_Y',
     'STATUS_OK',
@@ -103,3 +109,52 @@ N_OUT = 8
 STATUS_OK = 0
 STATUS_BAD_R = 1
 STATUS_BAD_Y = 2
+
+
+class Packed(NamedTuple):
+    """Packed parameters and state of ``N`` loops, in the argument order of the kernels.
+
+    ``controller_step(i, r_i, y_i, *packed, out)`` and
+    ``controller_step_all(r, y, *packed, out)``; ``out`` is float64 (8, N), rows
+    :data:`.step_result.STEP_FIELDS`. Shapes (T = 7 terms, M = 101 grid points, L = memory):
+
+    * ``kind`` int: 0 FOSTFPID, 1 FOFPID, 2 IOSTFPID, with the option flags of
+      :attr:`.controllers.ControllerConfig.kind_code` (``FLAG_ALPHA_INSIDE``);
+    * ``gains`` (N, 6): kp, kd, kupd, kupi, mu, lam (effective orders);
+    * ``wd``, ``wi`` (N, L): GL weights of order +mu and -lam; ``hd`` = h^-mu, ``hi`` = h^lam
+      (N,);
+    * state: ``ebuf``, ``ubuf`` (N, L) ring buffers of e and U, ``pos`` (N,) int64 next write
+      index; ``work`` (N, 3T) scratch (``(N, 3T + 2 GL_BLOCK)`` for ``gl_scheme =
+      'blocked'``: the GL tails of the current block, state);
+    * fuzzy tables (row 0 = layer I, row 1 = layer II): ``fz_uin`` (2,) input universe lo, hi;
+      ``fz_cin`` (2, T) input centres; ``fz_kin`` (2,) 1/(2 sigma_in^2); ``fz_grd`` (2, M)
+      output grid; ``fz_mf`` (2, T, M) output MFs; ``fz_rul`` (2, T, T) int64
+      [DE term, E term] -> output term; ``fz_mid`` (2,) output-universe centre.
+
+    Use :func:`~.kernels_controller.set_loop_gains` (needs ``h``) to change one loop's gains
+    inside numba and :func:`~.kernels_controller.reset_loop` to clear one loop's history. See
+    the module docstring for the full table.
+
+    In a fused ``@njit`` loop, unpack the tuple into locals once, before the time loop
+    (``kind, gains, ..., fz_mid = packed``): reading NamedTuple fields at every call measured
+    ~25 % slower. Loops ``i`` are independent (each has its own ``work`` row), so threads may
+    share the arrays as long as each loop index is stepped by one thread only.
+    """
+
+    kind: int
+    gains: NDArray[np.float64]
+    wd: NDArray[np.float64]
+    wi: NDArray[np.float64]
+    hd: NDArray[np.float64]
+    hi: NDArray[np.float64]
+    ebuf: NDArray[np.float64]
+    ubuf: NDArray[np.float64]
+    pos: NDArray[np.int64]
+    work: NDArray[np.float64]
+    fz_uin: NDArray[np.float64]
+    fz_cin: NDArray[np.float64]
+    fz_kin: NDArray[np.float64]
+    fz_grd: NDArray[np.float64]
+    fz_mf: NDArray[np.float64]
+    fz_rul: NDArray[np.int64]
+    fz_mid: NDArray[np.float64]
