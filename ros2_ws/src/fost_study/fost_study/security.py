@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import escape
 
-from fost_study.graph_container import GraphOptions, plan_graph
+from fost_study.graph_plan import GraphOptions, plan_graph
 from fost_study.writer_wiring import GUARDED, use_run_key, wire_writers, write_run_key
 
 __all__ = ['ENCLAVE_ROOT', 'GOVERNANCE', 'GUARDED', 'POLICY_GRAPHS', 'sros2_policy',

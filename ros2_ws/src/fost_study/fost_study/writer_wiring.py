@@ -1,7 +1,7 @@
 """Who may write to each node of a plan, and the per-run key their commands are signed with.
 
 * :func:`wire_writers` sets every guarded node's ``allowed_writers`` to the nodes the plan wires
-  to its inputs (:func:`fost_study.graph_container.plan_graph` calls it): the writers of the
+  to its inputs (:func:`fost_study.graph_plan.plan_graph` calls it): the writers of the
   topics in :attr:`NodeSpec.inputs`, plus ``recorder`` for a plant with a ``recorder_window``.
 * :func:`write_run_key` writes a fresh run key (mode 0600) next to the graph's parameters file
   and points every guarded node's ``auth_key_file`` at it (``scripts/run_graph``,
