@@ -58,6 +58,8 @@ def _one(job: dict[str, Any]) -> str:
     x, alpha = _start_gains(Path(job['gains']))
     if 'reference' in job:
         return _reference_job(job, mm, x, alpha)
+    if 'recheck' in job:
+        return _recheck_job(job, mm, alpha)
     arm = _arm(job, mm, x, alpha)
     out = Path(job['record'])
     try:
@@ -102,6 +104,24 @@ def _reference_job(job: dict[str, Any], mm: Any, x: Sequence[float], alpha: str)
                       ref['gains'])
     write_record(out, {'format': 'fost_live_tuning_reference/1', **ref,
                        'check_on_arm': res, 'mismatch': mm.to_dict()})
+    return str(out)
+
+
+def _recheck_job(job: dict[str, Any], mm: Any, alpha: str) -> str:
+    """Re-run a record's best gains ``repeat`` times (each after a return to the start)."""
+    from fost_study.live_tuning.config import EpisodeConfig, Limits
+    from fost_study.live_tuning.record import write_record
+    from fost_study.live_tuning.runner import episodes_on
+
+    out = Path(job['record'])
+    if out.exists():
+        return str(out)
+    best = json.loads(Path(job['recheck']).read_text())['best']
+    arm = _arm(job, mm, best['gains'], alpha)
+    res = episodes_on(arm, EpisodeConfig(duration=job['duration'], lead=0.05), Limits(),
+                      best['gains'], repeat=job['repeat'])
+    write_record(out, {'format': 'fost_live_tuning_recheck/1', 'of': Path(job['recheck']).name,
+                       'recorded_obf': best['obf'], 'obf_repeats': res['obf_repeats']})
     return str(out)
 
 
@@ -168,7 +188,15 @@ def _summarize(out: Path, runs: dict[str, list[Path]], ref: Path, at: Sequence[i
     for name, recs in live.items():
         per = [gap_closed(r, obf_ref, at) for r in recs]
         aborts = sum(1 for r in recs for e in r['episodes'] if e['abort'] is not None)
+        rechecks = [json.loads(p.read_text()) for p in
+                    (out / 'records' / f'{name}_seed{i}_recheck.json' for i in range(len(recs)))
+                    if p.exists()]
+        again = [v for c in rechecks for v in c['obf_repeats'] if v is not None]
         table['searches'][name] = {
+            'recheck_obf': {'n': len(again), 'aborted': sum(
+                1 for c in rechecks for v in c['obf_repeats'] if v is None),
+                'median': float(np.median(again)) if again else None,
+                'min': min(again, default=None), 'max': max(again, default=None)},
             'seeds': len(recs),
             'median': {n: float(np.median([g[n] for g in per])) for n in at},
             'min': {n: float(np.min([g[n] for g in per])) for n in at},
@@ -203,6 +231,13 @@ def _summarize(out: Path, runs: dict[str, list[Path]], ref: Path, at: Sequence[i
         cells = ' | '.join(f'{100 * s["median"][n]:.0f} % ({100 * s["min"][n]:.0f}-'
                            f'{100 * s["max"][n]:.0f})' for n in at)
         lines.append(f'| {name} | {s["seeds"]} | {cells} | {s["aborts"]} / {s["episodes"]} |')
+    lines.append('')
+    for name, s in table['searches'].items():
+        c = s['recheck_obf']
+        if c['n']:
+            lines.append(f'{name}: best OBF median {s["best_obf_median"]:.4g}; the best gains '
+                         f'of each seed run again ({c["n"]} episodes, {c["aborted"]} aborted): '
+                         f'OBF median {c["median"]:.4g} ({c["min"]:.4g}-{c["max"]:.4g})')
     (out / 'summary.md').write_text('\n'.join(lines) + '\n')
     print('\n'.join(lines))
 
@@ -227,6 +262,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument('--refine-episodes', type=int, default=200,
                     help='episodes of the offline CMA-ES on the mismatched arm from the best '
                          'gains of the first live run (0: none)')
+    ap.add_argument('--recheck', type=int, default=3,
+                    help="episodes re-running each run's best gains (0: none)")
     ap.add_argument('--jobs', type=int, default=3)
     ap.add_argument('--summary-only', action='store_true')
     args = ap.parse_args(argv)
@@ -253,6 +290,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f'[measure] done {path}', flush=True)
         if args.refine_episodes:
             print(f'[measure] done {_one(refine_job(base, runs, refine, args))}', flush=True)
+        if args.recheck:  # the best gains of every run again, from other starting histories
+            checks = [{**base, 'recheck': str(p), 'repeat': args.recheck,
+                       'record': str(p.with_name(p.stem + '_recheck.json'))}
+                      for ps in runs.values() for p in ps]
+            with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+                for path in pool.map(_one, checks):
+                    print(f'[measure] done {path}', flush=True)
     _summarize(args.out, runs, ref, [n for n in (25, 50, 100) if n <= args.episodes],
                refine if refine.exists() else None)
     return 0

@@ -17,7 +17,9 @@ real arm's driver, the MuJoCo driver, ``driver_host``, the lockstep or realtime 
 Times are seconds since the first paired stamp (integer nanoseconds underneath, so the arm's
 grid stays exact). Samples are processed in stamp order; a state missing for more than
 ``reorder`` later samples is counted lost (:attr:`RosArm.lost`, and the episode it falls in
-is discarded by the runner). No new sample for ``timeout`` s of wall time: :class:`ArmError`.
+is discarded by the runner); a joint state without the controller's joints is not used
+(:attr:`RosArm.rejected`), one without velocities counts as at rest (the velocity limit is then
+blind). No new sample for ``timeout`` s of wall time: :class:`ArmError`.
 
 ``gate`` (a lockstep plant run with ``recorder_window = W > 0``): the tuner reports each
 processed sample's stamp on ``gate`` (``builtin_interfaces/Time``, as a recorder reports its
@@ -103,6 +105,7 @@ class RosArm:
         self._last_processed: int | None = None
         self._last_wall = time.monotonic()
         self.lost = 0
+        self.rejected = 0
         self._check_node()
         self.node.create_subscription(JointState, joint_states, self._on_js, qos)
         self.node.create_subscription(ControllerState, f'{self.remote}/state', self._on_cs,
@@ -156,8 +159,15 @@ class RosArm:
     # ---------------------------------------------------------------- input
     def _on_js(self, msg: Any) -> None:
         ns = msg.header.stamp.sec * _NS + msg.header.stamp.nanosec
-        order = [list(msg.name).index(j) for j in self.joints]
-        self._js[ns] = ([msg.position[i] for i in order], [msg.velocity[i] for i in order])
+        names = list(msg.name)
+        if any(j not in names for j in self.joints) or len(msg.position) != len(names):
+            self.rejected += 1  # not this arm's state: never scored
+            return
+        order = [names.index(j) for j in self.joints]
+        # a driver without velocities: 0 (the velocity limit then cannot trip)
+        vel = ([msg.velocity[i] for i in order] if len(msg.velocity) == len(names)
+               else [0.0] * len(order))
+        self._js[ns] = ([msg.position[i] for i in order], vel)
         self._pair(ns)
 
     def _on_cs(self, msg: Any) -> None:

@@ -149,12 +149,21 @@ class _Episodes:
 
 
 def episodes_on(arm: Arm, episode: EpisodeConfig, limits: Limits,
-                x18: Sequence[float]) -> dict[str, Any]:
-    """Return to the start and score one episode of the gains ``x18`` (no search, no record)."""
+                x18: Sequence[float], repeat: int = 1) -> dict[str, Any]:
+    """Score ``repeat`` episodes of the gains ``x18``, each after a return to the start.
+
+    Returns the first episode's result, with ``obf_repeats`` the OBF of every one (None:
+    aborted). No search, no record.
+    """
     play = _Episodes(arm, episode, limits, lambda s: None)
     x = np.asarray(x18, dtype=float)
     play.home(x, first=True)
-    return play.play(x, x)
+    results = []
+    for i in range(repeat):
+        if i:
+            play.home(x)
+        results.append(play.play(x, x))
+    return {**results[0], 'obf_repeats': [r['obf'] for r in results]}
 
 
 def _setup(space: SearchSpace, x18: Sequence[float], episode: EpisodeConfig, limits: Limits,
