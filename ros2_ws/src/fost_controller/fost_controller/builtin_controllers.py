@@ -11,10 +11,10 @@ one more entry of :data:`BUILTIN_SPECS` (with its core module and its config YAM
 from __future__ import annotations
 
 from fost_controller.control_laws import computed_torque_law, fuzzy_law, pid_law
-from fost_controller.core._jit_baselines import ct_step, pid_step
 from fost_controller.core.baselines_packed import pack_computed_torque, pack_pid
 from fost_controller.core.controllers import GAIN_MAX, pack
 from fost_controller.core.gains import DEFAULT_GAINS
+from fost_controller.core.kernels_baselines import ct_step, pid_step
 from fost_controller.core.kernels_controller import controller_step
 from fost_controller.registry import STATE_FIELDS, ControllerSpec, GainSpec, KernelSpec
 

@@ -1,8 +1,8 @@
-"""Packed arrays of the baselines for the numba kernels of :mod:`._jit_baselines`.
+"""Packed arrays of the baselines for the numba kernels of :mod:`.kernels_baselines`.
 
 :func:`pack_pid` and :func:`pack_computed_torque` turn one or more configurations (one per arm
-of a batch) into a fresh :class:`~._jit_baselines.PidPacked` /
-:class:`~._jit_baselines.CtPacked` state (as after construction or ``reset``), computing every
+of a batch) into a fresh :class:`~.kernels_baselines.PidPacked` /
+:class:`~.kernels_baselines.CtPacked` state (as after construction or ``reset``), computing every
 derived parameter with the expressions the classes use (the PID filter pole
 ``a = exp(-h / tf)``, the model's rotational inertia matrix), so that the kernels start from
 the same bits as :class:`~.pid.PidController` and
@@ -15,15 +15,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._jit_baselines import CT_N_OUT, CT_WORK_PER_JOINT, PID_N_OUT, CtPacked, PidPacked
 from .computed_torque import ComputedTorqueConfig
+from .kernels_baselines import CT_N_OUT, CT_WORK_PER_JOINT, PID_N_OUT, CtPacked, PidPacked
 from .pid import ANTIWINDUP, PidConfig
 
 __all__ = ['antiwindup_code', 'pack_computed_torque', 'pack_pid']
 
 
 def antiwindup_code(strategy: str) -> int:
-    """Kernel code (``_jit_baselines.AW_*``) of an anti-windup strategy of :data:`ANTIWINDUP`."""
+    """Kernel code (``kernels_baselines.AW_*``) of the anti-windup strategy ``strategy``."""
     if strategy not in ANTIWINDUP:
         raise ValueError(f'antiwindup = {strategy!r} is invalid; valid values: {ANTIWINDUP}')
     return ANTIWINDUP.index(strategy)

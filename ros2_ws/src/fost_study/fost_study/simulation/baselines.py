@@ -12,7 +12,7 @@ anti-windup strategy of :class:`~.config.SimulationConfig`.
 Engines as for the fuzzy controllers: ``'classes'`` steps :class:`~fost_controller.core.pid.
 PidController` / :class:`~fost_controller.core.computed_torque.ComputedTorqueController`,
 ``'kernel'`` runs :mod:`.kernels_baselines`. PID: bit-identical; computed torque: equal to
-rounding (the nominal model's matrix products, see :mod:`fost_controller.core._jit_baselines`).
+rounding (the nominal model's matrix products, see :mod:`fost_controller.core.kernels_baselines`).
 The kernel of a registry spec is chosen by its numba step (:data:`_DRIVERS`); a baseline-family
 spec without a kernel the simulator drives runs the Python loop of :mod:`.python_loop`.
 """
@@ -23,10 +23,10 @@ import numpy as np
 from arm_sim.dynamics import Plant, PlantConfig, PlantDivergedError
 from arm_sim.signals import Reference
 from fost_controller import registry
-from fost_controller.core._jit_baselines import ct_step, pid_step
 from fost_controller.core.arm_model import ArmModel
 from fost_controller.core.baselines_packed import pack_computed_torque, pack_pid
 from fost_controller.core.computed_torque import ComputedTorqueConfig, ComputedTorqueController
+from fost_controller.core.kernels_baselines import ct_step, pid_step
 from fost_controller.core.metrics import compute_metrics
 from fost_controller.core.pid import PidConfig, PidController
 from numpy.typing import NDArray

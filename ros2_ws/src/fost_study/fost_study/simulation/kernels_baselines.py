@@ -1,8 +1,8 @@
 """Fused numba episode loops of the offline simulator for the baselines (PID, computed torque).
 
 The closed-loop step of :mod:`.kernels` with the controller step replaced by
-:func:`fost_controller.core._jit_baselines.pid_step` (one SISO loop per joint, on the measured
-position ``y``) or :func:`~fost_controller.core._jit_baselines.ct_step` (all joints of one
+:func:`fost_controller.core.kernels_baselines.pid_step` (one SISO loop per joint, on the measured
+position ``y``) or :func:`~fost_controller.core.kernels_baselines.ct_step` (all joints of one
 arm, on ``y``, the plant's true velocity ``thetadot`` -- the disturbance and noise nodes change
 positions only --, the reference ``r`` and its velocity ``rd``). Log rows as in
 :mod:`.kernels`; the controller rows hold ``e`` (rad), ``de`` (PID: the filtered derivative,
@@ -15,7 +15,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from fost_controller.core._jit_baselines import (
+from fost_controller.core.jit import njit
+from fost_controller.core.kernels_baselines import (
     CT_OUT_E,
     CT_OUT_ED,
     CT_OUT_INTEGRAL,
@@ -30,7 +31,6 @@ from fost_controller.core._jit_baselines import (
     pid_reset,
     pid_step,
 )
-from fost_controller.core.jit import njit
 
 from .kernels import (
     LOG_CTRL0,
