@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import statistics
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -28,15 +27,17 @@ from typing import Any
 import numpy as np
 
 from fost_study import rate_cost
+from fost_study.ensemble_summary import (
+    CHAOS_THRESHOLD,
+    ENSEMBLE,
+    PERTURBATION,
+    format_cell,
+    summarise,
+)
 
-__all__ = ['ENSEMBLE', 'LOSS_FACTOR', 'delay_table', 'main', 'tolerated_delay']
+__all__ = ['CHAOS_THRESHOLD', 'ENSEMBLE', 'LOSS_FACTOR', 'PERTURBATION', 'delay_table',
+           'format_cell', 'main', 'summarise', 'tolerated_delay']
 
-#: Size of the ensemble (the gains and perturbed copies).
-ENSEMBLE = 9
-#: Relative perturbation of the ensemble's copies.
-PERTURBATION = 1e-12
-#: Relative OBF spread above which a case is flagged chaotic.
-CHAOS_THRESHOLD = 1e-6
 #: A loop has lost the trajectory when its OBF exceeds this factor times its delay-free OBF.
 LOSS_FACTOR = 10.0
 #: The gain sets and the file of each under the params directory.
@@ -57,16 +58,6 @@ def ensemble_obf(controller: str, gains: Any, d: int, *, duration: float = 10.0,
     res = simulate_batch(controller, G, StudyCase('loop_delay', float(d), duration=duration),
                          cfg, n_threads=2)
     return [float(v) for v in res.obf]
-
-
-def summarise(values: Sequence[float]) -> dict[str, Any]:
-    """Median, range and the chaos flag of an ensemble's OBFs (``inf``: diverged)."""
-    v = [float(x) for x in values]
-    finite = all(math.isfinite(x) for x in v)
-    med = statistics.median(v) if finite else math.inf
-    spread = (max(v) - min(v)) / v[0] if finite and v[0] > 0 else math.inf
-    return {'obf': v[0], 'median': med, 'min': min(v), 'max': max(v),
-            'chaotic': bool(not finite or spread > CHAOS_THRESHOLD), 'spread': spread}
 
 
 def tolerated_delay(rows: dict[int, dict[str, Any]]) -> int | None:
@@ -109,14 +100,6 @@ def delay_table(params_dir: Path, controllers: Sequence[str], delays: Sequence[i
                     'delays': {str(d): r for d, r in rows.items()},
                     'tolerated_delay': tolerated_delay(rows)}
     return out
-
-
-def format_cell(r: dict[str, Any]) -> str:
-    """Return an ensemble's median, with its range where it is chaotic, or 'diverged'."""
-    if not math.isfinite(r['median']):
-        return 'diverged'
-    text = f'{r["median"]:.3g}'
-    return text + (f' ({r["min"]:.3g}-{r["max"]:.3g}, chaotic)' if r['chaotic'] else '')
 
 
 def markdown(table: dict[str, Any], delays: Sequence[int]) -> str:

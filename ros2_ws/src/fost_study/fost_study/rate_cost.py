@@ -6,7 +6,7 @@ RK4 step and zero-order hold. The gains stay those tuned at 1 kHz, and the GL me
 samples (``L`` = 100 covers 0.1 s at 1 kHz, 0.4 s at 250 Hz), as in the graph. For each
 controller, each named gain set and each rate: the tracking OBF (eq. 47, IAE and IACCO as
 h-weighted sums, so comparable across rates) of the gains and of the ensemble's perturbed
-copies (:mod:`fost_study.delay_robustness`: median and range, flagged chaotic above a 1e-6
+copies (:mod:`fost_study.ensemble_summary`: median and range, flagged chaotic above a 1e-6
 relative spread). *Rate cost*: the median OBF at the rate over the median at 1 kHz.
 """
 
@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from fost_study.ensemble_summary import ENSEMBLE, PERTURBATION, format_cell, summarise
+
 __all__ = ['RATES', 'ensemble_obf_at_rate', 'rate_markdown', 'rate_table']
 
 #: Loop rates of the sweep (Hz), those ``run_graph --rate`` offers.
@@ -29,7 +31,6 @@ RATES = (1000, 500, 250)
 def ensemble_obf_at_rate(controller: str, gains: Any, rate: int, *, duration: float = 10.0,
                          n: int | None = None, seed: int = 0) -> list[float]:
     """Tracking OBF at loop rate ``rate`` (Hz) of ``gains`` and ``n - 1`` perturbed copies."""
-    from fost_study.delay_robustness import ENSEMBLE, PERTURBATION
     from fost_study.readings import DEFAULT, simulation_config
     from fost_study.run_study import gain_array, perturbed_copies
     from fost_study.simulator import StudyCase, simulate_batch
@@ -55,8 +56,6 @@ def rate_table(sets: dict[str, tuple[str, str, Path, Any]], rates: Sequence[int]
 
     ``sets`` maps a key to ``(controller, set name, file, gains)``.
     """
-    from fost_study.delay_robustness import summarise
-
     out: dict[str, Any] = {}
     for key, (controller, name, path, gains) in sets.items():
         rows = {int(r): summarise(ensemble_obf_at_rate(controller, gains, int(r),
@@ -73,7 +72,6 @@ def rate_table(sets: dict[str, tuple[str, str, Path, Any]], rates: Sequence[int]
 def rate_markdown(table: dict[str, Any], rates: Sequence[int] = RATES) -> str:
     """Return the table as markdown: OBF per rate (cost against 1 kHz in brackets)."""
     from fost_study.analysis.style import label
-    from fost_study.delay_robustness import format_cell
 
     head = '| controller | set | ' + ' | '.join(f'{r} Hz' for r in rates) + ' |'
     lines = [head, '|' + '---|' * (len(rates) + 2)]
