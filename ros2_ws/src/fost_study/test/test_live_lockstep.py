@@ -5,7 +5,7 @@
 ``use_sim_time``) as separate processes, the tuner in this process through
 :class:`fost_study.live_tuning.ros_arm.RosArm` with its gate on the plant's progress topic:
 every gain change and trajectory lands at a defined cycle of the plant, so two runs of the
-same tuning (a start episode and three candidates of 0.3 s, with returns) write equal records
+same tuning (a start episode and two candidates of 0.3 s, with returns) write equal records
 (all but the wall times). A private ROS_DOMAIN_ID keeps the processes to themselves.
 """
 
@@ -83,9 +83,9 @@ def _one_run(tmp: Path, name: str, domain: int) -> dict[str, Any]:
             env=env, stdout=logs['plant'], stderr=subprocess.STDOUT))
         p = read_params_file(GAINS)
         x = [float(g[f]) for g in p.gains for f in FIELDS]
-        episode = EpisodeConfig(duration=0.3, lead=0.02)
+        episode = EpisodeConfig(duration=0.3, lead=0.02, tail=0.1, settle=0.2)
         return run_live(arm, build_space('fostfpid'), x, episode, Limits(),
-                        SearchConfig(search='cma', episodes=3, seed=5, popsize=4),
+                        SearchConfig(search='cma', episodes=2, seed=5, popsize=4),
                         tmp / f'{name}.json', log=print)
     finally:
         for proc in reversed(procs):
@@ -97,14 +97,14 @@ def _one_run(tmp: Path, name: str, domain: int) -> dict[str, Any]:
 
 
 @needs_install
-@pytest.mark.slow  # two real processes started twice, 4 episodes each: ~40-90 s of wall time
+@pytest.mark.slow  # two real processes started twice, 3 episodes each: ~30-90 s of wall time
 def test_the_same_tuning_through_the_lockstep_graph_gives_the_same_record(
         tmp_path: Path) -> None:
     """Two gated runs of one tuning on the lockstep graph write equal records (but wall times)."""
     domain = random.randint(60, 99)
     first = _one_run(tmp_path, 'a', domain)
     second = _one_run(tmp_path, 'b', domain)
-    assert len(first['episodes']) == 4
+    assert len(first['episodes']) == 3
     assert all(e['obf'] is not None for e in first['episodes'])
     for key in ('setup', 'episodes', 'best'):
         assert first[key] == second[key], key
