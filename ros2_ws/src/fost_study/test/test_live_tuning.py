@@ -249,3 +249,16 @@ def test_bad_options_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert main(['--dry-run', '--params-file', str(gains), '--bound', 'kp1=1:2']) == 2
     assert 'kp1' in capsys.readouterr().err
     assert len(FIELDS) == 6  # the 18-vector's layout this file assumes
+
+
+def test_gap_closed_is_the_share_of_the_start_to_reference_gap() -> None:
+    """gap_closed: (OBF_0 - best of 0..n) / (OBF_0 - OBF_ref), aborted episodes skipped."""
+    from fost_study.live_tuning.measure import gap_closed
+
+    obfs = [0.05, 0.06, None, 0.04, 0.045, 0.03]
+    rec = {'episodes': [{'obf': v} for v in obfs]}
+    got = gap_closed(rec, 0.01, [0, 1, 2, 3, 5])
+    want = {0: 0.0, 1: 0.0, 2: 0.0, 3: (0.05 - 0.04) / 0.04, 5: (0.05 - 0.03) / 0.04}
+    assert got.keys() == want.keys()
+    for n, v in want.items():
+        assert math.isclose(got[n], v, rel_tol=1e-15, abs_tol=1e-15), n
