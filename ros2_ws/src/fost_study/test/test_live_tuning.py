@@ -262,3 +262,22 @@ def test_gap_closed_is_the_share_of_the_start_to_reference_gap() -> None:
     assert got.keys() == want.keys()
     for n, v in want.items():
         assert math.isclose(got[n], v, rel_tol=1e-15, abs_tol=1e-15), n
+
+
+def test_the_payload_urdf_changes_link3_mass_only(tmp_path: Path) -> None:
+    """payload_urdf: link3's <mass> becomes m3, every other element is unchanged (ElementTree)."""
+    import xml.etree.ElementTree as ET
+
+    from fost_study.live_tuning.mismatch import payload_urdf
+
+    src = Path(__file__).resolve().parents[2] / 'arm_sim' / 'urdf' / 'three_link_arm.urdf'
+    out = payload_urdf(src, 0.125, tmp_path / 'arm.urdf')
+    a, b = ET.parse(src).getroot(), ET.parse(out).getroot()
+    masses = {ln.get('name'): float(ln.find('inertial/mass').get('value'))
+              for ln in b.iter('link') if ln.find('inertial/mass') is not None}
+    assert masses == {'link1': 0.1, 'link2': 0.1, 'link3': 0.125}
+    for ln in a.iter('link'):
+        m = ln.find('inertial/mass')
+        if m is not None and ln.get('name') == 'link3':
+            m.set('value', '0.125')
+    assert ET.tostring(a) == ET.tostring(b)
