@@ -169,6 +169,26 @@ def test_new_trajectory_replaces_the_rest() -> None:
     assert sched.sample(round(1.9 * S)).source == 'trajectory'
 
 
+def test_queued_future_pieces_keep_the_present_one() -> None:
+    """Two pieces queued for later leave the one in effect now in place until the first starts."""
+    sched = ReferenceSchedule(1)
+    sched.hold([0.3], None, 0, 'first_state')
+    later = validate_points(['j'], ['j'], [0.0, 1.0], [[1.0], [2.0]], [[0.0], [0.0]])
+    sched.accept(later, 2 * S, round(0.5 * S))  # from 2 s, received at 0.5 s
+    sched.hold([5.0], None, 4 * S, 'latest', now_ns=round(0.6 * S))  # from 4 s, set at 0.6 s
+    sched.accept(later, 6 * S, round(0.7 * S))  # from 6 s, received at 0.7 s
+    for t, (value, source) in ((1.0, (0.3, 'first_state')), (2.0, (1.0, 'trajectory')),
+                               (3.5, (2.0, 'trajectory_end')), (4.5, (5.0, 'latest')),
+                               (6.0, (1.0, 'trajectory')), (9.0, (2.0, 'trajectory_end'))):
+        pt = sched.sample(round(t * S))
+        assert pt is not None and (pt.position[0], pt.source) == (value, source), t
+    # time moving on: the spent pieces are dropped, so the schedule stays bounded (the piece
+    # in effect and the one it replaced, for a sample just before now)
+    for k in range(1000):
+        sched.hold([float(k)], None, (10 + k) * S, 'latest')
+    assert len(sched._entries) == 2 and sched.sample(1009 * S).position[0] == 999.0
+
+
 def test_past_start_drops_elapsed_points_or_refuses() -> None:
     """A stamp in the past skips the elapsed points; one whose points all passed is refused."""
     sched = ReferenceSchedule(1)

@@ -279,19 +279,30 @@ class ReferenceSchedule:
         """Forget everything."""
         self._entries.clear()
 
-    def _keep_before(self, effective_ns: int) -> None:
+    def _keep_before(self, effective_ns: int, now_ns: int) -> None:
+        """Drop the pieces the new one (from ``effective_ns``) replaces and the spent ones.
+
+        A piece effective at or after ``effective_ns`` is replaced; of the pieces before it,
+        those superseded by a piece already in effect at ``now_ns`` are never sampled again.
+        The piece in effect now and every one scheduled between now and ``effective_ns`` stay.
+        """
         kept = [e for e in self._entries if e.effective_ns < effective_ns]
-        self._entries = kept[-1:]  # only the piece active just before the new one matters
+        active = [i for i, e in enumerate(kept) if e.effective_ns <= now_ns]
+        self._entries = kept[active[-1]:] if active else kept
 
     def hold(self, position: Sequence[float] | NDArray[np.float64],
              velocity: Sequence[float] | NDArray[np.float64] | None, at_ns: int,
-             source: str) -> None:
-        """Hold ``position`` (with ``velocity``, default 0) from ``at_ns`` on."""
+             source: str, now_ns: int | None = None) -> None:
+        """Hold ``position`` (with ``velocity``, default 0) from ``at_ns`` on.
+
+        ``now_ns`` (default ``at_ns``): the present, for a hold scheduled later than now (the
+        pieces in effect until then are kept).
+        """
         p = np.asarray(position, dtype=float).reshape(1, self.n)
         v = (np.zeros_like(p) if velocity is None
              else np.asarray(velocity, dtype=float).reshape(1, self.n))
         curve = HermiteTrajectory([0.0], p, v)
-        self._keep_before(at_ns)
+        self._keep_before(int(at_ns), int(at_ns if now_ns is None else now_ns))
         self._entries.append(_Entry(int(at_ns), int(at_ns), curve, source))
 
     def sample(self, t_ns: int) -> ReferencePoint | None:
@@ -347,7 +358,7 @@ class ReferenceSchedule:
         elif vel is None:
             vel = finite_difference_velocities(times, pos, np.zeros(self.n))
         curve = HermiteTrajectory(times, pos, vel)
-        self._keep_before(eff)
+        self._keep_before(eff, int(now_ns))
         self._entries.append(_Entry(eff, t0, curve, 'trajectory'))
         return int(times.size)
 
