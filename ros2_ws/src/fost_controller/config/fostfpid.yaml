@@ -1,6 +1,6 @@
 # Tuned gains of the fostfpid controller (deployable objective, default reading):
-# OBF 0.00702556 (IAE 0.00697289 rad*s, IACCO 0.0596487 N*m*s) on 10 s tracking.
-# The best eligible of 5 IPOP-CMA-ES runs of scripts/tune_campaign (seed 1, 6000 episodes); record: tuning/fostfpid.json
+# OBF 0.00688929 (IAE 0.00683858 rad*s, IACCO 0.0575505 N*m*s) on 10 s tracking.
+# The best eligible of 10 IPOP-CMA-ES runs of scripts/tune_campaign (seed 6, 6000 episodes); record: tuning/fostfpid.json
 # Load: ros2 run fost_controller controller_node --ros-args --params-file <this file>
 fost_controller:
   ros__parameters:
@@ -10,23 +10,23 @@ fost_controller:
     alpha_integral: inside
     effort_limit: 200.0
     joint1:
-      kp: 2395.740552459129
-      kd: 23.289460168518882
-      kupd: 11.158743623747787
-      kupi: 33.39713055767265
-      mu: 0.7102996733780366
-      lambda: 0.9048092876712281
+      kp: 1517.522287581105
+      kd: 8.877576504217139
+      kupd: 12.555658190261132
+      kupi: 95.55311045647775
+      mu: 0.9221880802496704
+      lambda: 0.9673055499495591
     joint2:
-      kp: 658.3059128180423
-      kd: 1.739353978367461
-      kupd: 9.528669978724732
-      kupi: 88.95928715984783
-      mu: 0.9881180149616925
-      lambda: 0.9720201380421952
+      kp: 612.6113871002586
+      kd: 1.6062934906245927
+      kupd: 0.3098820563023033
+      kupi: 23.341033662421367
+      mu: 0.9899762310981471
+      lambda: 0.12516516503168507
     joint3:
-      kp: 3430.509857087897
-      kd: 13.529226085219872
-      kupd: 0.2144949661504586
-      kupi: 4.8919331917357205
-      mu: 0.9898324982384292
-      lambda: 0.7803987980838584
+      kp: 2595.5789740243595
+      kd: 17.15907850954903
+      kupd: 0.22578553282245178
+      kupi: 10.347396589199805
+      mu: 0.9681539603962103
+      lambda: 0.7087327385993664

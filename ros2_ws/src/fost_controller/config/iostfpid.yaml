@@ -1,7 +1,6 @@
-# Tuned gains of the iostfpid controller (scripts/tune, cuckoo search), case tracking (10 s):
-# OBF 0.0130373 (IAE 0.0125367 rad*s, IACCO 0.513131 N*m*s).
-# Seed 3; 25 nests, pa 0.25, beta 1.5, 100 iterations, 5025 evaluations, 45 s on 2 CPUs.
-# Bounds, history and per-link metrics: tuning/iostfpid.json
+# Tuned gains of the iostfpid controller (paper objective, default reading):
+# OBF 0.00401073 (IAE 0.00368412 rad*s, IACCO 0.330301 N*m*s) on 10 s tracking.
+# The best eligible of 10 IPOP-CMA-ES runs of scripts/tune_campaign (seed 6, 6000 episodes); record: tuning/iostfpid.json
 # Load: ros2 run fost_controller controller_node --ros-args --params-file <this file>
 fost_controller:
   ros__parameters:
@@ -11,23 +10,23 @@ fost_controller:
     alpha_integral: inside
     effort_limit: 200.0
     joint1:
-      kp: 262.15773976900044
-      kd: 0.46399977694433786
-      kupd: 112.96179416300046
-      kupi: 13.114829097152876
+      kp: 2262.301312827832
+      kd: 6.012235720996236
+      kupd: 22.77012389781022
+      kupi: 337.57581253236145
       mu: 1.0
       lambda: 1.0
     joint2:
-      kp: 1935.9743890526283
-      kd: 5.776134327327458
-      kupd: 2.5538674993035166
-      kupi: 25.196739511178176
+      kp: 87.85983461482141
+      kd: 0.2838429484470085
+      kupd: 196.5910193072244
+      kupi: 1997.5047897761874
       mu: 1.0
       lambda: 1.0
     joint3:
-      kp: 955.3364851620566
-      kd: 1.3972202563883966
-      kupd: 1.2985161101917957
-      kupi: 34.01410467349473
+      kp: 3262.483788747215
+      kd: 1.7827863874471268
+      kupd: 0.8219740739220872
+      kupi: 22.021369825405632
       mu: 1.0
       lambda: 1.0
