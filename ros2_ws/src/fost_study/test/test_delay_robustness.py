@@ -13,6 +13,7 @@ import math
 import shutil
 from pathlib import Path
 
+from arm_sim.dynamics import PlantDivergedError
 from fost_controller.core.controllers import JointGains
 from fost_controller.params_file import read_params_file
 from fost_study import delay_robustness as dr
@@ -49,8 +50,14 @@ def test_tool_table_matches_single_episodes(tmp_path: Path) -> None:
     assert set(table) == {'fofpid:paper', 'fofpid:delay'}
     gains = [tuple(g.values()) for g in read_params_file(params / 'fofpid.yaml').gains]
     for d in (0, 1, 5):
-        ep = simulate([JointGains(*g) for g in gains], StudyCase('loop_delay', d, duration=0.2),
-                      record=False, controller_type='fofpid')
+        try:
+            ep = simulate([JointGains(*g) for g in gains],
+                          StudyCase('loop_delay', d, duration=0.2), record=False,
+                          controller_type='fofpid')
+        except PlantDivergedError:  # the shipped set may lose a delayed loop: the table says so
+            assert table['fofpid:paper']['delays'][str(d)]['obf'] == math.inf
+            assert d > 0
+            continue
         assert table['fofpid:paper']['delays'][str(d)]['obf'] == float(ep.metrics.obf)
     assert (tmp_path / 'o' / 'delay_robustness.png').stat().st_size > 0
     assert 'tolerated d' in (tmp_path / 'o' / 'delay_robustness.md').read_text()
