@@ -91,6 +91,9 @@ def test_quick_plan_names_every_figure() -> None:
 
 @pytest.mark.slow
 @pytest.mark.graph
+# once on a fresh clone (cold caches, 2 cores) the full graph's controller missed the plant's
+# 120 s start-up window; the same run passed right after: start-up timing, not the bench's logic
+@pytest.mark.flaky(reruns=1)
 def test_bench_graph_quick_json() -> None:
     """`bench_graph --quick --json --only SMOKE` exits 0; its last line has every such figure."""
     proc = subprocess.run([str(ROOT / 'scripts' / 'bench_graph'), '--quick', '--json',
