@@ -70,6 +70,13 @@ fost_controller:
     # mismatched lengths, or points all in the past are refused, logged and counted
     # (rejected_trajectory_* in ~/counters).
     reference_mode: auto
+    # Time at which a trajectory or a held point is sampled for each joint state (auto, latest,
+    # trajectory): clock = the node clock when the state arrives; stamp = the state's header
+    # stamp, the driver's sampling time (the reference of that very sample whatever the
+    # transport delay or a lagging /clock; header stamps of trajectories are then on the
+    # driver's clock, stamp 0 starts at the newest state's stamp, and a trajectory sent before
+    # any state is refused: rejected_trajectory_no_state). scripts/tune_live requires stamp.
+    reference_time: clock
     # URDF text of the arm (computed_torque only: its nominal model, ArmModel.from_urdf; the
     # joint names must be the joints above). Empty: robot_description_file is read instead.
     robot_description: ''

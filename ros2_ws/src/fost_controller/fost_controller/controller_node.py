@@ -65,6 +65,7 @@ _COUNTER_NAMES = (
     'timeout_commands', 'param_rejections', 'references', 'trajectories',
     'rejected_trajectory_names', 'rejected_trajectory_length', 'rejected_trajectory_nonfinite',
     'rejected_trajectory_times', 'rejected_trajectory_empty', 'rejected_trajectory_past',
+    'rejected_trajectory_no_state',
     'reference_losses',
 )
 #: A command as sent: CDR bytes, the values (N*m) and the lockstep tag (ns) or None.
@@ -137,6 +138,8 @@ class ControllerNode(InputLossMixin, GraphNode):
         declare_gains(self, self._ctype, joints, self._gain_values)
         self._ref_mode = st.reference_mode
         self._paired = self._ref_mode == 'paired'
+        self._stamp_time = st.reference_time == 'stamp'
+        self._newest_state_ns: int | None = None  # reference_time stamp: the present
 
         # ---- the core, warmed up (the first kernel call loads/compiles numba code)
         try:
@@ -286,6 +289,7 @@ class ControllerNode(InputLossMixin, GraphNode):
                                       f'than the last answered {last} ns')
                 return
             now = time.monotonic()
+            self._newest_state_ns = ns
             repeated = ns == last
             fresh = self._watch.state(now, repeated)
             if repeated:
@@ -312,7 +316,7 @@ class ControllerNode(InputLossMixin, GraphNode):
                     else:
                         self._waiting = (ns, y)
             else:
-                r, source = self._scheduled(y)
+                r, source = self._scheduled(y, ns)
                 out = self._cycle(ns, y, r, now, source)
             note, self._note = self._note, None
         if note is not None:
@@ -337,7 +341,7 @@ class ControllerNode(InputLossMixin, GraphNode):
                 return
             self._counters.inc('references')
             if not self._paired:  # a latest value: held from now on, stamp not used
-                self._schedule.hold(r[0], r[1], self.get_clock().now().nanoseconds, 'latest')
+                self._schedule.hold(r[0], r[1], self._schedule_now(), 'latest')
                 return
             ns = data.stamp_ns
             last = self._last_ns
@@ -372,9 +376,16 @@ class ControllerNode(InputLossMixin, GraphNode):
         rest of the current reference. A refused one is counted (``rejected_trajectory_*``)
         and logged with the reason; nothing changes.
         """
-        now_ns = self.get_clock().now().nanoseconds
         stamp = msg.header.stamp
         start_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        with self._lock:
+            now_ns = self._schedule_now()
+            no_state = self._newest_state_ns is None
+        if self._stamp_time and no_state:
+            self._counters.reject('rejected_trajectory_no_state',
+                                  'joint_trajectory: reference_time stamp and no joint state '
+                                  'yet to start it at; send it once the states arrive')
+            return
         try:
             pts = validate_points(
                 list(msg.joint_names), self._joints,
@@ -394,9 +405,21 @@ class ControllerNode(InputLossMixin, GraphNode):
             f'{pts.times[-1]:g} s after its start ({when}), {knots} knots, velocities '
             f"{'given' if pts.velocities is not None else 'by finite differences'}")
 
-    def _scheduled(self, y: _Sample) -> tuple[_Sample, str]:
-        """Return the scheduled reference now (holding ``y`` if nothing is scheduled)."""
-        now_ns = self.get_clock().now().nanoseconds
+    def _schedule_now(self) -> int:
+        """Return the present of the schedule (ns): the node clock, or the newest state stamp.
+
+        ``reference_time`` stamp before any state: 0 (a held point is then held from the start).
+        """
+        if self._stamp_time:
+            return 0 if self._newest_state_ns is None else self._newest_state_ns
+        return self.get_clock().now().nanoseconds
+
+    def _scheduled(self, y: _Sample, ns: int) -> tuple[_Sample, str]:
+        """Return the scheduled reference for the state stamped ``ns`` (holding ``y`` if none).
+
+        Sampled at ``ns`` (``reference_time`` stamp) or at the node clock now (clock).
+        """
+        now_ns = self._schedule_now()
         if self._schedule.empty:
             self._schedule.hold(y[0], None, now_ns, 'first_state')
             self._note = (f'no reference yet: holding the first measured position '

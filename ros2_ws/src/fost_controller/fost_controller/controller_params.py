@@ -34,7 +34,7 @@ from fost_controller.core.controllers import (
 from fost_controller.core.gl import validate_h
 from fost_controller.input_watchdog import TIMEOUT_POLICIES, check_timeout_policy
 
-__all__ = ['GAIN_PARAMETERS', 'REFERENCE_MODES', 'Structure',
+__all__ = ['GAIN_PARAMETERS', 'REFERENCE_MODES', 'REFERENCE_TIMES', 'Structure',
            'declare_gains', 'declare_options', 'declare_structure', 'gain_layout']
 
 #: Values of ``reference_mode`` (see the node's docstring and ``config/controller.yaml``):
@@ -43,6 +43,11 @@ __all__ = ['GAIN_PARAMETERS', 'REFERENCE_MODES', 'Structure',
 #: only; ``paired`` the JointState paired with each joint state by identical stamp (the lockstep
 #: graphs). Without any reference the position measured at the first state is held.
 REFERENCE_MODES = ('auto', 'latest', 'trajectory', 'paired')
+
+#: Values of ``reference_time``: the time at which the scheduled reference (trajectories, held
+#: points) is sampled for a joint state: ``clock`` the node's clock when the state arrives;
+#: ``stamp`` the state's header stamp (the driver's sampling time).
+REFERENCE_TIMES = ('clock', 'stamp')
 
 #: Per-joint parameter suffix -> :class:`JointGains` field (the ROS name spells ``lambda``).
 GAIN_PARAMETERS: dict[str, str] = {
@@ -66,6 +71,7 @@ class Structure:
     alpha_integral: str = DEFAULT_ALPHA_INTEGRAL
     gl_scheme: str = 'direct'
     reference_mode: str = 'auto'
+    reference_time: str = 'clock'
 
 
 def declare_structure(node: Any) -> Structure:
@@ -119,6 +125,15 @@ def declare_structure(node: Any) -> Structure:
                              'Before any reference the position measured at the first joint '
                              'state is held.', read_only=True,
                              constraints='one of ' + ', '.join(REFERENCE_MODES))
+    reference_time = declare(node, 'reference_time', 'clock', 'Time at which a trajectory or a '
+                             'held point is sampled for each joint state (reference_mode auto, '
+                             'latest, trajectory): clock = the node clock when the state '
+                             "arrives; stamp = the state's header stamp, the driver's sampling "
+                             'time (the reference of that very sample, whatever the transport '
+                             'delay or a lagging /clock; a trajectory stamped 0 starts at the '
+                             "newest state's stamp, header stamps are on the driver's clock, "
+                             'and one sent before any state is refused).', read_only=True,
+                             constraints='one of ' + ', '.join(REFERENCE_TIMES))
     urdf = declare(node, 'robot_description', '', 'URDF text of the arm: the nominal model of '
                    'computed_torque (ArmModel.from_urdf); empty: robot_description_file.',
                    read_only=True)
@@ -132,6 +147,9 @@ def declare_structure(node: Any) -> Structure:
     if reference_mode not in REFERENCE_MODES:
         raise ValueError(f'parameter reference_mode = {reference_mode!r} is not one of '
                          f'{REFERENCE_MODES}')
+    if reference_time not in REFERENCE_TIMES:
+        raise ValueError(f'parameter reference_time = {reference_time!r} is not one of '
+                         f'{REFERENCE_TIMES}')
     if ctype not in known:
         raise ValueError(f'controller parameters: controller_type = {ctype!r} is not one of '
                          f'{known}')
@@ -148,7 +166,8 @@ def declare_structure(node: Any) -> Structure:
     if spec.needs_model:
         model = _load_model(str(urdf), str(urdf_file), ctype)
     return Structure(str(ctype), float(h), int(memory), tuple(joints), str(reference_topic),
-                     model, str(alpha_integral), str(gl_scheme), str(reference_mode))
+                     model, str(alpha_integral), str(gl_scheme), str(reference_mode),
+                     str(reference_time))
 
 
 def _load_model(urdf: str, urdf_file: str, ctype: str) -> ArmModel:

@@ -183,10 +183,14 @@ class CMAES:
         return f
 
     def run(self, seed: int = 0,
-            callback: Callable[[int, float, FloatArray], None] | None = None) -> CMAResult:
+            callback: Callable[[int, float, FloatArray], None] | None = None, *,
+            x0: FloatArray | None = None) -> CMAResult:
         """Run to the budget or the last restart; ``callback(episodes, best_f, best_x)``.
 
         The callback is called after every generation with the episodes spent so far.
+        ``x0`` (box coordinates, inside the box): the first run starts there instead of at a
+        random point, and ``x0`` itself is scored first (one episode), so the result is never
+        worse than the start; restarts start at random points as without it.
         """
         import cma
 
@@ -200,6 +204,12 @@ class CMAES:
         anytime: list[tuple[int, float]] = []
         runs: list[dict[str, Any]] = []
         main_budget = s.max_evaluations - s.refine_evaluations
+        z_start = None
+        if x0 is not None:
+            z_start = (np.asarray(x0, dtype=np.float64) - self._lo) / self._width
+            if z_start.shape != (dim,) or not np.all((z_start >= 0.0) & (z_start <= 1.0)):
+                raise ValueError(f'x0 = {list(map(float, np.ravel(x0)))} is not a point of the '
+                                 f'{dim}-dimensional box')
 
         def one_run(x0: FloatArray, sigma: float, popsize: int, budget: int,
                     kind: str) -> None:
@@ -230,11 +240,24 @@ class CMAES:
                          'best_f': run_best if math.isfinite(run_best) else None,
                          'stop': stop})
 
+        if z_start is not None:
+            f0 = self.evaluate(self.to_box(z_start[None, :]))
+            if math.isfinite(f0[0]):
+                best_f, best_z = float(f0[0]), z_start.copy()
+            history.append(best_f)
+            anytime.append((self.n_evaluations, best_f))
+            runs.append({'kind': 'start', 'popsize': 1, 'sigma0': 0.0, 'evaluations': 1,
+                         'best_f': best_f if math.isfinite(best_f) else None,
+                         'stop': {'start point': 1}})
+            if callback is not None:
+                callback(self.n_evaluations, best_f, self.to_box(best_z))
         popsize = s.popsize
         restart = 0
         while self.n_evaluations + popsize <= main_budget and restart <= s.max_restarts:
-            x0 = rng.random(dim)
-            one_run(x0, s.sigma0, popsize, main_budget - self.n_evaluations,
+            z0 = rng.random(dim)
+            if restart == 0 and z_start is not None:
+                z0 = z_start
+            one_run(z0, s.sigma0, popsize, main_budget - self.n_evaluations,
                     'first' if restart == 0 else 'restart')
             restart += 1
             popsize *= s.incpopsize

@@ -102,6 +102,27 @@ def test_diverged_candidates_rank_last() -> None:
     assert np.isfinite(res.best_f) and res.best_x[0] <= 1.0
 
 
+def test_start_point_scored_first_and_searched_around() -> None:
+    """x0 is the first episode (f ~ 0 at the sphere's centre); the first generation is near it."""
+    c = 0.5 + 0.1 * np.arange(4)
+    seen: list[np.ndarray] = []
+
+    def sphere(X: np.ndarray) -> np.ndarray:
+        seen.append(X.copy())
+        return _shifted_sphere(X)
+
+    s = CMASettings(popsize=6, sigma0=0.001, max_evaluations=61, max_restarts=0)
+    res = CMAES(sphere, _box(4), s).run(0, x0=c)
+    assert res.anytime[0][0] == 1 and res.anytime[0][1] < 1e-28  # c up to the unit-cube map
+    np.testing.assert_allclose(res.best_x, c, rtol=0, atol=1e-14)
+    assert res.runs[0]['kind'] == 'start' and res.runs[1]['kind'] == 'first'
+    np.testing.assert_allclose(seen[0], c[None, :], rtol=0, atol=1e-14)
+    # unit-cube step 0.001 on a box 5 wide: the first generation within 10 steps of x0
+    assert np.abs(seen[1] - c).max() < 10 * 0.001 * 5.0
+    with pytest.raises(ValueError, match='not a point'):
+        CMAES(sphere, _box(4), s).run(0, x0=np.full(4, 3.5))
+
+
 @pytest.mark.parametrize(('kw', 'needle'), [
     ({'popsize': 3}, 'popsize'), ({'sigma0': 0.0}, 'sigma0'), ({'sigma0': 1.5}, 'sigma0'),
     ({'max_evaluations': 10}, 'max_evaluations'), ({'incpopsize': 0}, 'incpopsize'),

@@ -65,7 +65,8 @@ def _one_run(tmp: Path, name: str, domain: int) -> dict[str, Any]:
         procs.append(subprocess.Popen(
             [str(CONTROLLER), '--ros-args', '--params-file', str(GAINS), '-p',
              'use_sim_time:=true', '-p', 'lockstep:=true', '-p', 'reference_mode:=trajectory',
-             '-p', 'state_timeout:=30.0'],  # the gate holds the loop while the tuner acts
+             '-p', 'reference_time:=stamp', '-p', 'state_timeout:=30.0'],  # the gate holds
+            # the loop while the tuner acts
             env=env, stdout=logs['controller'], stderr=subprocess.STDOUT))
         deadline = time.monotonic() + 60.0
         while True:  # the controller's parameter services first, then the tuner, the plant

@@ -162,6 +162,50 @@ def test_deployable_objective_record(tmp_path: Path, tune: ModuleType) -> None:
     assert 'deployable objective' in out.read_text().splitlines()[1]
 
 
+def test_start_gains_are_the_first_episode(tmp_path: Path, tune: ModuleType) -> None:
+    """--start scores the given gains first (their own OBF) and the best is never worse."""
+    from fost_controller.core.controllers import JointGains
+    from fost_controller.params_file import read_params_file
+    from fost_study.readings import DEFAULT, simulation_config
+    from fost_study.simulator import StudyCase, simulate
+
+    out = tmp_path / 'start.yaml'
+    start = CONFIG / 'fofpid.yaml'
+    assert tune.main(['--controller', 'fofpid', '--out', str(out), '--start', str(start),
+                      '--cma-sigma', '0.01', '--restarts', '0', '--cma-popsize', '6',
+                      '--budget', '13', '--duration', '0.2', '--quiet',
+                      '--sensitivity-patterns', '0', '--executor', 'serial']) == 0
+    rec = json.loads(out.with_suffix('.json').read_text())
+    gains = read_params_file(start, 'fofpid').gains
+    cfg = simulation_config(DEFAULT, study='tracking', duration=0.2, controller='fofpid')
+    ep = simulate([JointGains(**g) for g in gains], StudyCase('tracking', 0.0, 0, 0.2), cfg,
+                  record=False)
+    assert rec['start']['params_file'] == str(start)
+    assert rec['anytime'][0] == [1, pytest.approx(float(ep.metrics.obf), rel=1e-12)]
+    assert rec['best_f'] <= rec['anytime'][0][1] and rec['restarts'][0]['kind'] == 'start'
+
+
+@pytest.mark.parametrize(('args', 'message'), [
+    (['--optimizer', 'de'], '--start is for --optimizer cma'),
+    (['--controller', 'pid'], '--start is for the fuzzy controllers'),
+    (['--start-file', 'fostfpid.yaml'], "controller_type 'fostfpid' != expected 'fofpid'"),
+])
+def test_bad_start_rejected(tmp_path: Path, tune: ModuleType,
+                            capsys: pytest.CaptureFixture[str], args: list[str],
+                            message: str) -> None:
+    """--start with another optimizer, a baseline or another controller's file exits 2."""
+    start = CONFIG / 'fofpid.yaml'
+    if args[0] == '--start-file':
+        start, args = CONFIG / args[1], []
+    ctrl = [] if '--controller' in args else ['--controller', 'fofpid']
+    out = tmp_path / 'x.yaml'
+    assert tune.main([*ctrl, *args, '--out', str(out), '--start', str(start), '--budget', '24',
+                      '--duration', '0.2', '--quiet']) == tune.EXIT_USAGE
+    err = capsys.readouterr().err
+    assert message in err, err
+    assert not out.exists()
+
+
 def test_iostfpid_searches_12_gains_with_orders_fixed(tmp_path: Path, tune: ModuleType) -> None:
     """IOSTFPID: a 12-dimensional search, mu = lambda = 1 in the YAML and recorded as fixed."""
     out = tmp_path / 'io.yaml'

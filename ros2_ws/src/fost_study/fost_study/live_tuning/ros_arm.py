@@ -4,10 +4,12 @@ What it uses of the controller node (``fost_controller`` controller_node, any de
 real arm's driver, the MuJoCo driver, ``driver_host``, the lockstep or realtime graph):
 
 * its parameter services (:class:`rclpy.parameter_client.AsyncParameterClient`): the read-only
-  ``controller_type``, ``h``, ``joints``, ``effort_limit`` and ``reference_mode`` are checked
-  at start; the 18 gains ``<joint>.kp|kd|kupd|kupi|mu|lambda`` are set in one
-  ``set_parameters_atomically`` request (the node applies them at one cycle boundary), a refusal
-  raising :class:`ArmError` with the node's reason;
+  ``controller_type``, ``h``, ``joints``, ``effort_limit``, ``reference_mode`` and
+  ``reference_time`` (must be ``stamp``: the trajectory sampled at each state's stamp, on the
+  clock the episodes are timed on) are checked at start; the 18 gains
+  ``<joint>.kp|kd|kupd|kupi|mu|lambda`` are set in one ``set_parameters_atomically`` request
+  (the node applies them at one cycle boundary), a refusal raising :class:`ArmError` with the
+  node's reason;
 * ``<node>/joint_trajectory`` (``trajectory_msgs/JointTrajectory``, header stamp = the start on
   the arm's clock): the tuning trajectory and the moves;
 * ``/joint_states`` (the driver's joint positions and speeds) and ``<node>/state``
@@ -128,7 +130,8 @@ class RosArm:
         if not self.client.wait_for_services(timeout_sec=self.timeout):
             raise ArmError(f'{self.remote}: parameter services not available within '
                            f'{self.timeout:g} s (is the node running? same ROS_DOMAIN_ID?)')
-        names = ['controller_type', 'h', 'joints', 'effort_limit', 'reference_mode']
+        names = ['controller_type', 'h', 'joints', 'effort_limit', 'reference_mode',
+                 'reference_time']
         res = self._call(self.client.get_parameters(names), 'get_parameters')
         v = dict(zip(names, (parameter_value_to_python(x) for x in res.values), strict=True))
         from fost_controller.core.gains import FUZZY_CONTROLLERS
@@ -140,6 +143,11 @@ class RosArm:
             raise ArmError(f'{self.remote} has reference_mode {v["reference_mode"]!r}: it '
                            'ignores ~/joint_trajectory (start it with reference_mode auto or '
                            'trajectory)')
+        if v['reference_time'] != 'stamp':
+            raise ArmError(f'{self.remote} has reference_time {v["reference_time"]!r}: it '
+                           'samples its trajectory at its own clock, which may lag the states '
+                           "(the episodes are timed on the states' stamps; start it with "
+                           'reference_time stamp)')
         self.controller_type = str(v['controller_type'])
         self.h = float(v['h'])
         self.joints = list(v['joints'])

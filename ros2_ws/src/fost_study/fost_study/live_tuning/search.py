@@ -36,18 +36,7 @@ __all__ = ['LocalSearch', 'make_search', 'start_coordinates']
 
 def start_coordinates(space: SearchSpace, x18: Sequence[float]) -> NDArray[np.float64]:
     """Search coordinates ``z0`` of the gains ``x18``; ValueError if outside the box."""
-    from fost_study.tuning.space import param_names
-
-    names = param_names(space.controller)
-    z = []
-    for n in space.searched:
-        v = float(x18[names.index(n)])
-        lo, hi = space.bounds[n]
-        if not lo <= v <= hi:
-            raise ValueError(f'start gain {n} = {v!r} is outside the box [{lo!r}, {hi!r}] '
-                             '(widen it with --bound)')
-        z.append(math.log10(v) if space.is_log(n) else v)
-    return np.array(z)
+    return space.coordinates(x18)
 
 
 class LocalSearch:

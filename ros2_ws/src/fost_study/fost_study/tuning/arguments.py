@@ -105,6 +105,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help='initial step as a fraction of the box width (default 0.25)')
     cm.add_argument('--restarts', type=int, default=9,
                     help='restarts with a doubled population after the first run (default 9)')
+    cm.add_argument('--start', type=Path, default=None, metavar='GAINS.yaml',
+                    help='start the first run from these gains (a controller_node params file, '
+                         'e.g. config/fostfpid.yaml; scored first) instead of a random point: '
+                         'with a small --cma-sigma and --restarts 0, a local search from them')
     cm.add_argument('--refine', type=int, default=0, metavar='EPISODES',
                     help='episodes kept at the end of --budget for a local CMA-ES from the best '
                          'point, step --refine-sigma (default 0: none)')

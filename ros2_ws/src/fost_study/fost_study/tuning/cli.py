@@ -110,6 +110,29 @@ def _check_meta(path: Path, meta: dict[str, Any], resume: bool) -> None:
         raise TuneError(f'cannot resume {str(path)!r}: ' + '; '.join(diff))
 
 
+def _start_point(args: argparse.Namespace, space: Any) -> dict[str, Any] | None:
+    """Return the ``--start`` gains as ``{'params_file', 'vector', 'search_space'}`` (or None)."""
+    if args.start is None:
+        return None
+    from fost_controller.params_file import ParamsFileError, read_params_file
+
+    if args.optimizer != 'cma':
+        raise TuneError(f'--start is for --optimizer cma, not {args.optimizer}')
+    try:
+        params = read_params_file(args.start, args.controller)
+    except ParamsFileError as exc:
+        raise TuneError(f'--start {str(args.start)!r}: {exc}') from None
+    if params.controller_type != args.controller:
+        raise TuneError(f'--start {str(args.start)!r} holds {params.controller_type} gains, '
+                        f'not {args.controller}')
+    x18 = [float(g[f]) for g in params.gains for f in FIELDS]
+    try:
+        z = space.coordinates(x18)
+    except ValueError as exc:
+        raise TuneError(f'--start {str(args.start)!r}: {exc}') from None
+    return {'params_file': str(args.start), 'vector': x18, 'search_space': [float(v) for v in z]}
+
+
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Tune, write the YAML and JSON, optionally apply; return the exit status."""
     from fost_study.cuckoo_search import CheckpointMismatchError
@@ -135,6 +158,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if args.checkpoint is not None and (args.optimizer != 'cuckoo' or len(seeds) > 1):
         raise TuneError('--checkpoint needs --optimizer cuckoo and a single seed')
     if registry.get(args.controller).family != 'fuzzy':
+        if args.start is not None:
+            raise TuneError('--start is for the fuzzy controllers')
         return _run_baseline(args, argv, seeds, workers)
     overrides = load_bounds_file(args.bounds) if args.bounds is not None else []
     overrides += [parse_bound(s) for s in args.bound]
@@ -160,6 +185,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         inner = chatter
     objective = make_space_objective(space, inner)
     bounds = space.csa_bounds()
+    start = _start_point(args, space)
     meta: dict[str, Any] = {'controller': args.controller, 'case': case.case_id,
                             'gain_scale': args.gain_scale}
     if args.objective != 'paper':  # paper-objective sidecars stay as they were
@@ -193,7 +219,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 res = run_optimizer(spec, objective, bounds, seed,
                                     executor=None if serial else executor, chunks=workers,
                                     callback=progress, checkpoint=args.checkpoint,
-                                    resume=args.resume)
+                                    resume=args.resume,
+                                    x0=None if start is None else start['search_space'])
                 progress.close()
                 runs.append(SeedRun(seed, res, tuple(natural_vector(space, res.best_x))))
     except StopRequestedError as stop:
@@ -268,6 +295,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                   'iterations': r.result.iterations, 'evaluations': r.result.n_evaluations,
                   'stopped_by': r.result.stopped_by, 'wall_time_s': r.result.wall_time_s,
                   'best_vector': list(r.x18)} for r in runs],
+        'start': start,
         'gain_scale': args.gain_scale,
         'bounds': space.to_dict(),
         'bounds_rationale': {f: BOUNDS_RATIONALE[f] for f in FIELDS},

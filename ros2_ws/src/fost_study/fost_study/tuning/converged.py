@@ -166,12 +166,15 @@ class OptimizerSpec:
 def run_optimizer(spec: OptimizerSpec, objective: Any, bounds: Any, seed: int, *,
                   executor: Any = None, chunks: int = 1,
                   callback: Callable[[int, float, np.ndarray], None] | None = None,
-                  checkpoint: Any = None, resume: bool = False) -> Any:
+                  checkpoint: Any = None, resume: bool = False, x0: Any = None) -> Any:
     """Run one seed of ``spec`` on ``objective`` over ``bounds``; return its result.
 
     ``executor`` (``submit``) and ``chunks`` split each population; ``checkpoint``/``resume``
-    are the cuckoo search's (differential evolution has none: ValueError).
+    are the cuckoo search's (differential evolution has none: ValueError); ``x0`` (box
+    coordinates) is CMA-ES's start point (the others: ValueError).
     """
+    if x0 is not None and spec.name != 'cma':
+        raise ValueError(f'a start point is for CMA-ES, not {spec.name}')
     if spec.name == 'cuckoo':
         from fost_study.cuckoo_search import CuckooSearch
 
@@ -186,7 +189,7 @@ def run_optimizer(spec: OptimizerSpec, objective: Any, bounds: Any, seed: int, *
 
         es = CMAES(objective, bounds, spec.settings, executor=executor,
                    chunks=chunks if executor is not None else 1)
-        return es.run(int(seed), callback)
+        return es.run(int(seed), callback, x0=x0)
     from fost_study.differential_evolution import DifferentialEvolution
 
     de = DifferentialEvolution(objective, bounds, spec.settings, executor=executor,

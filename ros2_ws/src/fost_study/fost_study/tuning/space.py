@@ -239,6 +239,22 @@ class SearchSpace:
         base = tuple(self.fixed.get(n, 0.0) for n in names)
         return cols, logs, base
 
+    def coordinates(self, x18: Sequence[float]) -> np.ndarray:
+        """Search-box point of the 18-vector ``x18`` (log10 where searched so).
+
+        Raises ValueError when a searched entry is outside its bounds.
+        """
+        names = param_names(self.controller)
+        z = []
+        for n in self.searched:
+            v = float(x18[names.index(n)])
+            lo, hi = self.bounds[n]
+            if not lo <= v <= hi:
+                raise ValueError(f'start gain {n} = {v!r} is outside the box [{lo!r}, {hi!r}] '
+                                 '(widen it with --bound)')
+            z.append(math.log10(v) if self.is_log(n) else v)
+        return np.array(z)
+
     def to_vector(self, z: Sequence[float]) -> np.ndarray:
         """18-vector (natural units) of a CSA point."""
         return expand_population(np.asarray(z, dtype=np.float64)[None, :],
