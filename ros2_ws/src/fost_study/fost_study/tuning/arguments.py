@@ -171,6 +171,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--sensitivity-patterns', type=int, default=SENSITIVITY_PATTERNS,
                    metavar='K', help='random sign patterns of the 1e-12 gain perturbation '
                    f'of the sensitivity figure (default {SENSITIVITY_PATTERNS}; 0: skip)')
+    p.add_argument('--pick', choices=('best', 'eligible'), default='best',
+                   help='best (default): the YAML holds the best point found; eligible: the '
+                        'best point a run found with OBF sensitivity <= 1e-9 (non-chaotic) and '
+                        'every torque-TV ratio <= 20, checked among its successive bests from '
+                        'the best backwards (the shipping rule; the record lists the checks)')
     p.add_argument('--quiet', action='store_true', help='no progress bar')
     add_reading_arguments(p)
     return p

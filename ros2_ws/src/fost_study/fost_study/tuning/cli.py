@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from fost_controller import registry
 from fost_controller.params_file import gains_block
 
@@ -36,6 +37,7 @@ from fost_study.tuning.converged import (
     parse_seeds,
     run_optimizer,
 )
+from fost_study.tuning.eligible import Incumbent, pick_eligible
 from fost_study.tuning.errors import (
     EXIT_APPLY_FAILED,
     EXIT_INTERRUPTED,
@@ -108,6 +110,35 @@ def _check_meta(path: Path, meta: dict[str, Any], resume: bool) -> None:
             if saved.get(k) != v]
     if diff:
         raise TuneError(f'cannot resume {str(path)!r}: ' + '; '.join(diff))
+
+
+def _watching(progress: Any, found: list[Incumbent], space: Any) -> Any:
+    """Return a callback that feeds ``progress`` and appends each new best to ``found``."""
+    def callback(episodes: int, best_f: float, best_x: Any) -> None:
+        if math.isfinite(best_f) and (not found or best_f < found[-1].f):
+            found.append(Incumbent(int(episodes), float(best_f),
+                                   tuple(float(v) for v in natural_vector(space, best_x))))
+        progress(episodes, best_f, best_x)
+    return callback
+
+
+def _pick(args: argparse.Namespace, runs: Sequence[SeedRun],
+          incumbents: dict[int, list[Incumbent]], case: Any, config: Any,
+          tv_ref: Sequence[float]) -> dict[str, Any]:
+    """``--pick eligible``: every seed's best eligible incumbent and the lowest of them."""
+    per_seed = []
+    for r in runs:
+        got = pick_eligible(args.controller, incumbents.get(r.seed, []), case, config, tv_ref)
+        per_seed.append({'seed': r.seed, 'best_f': r.best_f, **got})
+    ok = [p for p in per_seed if p['pick'] is not None]
+    best = min(ok, key=lambda p: p['pick']['f']) if ok else None
+    if best is None:
+        print('[tune] warning: --pick eligible: no eligible incumbent in any seed; the YAML '
+              'holds the best point found, which is not eligible', file=sys.stderr)
+    return {'rule': per_seed[0]['rule'] if per_seed else None,
+            'seed': None if best is None else best['seed'],
+            'pick': None if best is None else best['pick'],
+            'seeds': [{k: v for k, v in p.items() if k != 'rule'} for p in per_seed]}
 
 
 def _start_point(args: argparse.Namespace, space: Any) -> dict[str, Any] | None:
@@ -207,6 +238,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     c0 = time.process_time()
     serial = args.executor == 'serial' or (workers == 1 and args.executor != 'dask')
     runs: list[SeedRun] = []
+    incumbents: dict[int, list[Incumbent]] = {}
     progress: Progress | None = None
     try:
         with open_executor('serial' if serial else args.executor, workers,
@@ -216,13 +248,15 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 progress = Progress(label, max_iter, n_first, args.stop_after, quiet=args.quiet,
                                     per_iteration=per_iter,
                                     unit='episodes' if spec.name == 'cma' else 'iter')
+                found: list[Incumbent] = []
                 res = run_optimizer(spec, objective, bounds, seed,
                                     executor=None if serial else executor, chunks=workers,
-                                    callback=progress, checkpoint=args.checkpoint,
-                                    resume=args.resume,
+                                    callback=_watching(progress, found, space),
+                                    checkpoint=args.checkpoint, resume=args.resume,
                                     x0=None if start is None else start['search_space'])
                 progress.close()
                 runs.append(SeedRun(seed, res, tuple(natural_vector(space, res.best_x))))
+                incumbents[seed] = found
     except StopRequestedError as stop:
         if progress is not None:
             progress.close()
@@ -245,6 +279,11 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     result = best_run.result
 
     x18 = natural_vector(space, result.best_x)
+    picked = None
+    if args.pick == 'eligible':
+        picked = _pick(args, runs, incumbents, case, config, chatter.tv_ref)
+        if picked['pick'] is not None:
+            x18 = np.array(picked['pick']['x18'])
     metrics = resimulate(args.controller, x18, case, config)
     chatter_fig = chatter_record(metrics, case.h, chatter.tv_ref, args.chatter_weight)
     sensitivity = (obf_sensitivity(args.controller, x18, case, config,
@@ -332,8 +371,13 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         'params_file': str(args.out),
         'created': time.strftime('%Y-%m-%dT%H:%M:%S%z'),
     }
-    if objective_value is not None and math.isfinite(result.best_f):
-        data['best_f_minus_resimulated'] = result.best_f - objective_value
+    if picked is not None:
+        data['pick'] = picked
+        if picked['pick'] is not None:
+            data['best_f_search'] = data['best_f']
+            data['best_f'] = picked['pick']['f']
+    if objective_value is not None and math.isfinite(data['best_f'] or math.inf):
+        data['best_f_minus_resimulated'] = data['best_f'] - objective_value
     try:
         rec_rel = os.path.relpath(record, args.out.parent)
     except ValueError:
