@@ -49,6 +49,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument('--joint-states', default='/joint_states', help="the arm's joint states")
     p.add_argument('--record', type=Path, default=Path('live_tuning.json'),
                    help='the JSON record; an existing one of the same setup is resumed')
+    p.add_argument('--bag', type=Path, default=None, metavar='DIR',
+                   help='write one rosbag2 (MCAP) per episode under DIR: joint states, '
+                        'commands, the reference and the record entry')
     p.add_argument('--out', type=Path, default=None, metavar='BEST.yaml',
                    help='write the best gains as a params file at the end')
     g = p.add_argument_group('search')
@@ -117,7 +120,8 @@ def _plan(args: argparse.Namespace, space: Any, x: Sequence[float] | None,
              f'+-{limits.effort_limit:g} N*m; then: best gains, hold, candidate discarded, '
              f'step x{search.shrink:g}',
              f'  record: {args.record}' + (' (exists: resumed)' if args.record.exists()
-                                           else ''),
+                                           else '')
+             + (f'; a bag per episode under {args.bag}' if args.bag else ''),
              '  box (never left) and start gains:']
     names = param_names(space.controller)
     for n in space.searched:
@@ -175,7 +179,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(_plan(args, space, x, (episode, limits, search)))
         rec = run_live(arm, space, x, episode, limits, search, args.record,
                        arm_info={'backend': 'ros', 'node': args.node,
-                                 'joint_states': args.joint_states, 'h': arm.h})
+                                 'joint_states': args.joint_states, 'h': arm.h},
+                       bag=args.bag)
         if args.out is not None:
             _write_best(args.out, controller, rec, params)
         best = rec['best']

@@ -224,6 +224,33 @@ def test_the_score_is_compute_metrics_of_the_arrays(tmp_path: Path) -> None:
                             abs_tol=bound)
 
 
+def test_every_episode_has_a_bag_of_what_it_used(tmp_path: Path) -> None:
+    """--bag: one MCAP bag per episode, read back with rosbags: samples, commands, entry, OBF."""
+    from rosbags.highlevel import AnyReader
+
+    arm = FakeArm(kp_best=X0[0] * 1.1)
+    rec = _run(tmp_path, arm, SearchConfig(episodes=2, seed=4), bag=tmp_path / 'bags')
+    episodes = [s for s in arm.captured if s.t.size == round(SHORT.duration / arm.h) + 1]
+    assert sorted(p.name for p in (tmp_path / 'bags').iterdir()) == [
+        'episode_0000', 'episode_0001', 'episode_0002']
+    for s, e in zip(episodes, rec['episodes'], strict=True):
+        got: dict[str, list] = {}
+        with AnyReader([tmp_path / 'bags' / f'episode_{e["index"]:04d}']) as reader:
+            for conn, stamp, raw in reader.messages():
+                got.setdefault(conn.topic, []).append((stamp, reader.deserialize(raw,
+                                                                                 conn.msgtype)))
+        js = got['/joint_states']
+        assert [t for t, _ in js] == [round(t * 1e9) for t in s.t]
+        np.testing.assert_array_equal([m.position for _, m in js], s.theta)
+        u = np.array([m.data for _, m in got['/fost_controller/commands']])
+        np.testing.assert_array_equal(u, s.u)
+        r = np.array([m.position for _, m in got['/tune_live/reference']])
+        m = compute_metrics(r[1:], s.theta[1:], s.u[1:], arm.h, u_initial=s.u[0])
+        assert math.isclose(float(m.obf), e['obf'], rel_tol=1e-9)
+        entry = json.loads(got['/tune_live/episode'][0][1].data)
+        assert entry == {k: v for k, v in e.items() if k != 'best_obf'}
+
+
 def test_dry_run_prints_the_plan_and_touches_nothing(tmp_path: Path,
                                                     capsys: pytest.CaptureFixture[str]) -> None:
     """tune_live --dry-run: exit 0, the plan names the limits and the box; no record written."""

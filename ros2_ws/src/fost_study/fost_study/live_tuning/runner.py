@@ -78,6 +78,8 @@ class _Episodes:
         self.ref = self.knots.reference(np.arange(self.n) * self.h)
         self.start = self.knots.positions[0]
         self.mirror = ReferenceSchedule(3)
+        #: The last episode's samples and the controller's reference at each (for the bag).
+        self.last: tuple[Samples, NDArray[np.float64]] | None = None
 
     def _send(self, knots: Knots, t0: float, immediate: bool = False) -> None:
         """Send ``knots`` started at ``t0`` (after the newest state) to the arm and the copy."""
@@ -106,6 +108,7 @@ class _Episodes:
             return mon.check(k * h, self.ref[k], y, yd, u)
 
         s = arm.run(t0 - h, t0 + self.n * h, check)
+        self.last = (s, np.array([self._reference(t) for t in s.t]).reshape(-1, 3))
         if s.abort is not None:
             # the safe policy: the best gains, then hold where the arm is (from the next
             # stamps on: it replaces the candidate's trajectory), for ``lead`` s
@@ -177,10 +180,11 @@ def run_live(arm: Arm, space: SearchSpace, x18: Sequence[float], episode: Episod
              limits: Limits, search: SearchConfig, record_path: Path,
              arm_info: dict[str, Any] | None = None,
              log: Callable[[str], None] = print,
-             stop_after: int | None = None) -> dict[str, Any]:
+             stop_after: int | None = None, bag: Path | None = None) -> dict[str, Any]:
     """Tune ``arm`` live from the gains ``x18`` (see the module notes); return the record.
 
     ``stop_after``: play at most this many episodes in this call (tests: a run cut short).
+    ``bag``: a directory that gets one bag per episode (:mod:`.bag`).
     """
     x_start = np.asarray(x18, dtype=float)
     start_coordinates(space, x_start)  # the start must lie in the box
@@ -190,6 +194,16 @@ def run_live(arm: Arm, space: SearchSpace, x18: Sequence[float], episode: Episod
     if eps:
         log(f'[tune_live] resuming {record_path}: {len(eps)} episodes recorded')
     play = _Episodes(arm, episode, limits, log)
+    bags = None
+    if bag is not None:
+        from fost_study.live_tuning.bag import EpisodeBags
+
+        bags = EpisodeBags(bag, getattr(arm, 'joints', ('joint1', 'joint2', 'joint3')))
+
+    def keep(entry: dict[str, Any]) -> None:
+        if bags is not None and play.last is not None:
+            bags.write(entry['index'], play.last[0], play.last[1], entry)
+
     best_x = np.array(rec['best']['gains']) if rec['best'] else x_start
     best_obf = rec['best']['obf'] if rec['best'] else math.inf
     played = 0
@@ -211,11 +225,13 @@ def run_live(arm: Arm, space: SearchSpace, x18: Sequence[float], episode: Episod
         if res['abort'] is not None:
             rec['episodes'].append({'index': 0, 'w': None, 'gains': x_start.tolist(), **res,
                                     'scale': 1.0, 'best_obf': None})
+            keep(rec['episodes'][-1])
             write_record(record_path, rec)
             raise LiveError(f'the start gains crossed a limit ({res["abort"]}): tune offline '
                             'first or loosen the limits')
-        add({'index': 0, 'w': None, 'gains': x_start.tolist(), **res, 'scale': 1.0},
-            time.perf_counter() - w0)
+        first = {'index': 0, 'w': None, 'gains': x_start.tolist(), **res, 'scale': 1.0}
+        keep(first)
+        add(first, time.perf_counter() - w0)
         log(f'[tune_live] episode 0 (start gains): OBF {res["obf"]:.6g}')
         played += 1
         play.home(best_x)
@@ -241,6 +257,7 @@ def run_live(arm: Arm, space: SearchSpace, x18: Sequence[float], episode: Episod
                 f'{a["value"]} > {a["bound"]} at {a["time"]} s): best gains set, holding; '
                 f'candidate discarded, step x{s.scale():.3g}')
             rec.setdefault('aborts', []).append({'index': i, **a})
+        keep(entry)
         play.home(best_x)
         add(entry, time.perf_counter() - w0)
         if res['abort'] is None:
