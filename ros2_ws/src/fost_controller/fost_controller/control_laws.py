@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +40,7 @@ from fost_controller.core.computed_torque import ComputedTorqueConfig, ComputedT
 from fost_controller.core.controllers import (
     DEFAULT_ALPHA_INTEGRAL,
     ControllerConfig,
+    ControllerType,
     FostController,
     JointGains,
 )
@@ -125,7 +126,9 @@ class _ComputedTorqueLaw(ControlLaw):
 
 def fuzzy_law(ctx: LawContext) -> ControlLaw:
     """Return the fuzzy family's law (:class:`FostController`, eqs. 36-42) for ``ctx``."""
-    config = ControllerConfig(controller_type=ctx.controller_type, h=ctx.h, memory=ctx.memory,
+    # the name: ControllerConfig converts it to its ControllerType (a str enum)
+    ctype = cast(ControllerType, ctx.controller_type)
+    config = ControllerConfig(controller_type=ctype, h=ctx.h, memory=ctx.memory,
                               alpha_integral=ctx.alpha_integral, gl_scheme=ctx.gl_scheme)
     return _FuzzyLaw(FostController(config, [JointGains(**g) for g in ctx.gains]))
 

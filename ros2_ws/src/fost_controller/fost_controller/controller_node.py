@@ -428,6 +428,7 @@ class ControllerNode(InputLossMixin, GraphNode):
         if pt is None:  # a held point scheduled later than now (clock stepped back)
             self._schedule.hold(y[0], None, now_ns, 'first_state')
             pt = self._schedule.sample(now_ns)
+        assert pt is not None  # a point held from now_ns on is in effect at now_ns
         return (pt.position, pt.velocity), pt.source
 
     def _held_point(self, y: _Sample) -> _Sample:

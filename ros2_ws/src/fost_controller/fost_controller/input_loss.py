@@ -18,11 +18,29 @@ node provides the lock, the watchdog, the outlets, the counters and the options.
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING, Any
 
 from fost_msgs.msg import ControllerState
 from fost_ros.cdr import encode_command_cdr
 
 from fost_controller.input_watchdog import policy_command
+
+if TYPE_CHECKING:
+    import threading
+
+    from fost_ros.composition import Outlet
+    from fost_ros.graph_node import GraphNode
+    from fost_ros.pairing import StampPairer
+    from rclpy.clock import Clock
+    from rclpy.timer import Timer
+
+    from fost_controller.controller_state import StateMessages
+    from fost_controller.input_watchdog import InputWatchdog
+
+    # for mypy the mixin is the node it is mixed into; at run time it stays a plain class
+    _MixinBase = GraphNode
+else:
+    _MixinBase = object
 
 __all__ = ['CHECK_PERIOD_MAX', 'InputLossMixin', 'check_period']
 
@@ -39,8 +57,37 @@ def check_period(state_timeout: float, loss_rate: float) -> float:
     return max(1.0 / loss_rate, min(0.1 * state_timeout, CHECK_PERIOD_MAX))
 
 
-class InputLossMixin:
+class InputLossMixin(_MixinBase):
     """Input-loss handling of the controller node (a mixin)."""
+
+    if TYPE_CHECKING:  # what the node provides (set in ControllerNode.__init__)
+        _lock: threading.RLock
+        _watch: InputWatchdog
+        _pairer: StampPairer[Any, Any]
+        _steady: Clock
+        _system_clock: Clock
+        _watchdog_timer: Timer | None
+        _loss_timer: Timer | None
+        state_out: Outlet
+        _state_msgs: StateMessages
+        _joints: tuple[str, ...]
+        _h: float
+        _state_timeout: float
+        _timeout_policy: str
+        _timeout_rate: float
+        _publish_state: bool
+        _cycle_index: int
+        _cmd: tuple[bytes, list[float], int | None] | None
+        _closed: bool
+        _tripped: bool
+        _trip_reason: str
+        _trip_wall: float
+        _trip_sent: int
+        _trip_logged: float
+        _note: str | None
+
+        def _emit(self, out: tuple[ControllerState | None,
+                                   tuple[bytes, list[float], int | None] | None]) -> None: ...
 
     def _start_watchdog(self) -> None:
         """(Re)create the input-loss timers (steady wall clock).

@@ -131,7 +131,7 @@ def run_nodes(nodes: Iterable[Any], *, executor: Any = None, slice_s: float = 0.
     for n in nodes:
         ex.add_node(n)
     stop = _StopFlag()
-    previous: dict[int, Any] = {}
+    previous: dict[signal.Signals, Any] = {}
     if handle_signals:
         for s in (signal.SIGINT, signal.SIGTERM):
             previous[s] = signal.signal(s, stop)
@@ -215,6 +215,7 @@ def node_help(factory: Callable[..., Any], name: str, args: list[str] | None = N
     ros_args = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
     declared: dict[str, tuple[Any, Any]] = {}
 
+    # mypy cannot check a class whose base is only known at run time (factory): the ignore
     class Probe(factory):  # type: ignore[misc, valid-type]
         def declare_parameters(self, namespace: str, parameters: Any,
                                ignore_override: bool = False) -> Any:

@@ -20,7 +20,15 @@ from __future__ import annotations
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from typing import Protocol
+
+    class _MatchedCount(Protocol):
+        """What a watch reads of its subscription (an rclpy ``Subscription`` has it)."""
+
+        def get_publisher_count(self) -> int: ...
 
 __all__ = ['WriterReport', 'WriterWatch', 'normalize_writer']
 
@@ -83,7 +91,7 @@ class WriterWatch:
     """
 
     def __init__(self, node: object, topic: str, allowed: Iterable[str],
-                 subscription: object | None = None) -> None:
+                 subscription: _MatchedCount | None = None) -> None:
         self._node = node
         self.topic = topic
         self.allowed = frozenset(normalize_writer(a) for a in allowed)
@@ -96,12 +104,14 @@ class WriterWatch:
 
     def refresh(self) -> WriterReport:
         """Re-read the graph's publishers of the topic; return (and keep) the report."""
-        matched = (self.subscription.get_publisher_count()  # type: ignore[attr-defined]
+        matched = (self.subscription.get_publisher_count()
                    if self.subscription is not None else 0)
         node: Any = self._node
         self._graph_count = node.count_publishers(self.topic)
         infos = node.get_publishers_info_by_topic(self.topic)
-        allowed, unexpected, unknown = [], [], 0
+        allowed: list[str] = []
+        unexpected: list[str] = []
+        unknown = 0
         for info in infos:
             if info.node_name == _UNKNOWN or not info.node_name:
                 unknown += 1
@@ -126,7 +136,7 @@ class WriterWatch:
         sub = self.subscription
         if sub is None:
             return True  # in-process delivery: only the wired producer calls the handler
-        n = sub.get_publisher_count()  # type: ignore[attr-defined]
+        n = sub.get_publisher_count()
         if n == self._known:
             return True
         if time.monotonic() - self._last_refresh >= _REFRESH_MIN_S:
@@ -140,7 +150,7 @@ class WriterWatch:
         changed, or while the report is not clean (a name may still be unknown).
         """
         node: Any = self._node
-        matched = (self.subscription.get_publisher_count()  # type: ignore[attr-defined]
+        matched = (self.subscription.get_publisher_count()
                    if self.subscription is not None else 0)
         if (self.report.clean and matched == self.report.matched
                 and node.count_publishers(self.topic) == self._graph_count):

@@ -34,9 +34,9 @@ All state methods broadcast over leading dimensions: ``q`` of shape ``(..., n)``
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Sequence, Sized
 from numbers import Real
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -131,7 +131,7 @@ class ArmModel:
         effort_limits: ArrayLike | None = None,
     ) -> None:
         try:
-            n = len(joint_origins)  # type: ignore[arg-type]
+            n = len(cast('Sized', joint_origins))  # a scalar raises TypeError
         except TypeError:
             raise ValueError(
                 f'joint_origins = {joint_origins!r} must be a sequence of (x, y, yaw) rows'
@@ -216,7 +216,7 @@ class ArmModel:
 
         """
         try:
-            n = len(lengths)  # type: ignore[arg-type]
+            n = len(cast('Sized', lengths))  # a scalar raises TypeError
         except TypeError:
             raise ValueError(f'lengths = {lengths!r} must be a sequence of floats') from None
         lens = _array('lengths', lengths, (n,), low=0.0)
@@ -448,7 +448,7 @@ class ArmModel:
             tx, ty = -w2 * k.sx, -w2 * k.sy
             ax = tx @ self._prefix_excl - w2 * k.rx
             ay = g + ty @ self._prefix_excl - w2 * k.ry
-            moment = 0.0
+            moment: float | NDArray[np.float64] = 0.0
         else:
             alpha = (self._axes * qdd) @ self._prefix
             tx = -alpha * k.sy - w2 * k.sx

@@ -11,7 +11,8 @@ the same bits as :class:`~.pid.PidController` and
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
+from typing import cast
 
 import numpy as np
 
@@ -30,7 +31,7 @@ def antiwindup_code(strategy: str) -> int:
 
 
 def _configs(configs: object, cls: type, what: str) -> list:
-    items = [configs] if isinstance(configs, cls) else list(configs)  # type: ignore[call-overload]
+    items = [configs] if isinstance(configs, cls) else list(cast('Iterable[object]', configs))
     if not items or not all(isinstance(c, cls) for c in items):
         raise ValueError(f'configs must be a {what} or a non-empty sequence of them')
     return items

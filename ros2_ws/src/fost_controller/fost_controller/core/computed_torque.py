@@ -175,6 +175,11 @@ class ComputedTorqueController:
 
     """
 
+    # the state, set by reset() (annotated here: step(), which also assigns it, comes first)
+    _integral: NDArray[np.float64]
+    _rd_prev: NDArray[np.float64]
+    _has_prev: bool
+
     def __init__(self, config: ComputedTorqueConfig, batch_shape: tuple[int, ...] = ()) -> None:
         if not isinstance(config, ComputedTorqueConfig):
             raise ValueError(

@@ -34,10 +34,11 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from numbers import Integral
 from types import MappingProxyType
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -143,7 +144,7 @@ _CHOICES = {
 
 def _universe(value: object, name: str) -> tuple[float, float]:
     try:
-        lo, hi = (float(v) for v in value)  # type: ignore[union-attr]
+        lo, hi = (float(v) for v in cast('Iterable[Any]', value))  # not iterable: TypeError
     except (TypeError, ValueError):
         raise ValueError(
             f'{name} must be a pair (lo, hi) of finite floats with lo < hi, got {value!r}'

@@ -52,7 +52,7 @@ def __getattr__(name: str) -> Any:
         return registry.names()
     if name == 'GAIN_FIELDS_OF':
         return {s.name: s.fields for s in registry.specs()}
-    units = {}
+    units: dict[str, dict[str, str]] = {}
     for s in registry.specs():
         key = 'fuzzy' if s.family == 'fuzzy' else s.name
         units.setdefault(key, {g.name: g.unit for g in s.gains})

@@ -13,11 +13,14 @@ from typing import Any
 
 import numpy as np
 
+_numba_njit: Callable[..., Any] | None  # None: numba is absent
+# numba (typed, py.typed) sets numba.core.config's options through globals() at import time,
+# so mypy sees no DISABLE_JIT there: the one ignore below
 try:
     from numba import njit as _numba_njit
     from numba import types as _nb_types
     from numba.core import cgutils as _nb_cgutils
-    from numba.core.config import DISABLE_JIT as _NB_DISABLE_JIT
+    from numba.core.config import DISABLE_JIT as _NB_DISABLE_JIT  # type: ignore[attr-defined]
     from numba.extending import intrinsic as _nb_intrinsic
 
     HAVE_NUMBA = True

@@ -39,9 +39,10 @@ u in N·m, h, tf, tt in s.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from numbers import Integral, Real
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -102,7 +103,7 @@ def per_joint(
         items: list[object] = [value] * n
     else:
         try:
-            items = list(value)  # type: ignore[call-overload]
+            items = list(cast('Iterable[object]', value))  # not iterable: TypeError
         except TypeError:
             raise ValueError(
                 f'{name} = {value!r} is not a number or a sequence of {n}; valid range: {rng}'
@@ -113,7 +114,7 @@ def per_joint(
     for v in items:
         if isinstance(v, bool) or not isinstance(v, (Real, np.number)):
             raise ValueError(f'{name} = {value!r} is not numeric; valid range: {rng}')
-        f = float(v)  # type: ignore[arg-type]
+        f = float(v)
         if math.isnan(f) or (not allow_inf and math.isinf(f)) or f < low:
             raise ValueError(f'{name} = {value!r} is out of range; valid range: {rng}')
         out.append(f)
