@@ -396,8 +396,11 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                f'{result.iterations} iterations')
         title = 'cuckoo search'
     elif spec.name == 'cma':
-        how = (f'population {settings.popsize} doubled at each of {len(result.runs) - 1} '
+        restarts = sum(r.get('kind') == 'restart' for r in result.runs)
+        how = (f'population {settings.popsize} doubled at each of {restarts} '
                f'restarts, {result.iterations} generations')
+        if start is not None:
+            how = f'from the gains of {start["params_file"]}, {how}'
         title = 'IPOP-CMA-ES'
     else:
         how = (f'popsize {settings.popsize}, {settings.strategy}, {result.iterations} '
@@ -409,6 +412,13 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         f'{obf_text}.',
         f'Seed {best_run.seed}; {how}, {result.n_evaluations} '
         f'evaluations, {result.wall_time_s:.0f} s on {mach["cpu_count"]} CPUs.',
+        *([] if picked is None else [
+            'No eligible point found (--pick eligible): these are the best found.'
+            if picked['pick'] is None else
+            f'--pick eligible: seed {picked["seed"]}\'s best non-chaotic point (sensitivity '
+            f'{picked["pick"]["sensitivity"]:.2g}, TV ratios <= 20) after '
+            f'{picked["pick"]["episodes"]} episodes; the best found: '
+            f'{data["best_f_search"]:.6g}.']),
         f'Bounds, history and per-link metrics: {rec_rel}',
         'Load: ros2 run fost_controller controller_node --ros-args --params-file <this file>',
     ]
