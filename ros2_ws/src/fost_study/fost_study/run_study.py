@@ -150,7 +150,8 @@ def tuning_converged(source: str) -> bool | None:
     the record is ``<dir>/tuning/<name>.json`` (``scripts/tune --record``; ``<name>`` is
     ``<controller>`` for the paper set, ``<controller>_delay`` for the delay set), its
     ``convergence.converged``. A record without ``convergence`` is the record of one seed
-    (``seed``), which cannot be converged (>= 3 seeds within 5 %): False. Returns None when
+    (``seed``), which cannot be converged (>= 3 seeds within 5 %): False; so is one of a
+    local search (``convergence.scope`` local: every seed from one start). Returns None when
     there is no readable record.
     """
     path = Path(source)
@@ -166,6 +167,8 @@ def tuning_converged(source: str) -> bool | None:
     conv = doc.get('convergence')
     if conv is None and 'seed' in doc:
         return False
+    if isinstance(conv, dict) and conv.get('scope') == 'local':
+        return False  # seeds of a local search from one start (scripts/tune --start)
     value = conv.get('converged') if isinstance(conv, dict) else None
     return value if isinstance(value, bool) else None
 

@@ -156,6 +156,16 @@ def test_gain_set_delay_runs_the_delay_file_with_its_tuning_record(tmp_path: Pat
     assert 'Gain set **delay**' in (out / 'summary.md').read_text()
 
 
+def test_a_local_search_record_is_not_a_converged_tuning(tmp_path: Path) -> None:
+    """Seeds that agree but all started from one point (scope local) count as not converged."""
+    (tmp_path / 'tuning').mkdir()
+    rec = tmp_path / 'tuning' / 'fofpid.json'
+    rec.write_text('{"convergence": {"converged": true, "scope": "local"}}')
+    assert rs.tuning_converged(str(tmp_path / 'fofpid.yaml')) is False
+    rec.write_text('{"convergence": {"converged": true}}')
+    assert rs.tuning_converged(str(tmp_path / 'fofpid.yaml')) is True
+
+
 def test_gain_set_delay_without_the_file_is_an_error_naming_it(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """--gain-set delay with no <c>_delay.yaml: exit 2 naming the file; no DEFAULT_GAINS run."""

@@ -275,6 +275,10 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     segment_s = time.perf_counter() - t0
     segment_cpu_s = time.process_time() - c0
     conv = convergence([r.best_f for r in runs], [r.seed for r in runs])
+    if start is not None:  # every seed from one point: agreement says nothing of the optimum
+        conv['scope'] = 'local'
+        conv['scope_note'] = ('every seed starts from the --start gains: a local search; '
+                              'its agreement is not a converged tuning')
     best_run = min(runs, key=lambda r: r.best_f if math.isfinite(r.best_f) else math.inf)
     result = best_run.result
 
