@@ -1,6 +1,8 @@
-# Tuned gains of the fostfpid controller (deployable objective, default reading):
-# OBF 0.00688929 (IAE 0.00683858 rad*s, IACCO 0.0575505 N*m*s) on 10 s tracking.
-# The best eligible of 10 IPOP-CMA-ES runs of scripts/tune_campaign (seed 6, 6000 episodes); record: tuning/fostfpid.json
+# Tuned gains of the fostfpid controller (paper objective, default reading), case tracking (10 s):
+# OBF 0.00460754 (IAE 0.00443369 rad*s, IACCO 0.178283 N*m*s).
+# A local CMA-ES from docs/reproduction/tuning/refine/start/fostfpid.yaml (step 0.01 of the box, population 12, no restart, 6000 candidates a seed, seeds 0, 1, 2);
+# --pick eligible: seed 0's best non-chaotic point (sensitivity 4.7e-10, TV ratios <= 20) after 4645 candidates; best found 0.00458545.
+# Record: tuning/fostfpid.json (command, every seed, the checks)
 # Load: ros2 run fost_controller controller_node --ros-args --params-file <this file>
 fost_controller:
   ros__parameters:
@@ -10,23 +12,23 @@ fost_controller:
     alpha_integral: inside
     effort_limit: 200.0
     joint1:
-      kp: 1517.522287581105
-      kd: 8.877576504217139
-      kupd: 12.555658190261132
-      kupi: 95.55311045647775
-      mu: 0.9221880802496704
-      lambda: 0.9673055499495591
+      kp: 1690.3944424896665
+      kd: 14.158386692059727
+      kupd: 18.72380634375356
+      kupi: 134.18780534748953
+      mu: 0.973944938865858
+      lambda: 0.9844167736548511
     joint2:
-      kp: 612.6113871002586
-      kd: 1.6062934906245927
-      kupd: 0.3098820563023033
-      kupi: 23.341033662421367
-      mu: 0.9899762310981471
-      lambda: 0.12516516503168507
+      kp: 1068.12798101463
+      kd: 2.4176835374450136
+      kupd: 0.3522295141239513
+      kupi: 27.980195883705182
+      mu: 0.9845146383854938
+      lambda: 0.22108102321149495
     joint3:
-      kp: 2595.5789740243595
-      kd: 17.15907850954903
-      kupd: 0.22578553282245178
-      kupi: 10.347396589199805
-      mu: 0.9681539603962103
-      lambda: 0.7087327385993664
+      kp: 2140.805028967519
+      kd: 5.007430678083138
+      kupd: 0.5624403607931643
+      kupi: 27.349812405833667
+      mu: 0.9880305641136025
+      lambda: 0.8392702541240393

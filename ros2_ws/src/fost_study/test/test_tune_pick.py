@@ -36,7 +36,7 @@ def test_lowest_eligible_incumbent_is_picked(monkeypatch: pytest.MonkeyPatch) ->
     def kp1(f: float) -> tuple[float, ...]:
         return (x[0] * f, *x[1:])
 
-    best, second = tuple(x), kp1(1.01)
+    best, second = tuple(x), kp1(1 + 1e-6)
     calls: list[tuple[float, ...]] = []
     real = sensitivity.obf_sensitivity
 
@@ -47,7 +47,7 @@ def test_lowest_eligible_incumbent_is_picked(monkeypatch: pytest.MonkeyPatch) ->
         return {**got, 'sensitivity': 1e-3} if tuple(x18) == best else got
 
     monkeypatch.setattr(sensitivity, 'obf_sensitivity', fake)
-    inc = [Incumbent(10, 3.0, kp1(1.02)), Incumbent(20, 2.0, second),
+    inc = [Incumbent(10, 3.0, kp1(1 + 2e-6)), Incumbent(20, 2.0, second),
            Incumbent(30, 1.0, best)]
     got = pick_eligible('fofpid', inc, CASE, cfg, ref)
     assert calls == [best, second]  # the best first, then the next best; no more

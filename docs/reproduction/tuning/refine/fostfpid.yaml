@@ -1,0 +1,33 @@
+# Tuned gains of the fostfpid controller (scripts/tune, IPOP-CMA-ES), case tracking (10 s):
+# OBF 0.00460754 (IAE 0.00443369 rad*s, IACCO 0.178283 N*m*s).
+# Seed 0; population 12 doubled at each of 1 restarts, 500 generations, 5989 evaluations, 114 s on 2 CPUs.
+# Bounds, history and per-link metrics: fostfpid.json
+# Load: ros2 run fost_controller controller_node --ros-args --params-file <this file>
+fost_controller:
+  ros__parameters:
+    controller_type: fostfpid
+    h: 0.001
+    memory: 100
+    alpha_integral: inside
+    effort_limit: 200.0
+    joint1:
+      kp: 1690.3944424896665
+      kd: 14.158386692059727
+      kupd: 18.72380634375356
+      kupi: 134.18780534748953
+      mu: 0.973944938865858
+      lambda: 0.9844167736548511
+    joint2:
+      kp: 1068.12798101463
+      kd: 2.4176835374450136
+      kupd: 0.3522295141239513
+      kupi: 27.980195883705182
+      mu: 0.9845146383854938
+      lambda: 0.22108102321149495
+    joint3:
+      kp: 2140.805028967519
+      kd: 5.007430678083138
+      kupd: 0.5624403607931643
+      kupi: 27.349812405833667
+      mu: 0.9880305641136025
+      lambda: 0.8392702541240393
