@@ -164,6 +164,8 @@ def test_pinned_numerics_override_the_machine_paths(tmp_path: Path) -> None:
 
     The environment imitates another CPU (numpy without its AVX2 loops, OpenBLAS's Prescott
     kernels): pinned, the record equals the plain run's; unpinned, the search takes another path.
+    And the plain run equals, bit for bit, ``data/tune_fofpid_seed0_quick.json``, made on an AMD
+    EPYC (numpy AVX2, no AVX-512): on an Intel CPU with AVX-512 the same floats must come out.
     """
     base = {k: v for k, v in os.environ.items() if k != 'FOST_PINNED_NUMERICS'}
     other = {'NPY_DISABLE_CPU_FEATURES': 'X86_V3 X86_V4', 'OPENBLAS_CORETYPE': 'Prescott'}
@@ -182,3 +184,7 @@ def test_pinned_numerics_override_the_machine_paths(tmp_path: Path) -> None:
     assert runs['pinned_other']['path'] == runs['plain']['path']
     assert runs['unpinned_other']['numerics']['pinned'] is False
     assert runs['unpinned_other']['path'] != runs['plain']['path']
+    want = json.loads((Path(__file__).parent / 'data' / 'tune_fofpid_seed0_quick.json')
+                      .read_text())
+    assert runs['plain']['path'] == (want['anytime'], want['best_vector'])
+
