@@ -153,26 +153,27 @@ def figure(table: dict[str, Any], delays: Sequence[int], path: Path) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: write ``delay_robustness.{md,json,png}`` to ``--out``; exit 0 or 2."""
-    from fost_controller.core.gains import CONTROLLERS
+    from fost_controller import registry
     from fost_controller.params_file import ParamsFileError
 
     from fost_study.run_study import shipped_params_dir
     from fost_study.simulator import LOOP_DELAY_STEPS
 
+    controllers = registry.names()
     ap = argparse.ArgumentParser(prog='scripts/delay_robustness', description=__doc__.split(
         '\n\n')[0])
     ap.add_argument('--out', type=Path, required=True, metavar='DIR')
     ap.add_argument('--params-dir', type=Path, default=None,
                     help='gain files <controller>.yaml (paper set) and <controller>_delay.yaml '
                          '(delay set); default the shipped config dir')
-    ap.add_argument('--controllers', default=','.join(CONTROLLERS),
-                    help=f'comma list (default {",".join(CONTROLLERS)})')
+    ap.add_argument('--controllers', default=','.join(controllers),
+                    help=f'comma list (default {",".join(controllers)})')
     ap.add_argument('--duration', type=float, default=10.0, help='episode length, s')
     ap.add_argument('--no-rates', action='store_true',
                     help='skip the rate table (OBF at 1000 / 500 / 250 Hz, fost_study.rate_cost)')
     args = ap.parse_args(argv)
     ctrls = [c.strip() for c in args.controllers.split(',') if c.strip()]
-    bad = [c for c in ctrls if c not in CONTROLLERS]
+    bad = [c for c in ctrls if c not in controllers]
     params_dir = args.params_dir or shipped_params_dir()
     if bad or not params_dir.is_dir():
         print(f'scripts/delay_robustness: error: unknown controllers {bad}' if bad else

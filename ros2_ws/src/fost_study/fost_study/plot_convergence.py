@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from fost_controller.core.gains import FUZZY_CONTROLLERS as CONTROLLERS
+from fost_controller import registry
 
 COLORS = {'fostfpid': 'tab:blue', 'fofpid': 'tab:orange', 'iostfpid': 'tab:green'}
 #: The paper's tracking OBFs (Section 6).
@@ -40,8 +40,8 @@ def load_record(path: Path) -> dict[str, Any]:
         data = json.loads(path.read_text(encoding='utf8'))
     except (OSError, ValueError) as exc:
         raise PlotError(f'{path}: cannot read a JSON tuning record ({exc})') from None
-    if not isinstance(data, dict) or data.get('controller') not in CONTROLLERS or not data.get(
-            'history'):
+    if not isinstance(data, dict) or data.get('controller') not in registry.fuzzy_names() \
+            or not data.get('history'):
         raise PlotError(f'{path}: not a scripts/tune record (needs controller and history)')
     return data
 
@@ -66,7 +66,7 @@ def plot(records: Sequence[dict[str, Any]], out: Path, *, paper: bool = True,
         ax.plot(range(len(hist)), hist, color=COLORS[c], lw=1.8 if first else 1.0,
                 ls='-' if first else '--', alpha=1.0 if first else 0.75, label=label)
     if paper:
-        for c in CONTROLLERS:
+        for c in registry.fuzzy_names():
             if c in seen:
                 ax.axhline(PAPER_OBF[c], color=COLORS[c], ls=':', lw=1.0,
                            label=f'{c.upper()} paper: {PAPER_OBF[c]:g}')

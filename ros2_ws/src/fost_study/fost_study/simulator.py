@@ -30,15 +30,16 @@ marks the candidate ``diverged`` with infinite IAE, IACCO and OBF.
 
 Controllers: the paper's fuzzy controllers (``fostfpid``, ``fofpid``, ``iostfpid``, gains
 3 :class:`JointGains`) and the baselines ``pid`` and ``computed_torque`` (gains a (3, F) array
-of their ``GAIN_FIELDS_OF`` fields; :mod:`.simulation.baselines`), selected by
-``controller_type`` or :class:`SimulationConfig`.
+of their spec's ``fields``; :mod:`.simulation.baselines`), selected by ``controller_type`` or
+:class:`SimulationConfig`. Which controllers exist: :mod:`fost_controller.registry`
+(``registry.names()``, ``registry.baseline_names()``).
 
 Units: s, rad, rad/s, N·m, kg.
 """
 
 from __future__ import annotations
 
-from fost_controller.core.gains import BASELINES, CONTROLLERS, DEFAULT_GAINS, GAIN_FIELDS
+from fost_controller.core.gains import DEFAULT_GAINS, GAIN_FIELDS
 
 from .simulation.batch import simulate_batch
 from .simulation.cases import (
@@ -69,8 +70,6 @@ from .simulation.results import BatchResult, EpisodeResult
 from .simulation.signals import clear_signal_cache, precompute_signals
 
 __all__ = [
-    'BASELINES',
-    'CONTROLLERS',
     'DEFAULT_GAINS',
     'ENGINES',
     'GAIN_FIELDS',

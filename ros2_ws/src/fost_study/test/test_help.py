@@ -1,6 +1,6 @@
 """Every front end's ``--help`` names every controller of the project's one list.
 
-The list is :data:`fost_controller.core.gains.CONTROLLERS`. Each tool is run as a user runs it
+The list is :func:`fost_controller.registry.names`. Each tool is run as a user runs it
 (``scripts/<tool> --help``, all at once); its help must exit 0, name each controller (as a
 word: ``pid`` inside ``fostfpid`` does not count) and never speak of three controllers. The
 defaults behind the words are checked against the parsers: ``run_study`` runs them all by
@@ -15,7 +15,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from fost_controller.core.gains import CONTROLLERS
+from fost_controller import registry
 
 ROOT = Path(__file__).resolve().parents[4]
 #: Tools that take a controller (``analyze`` reads whatever a bag holds).
@@ -40,10 +40,10 @@ def _names(text: str, name: str) -> bool:
 
 @pytest.mark.parametrize('tool', WITH_CONTROLLERS)
 def test_help_lists_every_controller(helps: dict, tool: str) -> None:
-    """``scripts/<tool> --help`` exits 0 and names every controller of CONTROLLERS."""
+    """``scripts/<tool> --help`` exits 0 and names every controller of the registry."""
     code, text = helps[tool]
     assert code == 0, text[-2000:]
-    missing = [c for c in CONTROLLERS if not _names(text, c)]
+    missing = [c for c in registry.names() if not _names(text, c)]
     assert not missing, f'{tool} --help does not name {missing}'
 
 
@@ -61,6 +61,6 @@ def test_defaults_behind_the_words() -> None:
     from fost_study.run_study import parse_args
 
     args = parse_args(['tracking', '--out', 'x'])
-    assert args.controllers.split(',') == list(CONTROLLERS)
+    assert args.controllers.split(',') == list(registry.names())
     action = next(a for a in make_parser()._actions if '--controller' in a.option_strings)
-    assert tuple(action.choices) == CONTROLLERS
+    assert tuple(action.choices) == registry.names()

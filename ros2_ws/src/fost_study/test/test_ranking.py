@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from fost_controller.core.gains import CONTROLLERS
+from fost_controller import registry
 from fost_study.analysis.ranking import order_verdict, rank_study
 from fost_study.analysis.report import render_table
 from fost_study.analysis.style import CONTROLLER_STYLE, case_label, colour, sig
@@ -114,9 +114,10 @@ def test_numbers_labels_and_text_columns() -> None:
 
 def test_one_colour_per_controller() -> None:
     """Every controller of the project's list has its own colour and label."""
-    assert set(CONTROLLER_STYLE) == set(CONTROLLERS)
-    assert len({colour(c) for c in CONTROLLERS}) == len(CONTROLLERS)
-    assert len({s.label for s in CONTROLLER_STYLE.values()}) == len(CONTROLLERS)
+    names = registry.names()
+    assert set(CONTROLLER_STYLE) == set(names)
+    assert len({colour(c) for c in names}) == len(names)
+    assert len({s.label for s in CONTROLLER_STYLE.values()}) == len(names)
 
 
 def _campaign_rows() -> list[dict]:

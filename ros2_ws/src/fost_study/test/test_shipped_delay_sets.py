@@ -12,18 +12,18 @@ import json
 from pathlib import Path
 
 import pytest
+from fost_controller import registry
 from fost_controller.core.controllers import JointGains
-from fost_controller.core.gains import CONTROLLERS, FUZZY_CONTROLLERS
 from fost_controller.params_file import read_params_file
 from fost_study.simulator import StudyCase, simulate
 
 CONFIG = Path(__file__).resolve().parents[2] / 'fost_controller' / 'config'
-SHIPPED = [c for c in CONTROLLERS if (CONFIG / f'{c}_delay.yaml').is_file()]
+SHIPPED = [c for c in registry.names() if (CONFIG / f'{c}_delay.yaml').is_file()]
 
 
 def _obf(controller: str, path: Path, d: int) -> float:
     rows = [tuple(g.values()) for g in read_params_file(path, controller).gains]
-    gains = [JointGains(*r) for r in rows] if controller in FUZZY_CONTROLLERS else rows
+    gains = [JointGains(*r) for r in rows] if controller in registry.fuzzy_names() else rows
     case = StudyCase('loop_delay', d)
     return float(simulate(gains, case, controller_type=controller, record=False).metrics.obf)
 
@@ -32,7 +32,7 @@ def test_delay_sets_ship_with_their_records() -> None:
     """Some delay sets ship, each with its record; every paper set stays."""
     assert SHIPPED
     assert all((CONFIG / 'tuning' / f'{c}_delay.json').is_file() for c in SHIPPED)
-    assert all((CONFIG / f'{c}.yaml').is_file() for c in CONTROLLERS)
+    assert all((CONFIG / f'{c}.yaml').is_file() for c in registry.names())
 
 
 @pytest.mark.parametrize('controller', SHIPPED)
@@ -42,7 +42,7 @@ def test_delay_set_reproduces_its_record_and_holds_at_one_step(controller: str) 
     rec = json.loads((CONFIG / 'tuning' / f'{controller}_delay.json').read_text())
     assert rec['objective_kind'] == 'delay'
     d0, d1 = _obf(controller, path, 0), _obf(controller, path, 1)
-    late = (rec['best_delayed']['obf'] if controller in FUZZY_CONTROLLERS
+    late = (rec['best_delayed']['obf'] if controller in registry.fuzzy_names()
             else rec['delay_objective']['obf_delayed'])
     assert d0 == rec['best']['obf'] and d1 == late
     assert d1 <= 2.0 * d0

@@ -1,18 +1,18 @@
 """The fuzzy family's gains: fields, ROS names, defaults, joints, and the effort limit.
 
-The controller types and their gain schemas are registered in :mod:`fost_controller.registry`
-(the built-ins in :mod:`fost_controller.builtin_controllers`); the former names
-``FUZZY_CONTROLLERS``, ``BASELINES``, ``CONTROLLERS``, ``GAIN_FIELDS_OF`` and ``GAIN_UNITS``
-remain here as views of it. Here: the :class:`~.controllers.JointGains` fields, the ROS
-parameter names (``joint<i>.<name>``, :func:`ros_gain_name`), the default fuzzy gains and the
-check of the torque limit.
+Which controller types exist and their gain schemas (fields, units, bounds) are not kept here:
+ask :mod:`fost_controller.registry` at the point of use (``registry.names()``,
+``registry.fuzzy_names()``, ``registry.baseline_names()``, ``registry.get(name).fields``; the
+built-ins are declared in :mod:`fost_controller.builtin_controllers`). Here: the
+:class:`~.controllers.JointGains` fields, the ROS parameter names (``joint<i>.<name>``,
+:func:`ros_gain_name`), the default fuzzy gains and the check of the torque limit. Imports
+nothing outside :mod:`fost_controller.core`.
 """
 
 from __future__ import annotations
 
 import math
 from numbers import Real
-from typing import Any
 
 from .controllers import JointGains
 
@@ -27,37 +27,6 @@ __all__ = [
 
 #: Fields of :class:`JointGains`, in the order of a gain vector (per joint).
 GAIN_FIELDS: tuple[str, ...] = ('kp', 'kd', 'kupd', 'kupi', 'mu', 'lam')
-#: Names read from the controller registry at each access (:func:`__getattr__`).
-_REGISTRY_VIEWS = ('BASELINES', 'CONTROLLERS', 'FUZZY_CONTROLLERS', 'GAIN_FIELDS_OF',
-                   'GAIN_UNITS')
-
-
-def __getattr__(name: str) -> Any:
-    """Return the views of :mod:`fost_controller.registry` kept under their former names.
-
-    ``FUZZY_CONTROLLERS`` / ``BASELINES`` / ``CONTROLLERS``: the registered names of the fuzzy
-    family, of the baseline family, and all; ``GAIN_FIELDS_OF[name]``: a spec's gain fields;
-    ``GAIN_UNITS``: ``{'fuzzy' or a baseline name: {field: unit}}``. ``from ... import`` takes a
-    snapshot; new code asks the registry.
-    """
-    if name not in _REGISTRY_VIEWS:
-        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
-    from fost_controller import registry
-
-    if name == 'FUZZY_CONTROLLERS':
-        return registry.fuzzy_names()
-    if name == 'BASELINES':
-        return registry.baseline_names()
-    if name == 'CONTROLLERS':
-        return registry.names()
-    if name == 'GAIN_FIELDS_OF':
-        return {s.name: s.fields for s in registry.specs()}
-    units: dict[str, dict[str, str]] = {}
-    for s in registry.specs():
-        key = 'fuzzy' if s.family == 'fuzzy' else s.name
-        units.setdefault(key, {g.name: g.unit for g in s.gains})
-    return units
-
 
 #: ROS parameter name of each field (``lambda`` is a Python keyword, hence ``lam`` in code).
 ROS_NAMES: dict[str, str] = {'kp': 'kp', 'kd': 'kd', 'kupd': 'kupd', 'kupi': 'kupi', 'mu': 'mu',

@@ -134,11 +134,12 @@ class RosArm:
                  'reference_time']
         res = self._call(self.client.get_parameters(names), 'get_parameters')
         v = dict(zip(names, (parameter_value_to_python(x) for x in res.values), strict=True))
-        from fost_controller.core.gains import FUZZY_CONTROLLERS
+        from fost_controller import registry
 
-        if v['controller_type'] not in FUZZY_CONTROLLERS:
+        fuzzy = registry.fuzzy_names()
+        if v['controller_type'] not in fuzzy:
             raise ArmError(f'{self.remote} runs controller_type {v["controller_type"]!r}: live '
-                           f'tuning needs live gains ({FUZZY_CONTROLLERS})')
+                           f'tuning needs live gains ({fuzzy})')
         if v['reference_mode'] not in ('auto', 'trajectory'):
             raise ArmError(f'{self.remote} has reference_mode {v["reference_mode"]!r}: it '
                            'ignores ~/joint_trajectory (start it with reference_mode auto or '

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from fost_controller.core.gains import BASELINES, CONTROLLERS
+from fost_controller import registry
 
 from fost_study.executors import add_executor_arguments, open_executor
 from fost_study.readings import AS_PRINTED, Reading, ReadingError, reading_label
@@ -58,9 +58,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--no-best', action='store_true',
                    help='do not run the best combination of the improving ablations')
     p.add_argument('--controllers', default=None, metavar='LIST',
-                   help=f'comma list of {", ".join(CONTROLLERS)} (default '
+                   help=f'comma list of {", ".join(registry.names())} (default '
                         f'{",".join(DEFAULT_CONTROLLERS)} plus the baselines '
-                        f'{", ".join(BASELINES)} where the simulator and tuner accept them)')
+                        f'{", ".join(registry.baseline_names())} where the simulator and '
+                        'tuner accept them)')
     p.add_argument('--studies', default=None, metavar='LIST', help='comma list (default all)')
     p.add_argument('--duration', type=float, default=None, help='episode length, s')
     p.add_argument('--cases-per-study', type=int, default=None, metavar='N',
@@ -142,20 +143,19 @@ def _settings(args: argparse.Namespace) -> CampaignSettings:
 
 def _controllers(settings: CampaignSettings, explicit: bool) -> tuple[CampaignSettings,
                                                                       list[str]]:
-    from fost_controller.core.gains import BASELINES, FUZZY_CONTROLLERS
-
+    baselines = registry.baseline_names()
     notes = []
     refused = probe_baselines()
     for name, why in refused.items():
         notes.append(f'baseline {name} not in the campaign: {why}')
     ctrls = list(settings.controllers)
     for c in ctrls:
-        if c not in FUZZY_CONTROLLERS + BASELINES:
+        if c not in registry.fuzzy_names() + baselines:
             raise ValueError(f'unknown controller {c!r}')
         if c in refused:
             raise ValueError(f'controller {c!r} cannot be tuned: {refused[c]}')
     if not explicit:
-        ctrls += [b for b in BASELINES if b not in refused and b not in ctrls]
+        ctrls += [b for b in baselines if b not in refused and b not in ctrls]
     import dataclasses
 
     return dataclasses.replace(settings, controllers=tuple(ctrls)), notes

@@ -100,12 +100,13 @@ FUZZY_KEYS: tuple[str, ...] = ('gl_memory', 'alpha_integral')
 
 def tuning_reading(reading: Reading, controller: str = 'fostfpid') -> dict[str, Any]:
     """Return the reading keys that act on ``controller``'s tracking episode (its tuning)."""
-    from fost_controller.core.gains import BASELINES
+    from fost_controller import registry
 
+    baseline = controller in registry.baseline_names()
     d = reading.to_dict()
     return {k: d[k] for k, opt in SIMULATOR_OPTIONS.items()
             if (not opt.studies or 'tracking' in opt.studies)
-            and not (controller in BASELINES and k in FUZZY_KEYS)}
+            and not (baseline and k in FUZZY_KEYS)}
 
 
 def spec_hash(spec: Mapping[str, Any]) -> str:
@@ -143,10 +144,10 @@ def select_cases(study: str, per_study: int | None) -> tuple[float, ...]:
 def probe_baselines() -> dict[str, str]:
     """Return ``{baseline: reason}`` for the baselines the campaign cannot tune (yet).
 
-    A baseline of :data:`fost_controller.core.gains.BASELINES` joins the campaign when the
+    A baseline of :func:`fost_controller.registry.baseline_names` joins the campaign when the
     simulator's ``make_objective`` accepts it *and* the tuner has a search space for it.
     """
-    from fost_controller.core.gains import BASELINES
+    from fost_controller import registry
 
     from fost_study.simulator import StudyCase, make_objective
     from fost_study.tuning.errors import TuneError
@@ -154,7 +155,7 @@ def probe_baselines() -> dict[str, str]:
 
     out: dict[str, str] = {}
     case = StudyCase('tracking', duration=0.002)
-    for name in BASELINES:
+    for name in registry.baseline_names():
         try:
             make_objective(name, case)
         except (ValueError, TypeError, KeyError) as exc:

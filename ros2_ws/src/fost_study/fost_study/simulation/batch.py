@@ -66,7 +66,7 @@ def simulate_batch(
         kernel runs its episodes one after the other in the Python loop of
         :mod:`.python_loop`; ``stop_above`` is then ignored).
     gains : array_like (P, 3, F)
-        Per candidate and joint the controller's fields (``GAIN_FIELDS_OF``): fuzzy
+        Per candidate and joint the controller's fields (``registry.get(name).fields``): fuzzy
         ``[kp, kd, kupd, kupi, mu, lam]`` (IOSTFPID ignores mu, lam), pid
         ``[kp, ki, kd, tf]``, computed_torque ``[kp, ki, kd]``.
     case : StudyCase

@@ -64,8 +64,8 @@ def simulate(
     ----------
     gains : sequence of 3 JointGains, or array_like (3, F)
         Joint 1, 2, 3 gains: 3 JointGains for the fuzzy controllers; for a baseline one row per
-        joint of its :data:`~fost_controller.core.gains.GAIN_FIELDS_OF` fields (pid: kp, ki,
-        kd, tf; computed_torque: kp, ki, kd), or that array flattened.
+        joint of its spec's fields (``fost_controller.registry.get(name).fields``; pid: kp,
+        ki, kd, tf; computed_torque: kp, ki, kd), or that array flattened.
     case : StudyCase
         Study, magnitude, seed, duration and step.
     config : SimulationConfig, optional

@@ -47,10 +47,11 @@ class Group:
     objective: str = 'paper'
 
     def __post_init__(self) -> None:
-        from fost_controller.core.gains import CONTROLLERS
+        from fost_controller import registry
 
-        if self.controller not in CONTROLLERS:
-            raise ValueError(f'controller {self.controller!r} is not one of {CONTROLLERS}')
+        names = registry.names()
+        if self.controller not in names:
+            raise ValueError(f'controller {self.controller!r} is not one of {names}')
         if self.reading not in READINGS:
             raise ValueError(f'reading {self.reading!r} is not one of {tuple(READINGS)}')
         if self.objective not in OBJECTIVES:

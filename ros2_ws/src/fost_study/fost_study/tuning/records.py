@@ -12,7 +12,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from fost_controller.core.gains import FUZZY_CONTROLLERS, JOINTS
+from fost_controller import registry
+from fost_controller.core.gains import JOINTS
 from fost_controller.core.metrics import chatter_penalty, tv_ratio
 from fost_controller.params_file import ControllerParams, write_params_file
 
@@ -45,7 +46,7 @@ def write_params_yaml(path: Path, controller: str, x18: Sequence[float], config:
     """
     # alpha is layer II's output: FOFPID (alpha = 1) has no alpha_integral to state
     alpha = (config.controller.alpha_integral
-             if controller in FUZZY_CONTROLLERS and controller != 'fofpid' else None)
+             if controller in registry.fuzzy_names() and controller != 'fofpid' else None)
     params = ControllerParams(controller, vector_gains(x18), h=config.controller.h,
                               memory=int(config.controller.memory),
                               effort_limit=config.effort_limit, header=tuple(header),

@@ -1,7 +1,7 @@
 """Search space of ``scripts/tune``: default bounds, bound overrides and the CSA box.
 
 The tuned controllers are the paper's fuzzy family
-(:data:`fost_controller.core.gains.FUZZY_CONTROLLERS`); their 18 decision variables are the
+(:func:`fost_controller.registry.fuzzy_names`); their 18 decision variables are the
 per-joint gains ``kp1, kd1, kupd1, kupi1, mu1, lam1, kp2, ...``
 (:func:`fost_study.simulator.parameter_names`; fields
 :data:`~fost_controller.core.gains.GAIN_FIELDS`).
