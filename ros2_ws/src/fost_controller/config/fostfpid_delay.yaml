@@ -1,6 +1,8 @@
-# Tuned gains of the fostfpid controller (delay objective, default reading):
-# OBF 0.0225757 (IAE 0.0222647 rad*s, IACCO 0.333284 N*m*s) on 10 s tracking.
-# The best eligible of 2 IPOP-CMA-ES runs of scripts/tune_campaign (seed 1, 6000 episodes); record: tuning/fostfpid_delay.json
+# Tuned gains of the fostfpid controller (delay objective, default reading), case tracking (10 s):
+# OBF 0.0154007 (IAE 0.0152098 rad*s, IACCO 0.206094 N*m*s); with 1 step of loop delay OBF 0.0218005.
+# A local CMA-ES from docs/reproduction/tuning_delay/refine/start/fostfpid.yaml (step 0.01 of the box, population 12, no restart, 6000 candidates a seed, seeds 0, 1, 2);
+# --pick eligible: seed 2's best non-chaotic point (sensitivity 4.3e-12, TV ratios <= 20) after 5773 candidates; best found 0.0372012.
+# Record: tuning/fostfpid_delay.json (command, every seed, the checks)
 # Load: ros2 run fost_controller controller_node --ros-args --params-file <this file>
 fost_controller:
   ros__parameters:
@@ -10,23 +12,23 @@ fost_controller:
     alpha_integral: inside
     effort_limit: 200.0
     joint1:
-      kp: 930.6891101039231
-      kd: 5.036401089811594
-      kupd: 8.009244149439192
-      kupi: 64.68783079192522
-      mu: 0.9832434109685434
-      lambda: 0.8167782876912222
+      kp: 1578.6735175558915
+      kd: 2.952664677792108
+      kupd: 5.388941655000319
+      kupi: 60.11641320403193
+      mu: 0.9783422013730754
+      lambda: 0.819101405893765
     joint2:
-      kp: 952.9601742234885
-      kd: 2.1649478803728863
-      kupd: 1.7589926480073703
-      kupi: 7.519503489660232
-      mu: 0.9095358512726486
-      lambda: 0.7134571096892068
+      kp: 615.9544428820133
+      kd: 5.349533921051469
+      kupd: 1.3621642487908006
+      kupi: 14.64169945865268
+      mu: 0.9877872020022482
+      lambda: 0.7512020885561759
     joint3:
-      kp: 457.5922604118893
-      kd: 4.089840840810839
-      kupd: 0.42598516794117136
-      kupi: 8.816813784340772
-      mu: 0.9857985627725808
-      lambda: 0.964547864649685
+      kp: 3781.026986687218
+      kd: 3.7122877144269704
+      kupd: 0.2488056442725921
+      kupi: 3.150280094622038
+      mu: 0.9861632822798185
+      lambda: 0.9889287282904536

@@ -3,7 +3,7 @@
 Each set reproduces its record's delay-free and one-step-delay OBF exactly (the core computes
 the same bits on every x86-64 CPU) and keeps its OBF at one step of delay within 2x of its own
 delay-free OBF, the property it was tuned for. A controller ships a delay set only when a
-non-chaotic one was found (``scripts/tune_campaign --ship``).
+non-chaotic one was found (``scripts/tune_campaign --ship`` or ``scripts/tune --pick eligible``).
 """
 
 from __future__ import annotations
@@ -42,7 +42,8 @@ def test_delay_set_reproduces_its_record_and_holds_at_one_step(controller: str) 
     rec = json.loads((CONFIG / 'tuning' / f'{controller}_delay.json').read_text())
     assert rec['objective_kind'] == 'delay'
     d0, d1 = _obf(controller, path, 0), _obf(controller, path, 1)
-    late = (rec['best_delayed']['obf'] if controller in registry.fuzzy_names()
+    # a protocol run's record (tune_campaign --ship) or a scripts/tune record
+    late = (rec['best_delayed']['obf'] if 'best_delayed' in rec
             else rec['delay_objective']['obf_delayed'])
     assert d0 == rec['best']['obf'] and d1 == late
     assert d1 <= 2.0 * d0
