@@ -83,7 +83,7 @@ class RosArm:
         import rclpy
         from builtin_interfaces.msg import Time
         from fost_msgs.msg import ControllerState
-        from rclpy.executors import SingleThreadedExecutor
+        from fost_ros.runtime import make_executor
         from rclpy.parameter_client import AsyncParameterClient
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
@@ -94,7 +94,10 @@ class RosArm:
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(f'fost_tune_live_{os.getpid()}', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        # a driver on wall time does not wait: the C++ event queue (a tenth of the Python
+        # executor's cost per message) keeps the tuner up with its 2,000 messages a second;
+        # a gated lockstep plant waits for the tuner, which keeps the Python executor there
+        self.executor = make_executor('single' if gate else 'events', context=self.context)
         self.executor.add_node(self.node)
         self.client = AsyncParameterClient(self.node, self.remote)
         qos = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
@@ -108,6 +111,7 @@ class RosArm:
         self._last_wall = time.monotonic()
         self.lost = 0
         self.rejected = 0
+        self._received = 0  # messages taken (joint states and controller states)
         self._check_node()
         self.node.create_subscription(JointState, joint_states, self._on_js, qos)
         self.node.create_subscription(ControllerState, f'{self.remote}/state', self._on_cs,
@@ -167,6 +171,7 @@ class RosArm:
 
     # ---------------------------------------------------------------- input
     def _on_js(self, msg: Any) -> None:
+        self._received += 1
         ns = msg.header.stamp.sec * _NS + msg.header.stamp.nanosec
         names = list(msg.name)
         if any(j not in names for j in self.joints) or len(msg.position) != len(names):
@@ -180,6 +185,7 @@ class RosArm:
         self._pair(ns)
 
     def _on_cs(self, msg: Any) -> None:
+        self._received += 1
         if msg.header.frame_id:  # a timeout policy's report answers no state
             return
         ns = msg.header.stamp.sec * _NS + msg.header.stamp.nanosec
@@ -201,9 +207,23 @@ class RosArm:
 
     def _spin(self) -> None:
         self.executor.spin_once(timeout_sec=0.02)
+        self._drain()
         if time.monotonic() - self._last_wall > self.timeout:
             raise ArmError(f'no joint state answered by {self.remote} for {self.timeout:g} s '
                            '(is the arm running?)')
+
+    def _drain(self, limit: int = 100_000) -> None:
+        """Take every message already waiting (a driver on wall time does not wait for us).
+
+        Gated (a lockstep plant held by the tuner's progress): nothing, the plant waits.
+        """
+        if self._gate is not None:
+            return
+        for _ in range(limit):
+            before = self._received
+            self.executor.spin_once(timeout_sec=0.0)
+            if self._received == before:
+                return
 
     def _wait_first(self) -> None:
         self._last_wall = time.monotonic()
@@ -225,12 +245,14 @@ class RosArm:
         """Seconds (since the first paired stamp) of the newest answered state."""
         self._wait_first()
         self._wait_held()
+        self._drain()  # the newest the arm has sent, not the newest taken so far
         return self._s(self._newest or 0)
 
     def position(self) -> NDArray[np.float64]:
         """Joint positions (rad) of the newest answered state."""
         self._wait_first()
         self._wait_held()
+        self._drain()
         return self._newest_pos.copy()
 
     def set_gains(self, x18: Sequence[float]) -> None:

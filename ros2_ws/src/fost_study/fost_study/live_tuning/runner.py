@@ -11,7 +11,10 @@ Per episode ``i`` (0 = the start gains, then ``SearchConfig.episodes`` candidate
    search's step shrinks;
 3. a complete episode is scored by :func:`.scoring.score` (``compute_metrics`` on the
    reference, ``/joint_states`` positions and the commands of the samples stamped
-   ``t0 ... t0 + duration - h``);
+   ``t0 ... t0 + duration - h``); a driver that stamps with its own clock (wall time, off the
+   grid ``t0 + k h``) is scored on the samples nearest that grid, each one step ``h``, against
+   the reference at its stamp (the controller's with ``reference_time`` stamp); more than
+   ``max(2, n / 200)`` samples missing or surplus discards the episode;
 4. the episode is appended to the record, which is written atomically
    (:func:`.record.write_record`);
 5. with the best gains the arm returns to the trajectory's start (a move the controller starts
@@ -102,8 +105,8 @@ class _Episodes:
 
         def check(t: float, y: NDArray[np.float64], yd: NDArray[np.float64],
                   u: NDArray[np.float64]) -> Abort | None:
-            k = round((t - t0) / h)
-            if k < 0:
+            k = round((t - t0) / h)  # a driver on wall time stamps off the grid: nearest step
+            if not 0 <= k < self.n:
                 return None
             return mon.check(k * h, self.ref[k], y, yd, u)
 
@@ -119,11 +122,20 @@ class _Episodes:
             arm.run(t_hold, t_hold + self.cfg.lead, None)
             return {'abort': s.abort.to_dict(), 'obf': None, 'iae': None, 'iacco': None}
         k = np.round((s.t - t0) / h).astype(int)
-        if k.size != self.n + 1 or np.any(k != np.arange(-1, self.n)):
-            missing = self.n + 1 - k.size
-            return {'abort': {'limit': 'samples', 'time': None, 'value': float(missing),
-                              'bound': 0.0}, 'obf': None, 'iae': None, 'iacco': None}
-        m = score(self.ref, s.theta[1:], s.u[1:], h, s.u[0])
+        if np.all(np.abs(s.t - (t0 + k * h)) < 1e-9):  # stamps on the grid t0 + k h
+            if k.size != self.n + 1 or np.any(k != np.arange(-1, self.n)):
+                return _lost(self.n + 1 - k.size, 0)
+            m = score(self.ref, s.theta[1:], s.u[1:], h, s.u[0])
+        else:  # a driver stamping with its own clock (wall time): each sample one step h
+            inside = np.flatnonzero((k >= 0) & (k < self.n))
+            before = np.flatnonzero(k < 0)
+            if before.size == 0 and inside.size:  # the first sample gives the prior command
+                before, inside = inside[:1], inside[1:]
+            tol = max(2, self.n // 200)
+            if before.size == 0 or abs(inside.size - self.n) > tol:
+                return _lost(self.n - inside.size, tol)
+            r = np.array([self._reference(t) for t in s.t[inside]]).reshape(-1, 3)
+            m = score(r, s.theta[inside], s.u[inside], h, s.u[before[-1]])
         return {'abort': None, 'obf': float(m.obf), 'iae': float(m.iae_total),
                 'iacco': float(m.iacco_total)}
 
@@ -149,6 +161,12 @@ class _Episodes:
         if s.abort is not None:
             raise LiveError(f'the return to the start with the best gains crossed a limit '
                             f'({s.abort.to_dict()}); the arm holds the move with them')
+
+
+def _lost(missing: int, bound: int) -> dict[str, Any]:
+    """Return the result of an episode discarded for missing (surplus: negative) samples."""
+    return {'abort': {'limit': 'samples', 'time': None, 'value': float(missing),
+                      'bound': float(bound)}, 'obf': None, 'iae': None, 'iacco': None}
 
 
 def episodes_on(arm: Arm, episode: EpisodeConfig, limits: Limits,
