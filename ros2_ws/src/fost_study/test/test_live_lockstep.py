@@ -1,8 +1,8 @@
 """Live tuning through the lockstep graph: real processes, the same record twice.
 
 ``plant_node`` (lockstep, unbounded, ``/clock`` every step, ``recorder_window`` W) and
-``controller_node`` (the protocol's FOSTFPID delay set, lockstep tags, ``reference_mode trajectory``,
-``use_sim_time``) as separate processes, the tuner in this process through
+``controller_node`` (the protocol's FOSTFPID delay set, lockstep tags, ``reference_mode
+trajectory``, ``use_sim_time``) as separate processes, the tuner in this process through
 :class:`fost_study.live_tuning.ros_arm.RosArm` with its gate on the plant's progress topic:
 every gain change and trajectory lands at a defined cycle of the plant, so two runs of the
 same tuning (a start episode and two candidates of 0.3 s, with returns) write equal records
