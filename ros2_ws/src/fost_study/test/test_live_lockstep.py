@@ -101,7 +101,7 @@ def _one_run(tmp: Path, name: str, domain: int) -> dict[str, Any]:
 
 @needs_install
 @pytest.mark.slow  # two real processes started twice, 3 episodes each: ~30-90 s of wall time
-@pytest.mark.flaky(reruns=2)  # a gated run stalls now and then (no state for 30 s): cause open
+@pytest.mark.flaky(reruns=1)  # two process pairs on a shared 2-core machine
 def test_the_same_tuning_through_the_lockstep_graph_gives_the_same_record(
         tmp_path: Path) -> None:
     """Two gated runs of one tuning on the lockstep graph write equal records (but wall times)."""

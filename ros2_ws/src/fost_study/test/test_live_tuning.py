@@ -109,6 +109,42 @@ class FakeArm:
         """Nothing to release."""
 
 
+class JitterArm(FakeArm):
+    """A FakeArm whose driver stamps with its own clock: ``k h + 0.3 h sin(k)`` (off the grid)."""
+
+    def _stamp(self, k: int) -> float:
+        return k * self.h + 0.3 * self.h * math.sin(k)
+
+    def _theta(self, k: int) -> np.ndarray:
+        r = self.schedule.sample(round(self._stamp(k) * NS_PER_S)).position
+        return r + self.c * abs(math.log10(self.x[0] / self.kp_best))
+
+    def now(self) -> float:
+        """Stamp of the newest answered state (s)."""
+        return self._stamp(max(self.k - 1, 0))
+
+    def run(self, t_from: float, t_end: float, check: Any) -> Samples:
+        """Answer states until the stamp ``t_end``; return those stamped from ``t_from``."""
+        ts, th, us, abort = [], [], [], None
+        while self._stamp(self.k) < t_end:
+            k = self.k
+            self.k += 1
+            if self._stamp(k) < t_from:
+                continue
+            y = self._theta(k)
+            ts.append(self._stamp(k))
+            th.append(y)
+            us.append(U.copy())
+            if check is not None:
+                abort = check(self._stamp(k), y, np.zeros(3), U.copy())
+                if abort is not None:
+                    break
+        s = Samples(np.array(ts), np.array(th).reshape(-1, 3), np.array(us).reshape(-1, 3),
+                    abort)
+        self.captured.append(s)
+        return s
+
+
 # the shipped delay set (inside the default box)
 X0 = [930.6891101039231, 5.036401089811594, 8.009244149439192, 64.68783079192522,
       0.9832434109685434, 0.8167782876912222, 952.9601742234885, 2.1649478803728863,
@@ -249,6 +285,18 @@ def test_every_episode_has_a_bag_of_what_it_used(tmp_path: Path) -> None:
         assert math.isclose(float(m.obf), e['obf'], rel_tol=1e-9)
         entry = json.loads(got['/tune_live/episode'][0][1].data)
         assert entry == {k: v for k, v in e.items() if k != 'best_obf'}
+
+
+def test_stamps_off_the_grid_are_scored_against_the_reference_at_their_stamps(
+        tmp_path: Path) -> None:
+    """A driver on its own clock: every episode scored, the OBF the closed form of its bias."""
+    arm = JitterArm(kp_best=X0[0] * 1.1)
+    rec = _run(tmp_path, arm, SearchConfig(episodes=3, seed=4))
+    assert all(e['abort'] is None for e in rec['episodes'])
+    for e in rec['episodes']:  # |r - theta| = bias at every sample, U constant
+        bias = 1e-2 * abs(math.log10(e['gains'][0] / (X0[0] * 1.1)))
+        assert math.isclose(e['obf'], 0.999 * 3 * SHORT.duration * bias, rel_tol=1e-6,
+                            abs_tol=1e-15)
 
 
 def test_dry_run_prints_the_plan_and_touches_nothing(tmp_path: Path,

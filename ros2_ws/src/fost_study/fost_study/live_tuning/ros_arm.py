@@ -114,12 +114,20 @@ class RosArm:
         self._received = 0  # messages taken (joint states and controller states)
         self._check_node()
         self.node.create_subscription(JointState, joint_states, self._on_js, qos)
-        self.node.create_subscription(ControllerState, f'{self.remote}/state', self._on_cs,
-                                      qos)
+        cs_sub = self.node.create_subscription(ControllerState, f'{self.remote}/state',
+                                               self._on_cs, qos)
         self._traj = self.node.create_publisher(JointTrajectory,
                                                 f'{self.remote}/joint_trajectory', qos)
         self._Time = Time
         self._gate = (self.node.create_publisher(Time, gate, qos) if gate else None)
+        # the controller is up: be matched with its ~/state and ~/joint_trajectory before any
+        # state comes, or the report of the first one is lost (and a gated plant waits forever)
+        deadline = time.monotonic() + self.timeout
+        while (cs_sub.get_publisher_count() < 1 or self._traj.get_subscription_count() < 1):
+            if time.monotonic() > deadline:
+                raise ArmError(f'{self.remote}/state and /joint_trajectory not matched within '
+                               f'{self.timeout:g} s')
+            self.executor.spin_once(timeout_sec=0.01)
 
     # ---------------------------------------------------------------- setup
     def _call(self, future: Any, what: str) -> Any:

@@ -12,9 +12,10 @@ Per episode ``i`` (0 = the start gains, then ``SearchConfig.episodes`` candidate
 3. a complete episode is scored by :func:`.scoring.score` (``compute_metrics`` on the
    reference, ``/joint_states`` positions and the commands of the samples stamped
    ``t0 ... t0 + duration - h``); a driver that stamps with its own clock (wall time, off the
-   grid ``t0 + k h``) is scored on the samples nearest that grid, each one step ``h``, against
-   the reference at its stamp (the controller's with ``reference_time`` stamp); more than
-   ``max(2, n / 200)`` samples missing or surplus discards the episode;
+   grid ``t0 + k h``) is scored on the samples of the window, each weighted the window's
+   length over their number (about ``h``), against the reference at its stamp (the
+   controller's with ``reference_time`` stamp); more than ``max(2, n / 200)`` samples missing
+   or surplus discards the episode;
 4. the episode is appended to the record, which is written atomically
    (:func:`.record.write_record`);
 5. with the best gains the arm returns to the trajectory's start (a move the controller starts
@@ -126,16 +127,17 @@ class _Episodes:
             if k.size != self.n + 1 or np.any(k != np.arange(-1, self.n)):
                 return _lost(self.n + 1 - k.size, 0)
             m = score(self.ref, s.theta[1:], s.u[1:], h, s.u[0])
-        else:  # a driver stamping with its own clock (wall time): each sample one step h
+        else:  # a driver stamping with its own clock (wall time): samples in the window
             inside = np.flatnonzero((k >= 0) & (k < self.n))
             before = np.flatnonzero(k < 0)
-            if before.size == 0 and inside.size:  # the first sample gives the prior command
-                before, inside = inside[:1], inside[1:]
             tol = max(2, self.n // 200)
-            if before.size == 0 or abs(inside.size - self.n) > tol:
+            if inside.size == 0 or abs(inside.size - self.n) > tol:
                 return _lost(self.n - inside.size, tol)
+            # the command before the first sample (none stamped early enough: its own)
+            u_before = s.u[before[-1]] if before.size else s.u[inside[0]]
             r = np.array([self._reference(t) for t in s.t[inside]]).reshape(-1, 3)
-            m = score(r, s.theta[inside], s.u[inside], h, s.u[before[-1]])
+            # the window's length shared by the samples in it (each ~h)
+            m = score(r, s.theta[inside], s.u[inside], self.n * h / inside.size, u_before)
         return {'abort': None, 'obf': float(m.obf), 'iae': float(m.iae_total),
                 'iacco': float(m.iacco_total)}
 
