@@ -96,10 +96,10 @@ def make_parser() -> argparse.ArgumentParser:
 def _gains_of(path: Path) -> tuple[list[float], Any]:
     from fost_controller.params_file import read_params_file
 
-    from fost_study.tuning.space import FIELDS
+    from fost_study.tuning.records import gains_vector
 
     params = read_params_file(path)
-    return [float(g[f]) for g in params.gains for f in FIELDS], params
+    return gains_vector(params.gains), params
 
 
 def _plan(args: argparse.Namespace, space: Any, x: Sequence[float] | None,
@@ -137,7 +137,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     from fost_study.live_tuning.config import EpisodeConfig, Limits, SearchConfig
     from fost_study.live_tuning.record import RecordError
     from fost_study.live_tuning.runner import LiveError, run_live
-    from fost_study.live_tuning.search import start_coordinates
     from fost_study.tuning.errors import TuneError
     from fost_study.tuning.space import build_space, parse_bound
 
@@ -151,7 +150,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         controller = params.controller_type if params else 'fostfpid'
         space = build_space(controller, [parse_bound(b) for b in args.bound])
         if x is not None:
-            start_coordinates(space, x)  # the start must lie in the box
+            space.coordinates(x)  # the start must lie in the box
     except (ValueError, TuneError, OSError) as exc:
         print(f'tune_live: {exc}', file=sys.stderr)
         return 2

@@ -37,10 +37,10 @@ _Q0 = (0.0, -0.7071067811865476, -1.0)
 def _start_gains(path: Path) -> tuple[list[float], str]:
     from fost_controller.params_file import read_params_file
 
-    from fost_study.tuning.space import FIELDS
+    from fost_study.tuning.records import gains_vector
 
     p = read_params_file(path, 'fostfpid')
-    return [float(g[f]) for g in p.gains for f in FIELDS], p.alpha_integral or 'inside'
+    return gains_vector(p.gains), p.alpha_integral or 'inside'
 
 
 def _one(job: dict[str, Any]) -> str:

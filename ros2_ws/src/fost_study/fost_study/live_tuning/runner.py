@@ -43,7 +43,7 @@ from fost_study.live_tuning.plan import Knots, move_knots, tuning_knots
 from fost_study.live_tuning.record import load_record, new_record, write_record
 from fost_study.live_tuning.safety import Abort, SafetyMonitor
 from fost_study.live_tuning.scoring import score
-from fost_study.live_tuning.search import make_search, start_coordinates
+from fost_study.live_tuning.search import make_search
 from fost_study.tuning.space import SearchSpace
 
 __all__ = ['FAIL_FACTOR', 'LiveError', 'episodes_on', 'run_live']
@@ -82,7 +82,8 @@ class _Episodes:
         self.ref = self.knots.reference(np.arange(self.n) * self.h)
         self.start = self.knots.positions[0]
         self.mirror = ReferenceSchedule(3)
-        #: The last episode's samples and the controller's reference at each (for the bag).
+        #: Keep :attr:`last`: the last episode's samples and the reference at each (the bag).
+        self.keep_last = False
         self.last: tuple[Samples, NDArray[np.float64]] | None = None
 
     def _send(self, knots: Knots, t0: float, immediate: bool = False) -> None:
@@ -95,6 +96,10 @@ class _Episodes:
     def _reference(self, t: float) -> NDArray[np.float64]:
         p = self.mirror.sample(round(t * NS_PER_S))
         return self.start if p is None else p.position
+
+    def _references(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Return the controller's reference at each stamp of ``t`` (rows of 3)."""
+        return np.array([self._reference(v) for v in t]).reshape(-1, 3)
 
     def play(self, x18: NDArray[np.float64], best: NDArray[np.float64]) -> dict[str, Any]:
         """Run one episode with ``x18``; on an abort, the safe policy with ``best``."""
@@ -112,7 +117,8 @@ class _Episodes:
             return mon.check(k * h, self.ref[k], y, yd, u)
 
         s = arm.run(t0 - h, t0 + self.n * h, check)
-        self.last = (s, np.array([self._reference(t) for t in s.t]).reshape(-1, 3))
+        refs = self._references(s.t) if self.keep_last else None
+        self.last = None if refs is None else (s, refs)
         if s.abort is not None:
             # the safe policy: the best gains, then hold where the arm is (from the next
             # stamps on: it replaces the candidate's trajectory), for ``lead`` s
@@ -135,7 +141,7 @@ class _Episodes:
                 return _lost(self.n - inside.size, tol)
             # the command before the first sample (none stamped early enough: its own)
             u_before = s.u[before[-1]] if before.size else s.u[inside[0]]
-            r = np.array([self._reference(t) for t in s.t[inside]]).reshape(-1, 3)
+            r = refs[inside] if refs is not None else self._references(s.t[inside])
             # the window's length shared by the samples in it (each ~h)
             m = score(r, s.theta[inside], s.u[inside], self.n * h / inside.size, u_before)
         return {'abort': None, 'obf': float(m.obf), 'iae': float(m.iae_total),
@@ -207,7 +213,7 @@ def run_live(arm: Arm, space: SearchSpace, x18: Sequence[float], episode: Episod
     ``bag``: a directory that gets one bag per episode (:mod:`.bag`).
     """
     x_start = np.asarray(x18, dtype=float)
-    start_coordinates(space, x_start)  # the start must lie in the box
+    space.coordinates(x_start)  # the start must lie in the box
     setup = _setup(space, x_start, episode, limits, search, arm_info or {})
     rec = load_record(record_path, setup) if record_path.exists() else new_record(setup)
     eps = rec['episodes']
@@ -219,6 +225,7 @@ def run_live(arm: Arm, space: SearchSpace, x18: Sequence[float], episode: Episod
         from fost_study.live_tuning.bag import EpisodeBags
 
         bags = EpisodeBags(bag, getattr(arm, 'joints', ('joint1', 'joint2', 'joint3')))
+        play.keep_last = True
 
     def keep(entry: dict[str, Any]) -> None:
         if bags is not None and play.last is not None:

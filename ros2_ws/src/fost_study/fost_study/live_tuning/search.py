@@ -31,12 +31,7 @@ from numpy.typing import NDArray
 from fost_study.live_tuning.config import SearchConfig
 from fost_study.tuning.space import SearchSpace, natural_vector
 
-__all__ = ['LocalSearch', 'make_search', 'start_coordinates']
-
-
-def start_coordinates(space: SearchSpace, x18: Sequence[float]) -> NDArray[np.float64]:
-    """Search coordinates ``z0`` of the gains ``x18``; ValueError if outside the box."""
-    return space.coordinates(x18)
+__all__ = ['LocalSearch', 'make_search']
 
 
 class LocalSearch:
@@ -47,7 +42,7 @@ class LocalSearch:
         if not (math.isfinite(fail_value) and fail_value > 0.0):
             raise ValueError(f'fail_value = {fail_value!r} must be finite > 0')
         self.space, self.cfg, self.fail_value = space, cfg, float(fail_value)
-        self.z0 = start_coordinates(space, x18)
+        self.z0 = space.coordinates(x18)  # ValueError outside the box
         self.step = np.array([cfg.sigma if space.is_log(n) else cfg.order_sigma
                               for n in space.searched])
         b = space.csa_bounds()

@@ -55,6 +55,7 @@ from fost_study.tuning.objective import (
 from fost_study.tuning.progress import Progress
 from fost_study.tuning.records import (
     chatter_record,
+    gains_vector,
     json_dump,
     resimulate,
     vector_gains,
@@ -153,10 +154,7 @@ def _start_point(args: argparse.Namespace, space: Any) -> dict[str, Any] | None:
         params = read_params_file(args.start, args.controller)
     except ParamsFileError as exc:
         raise TuneError(f'--start {str(args.start)!r}: {exc}') from None
-    if params.controller_type != args.controller:
-        raise TuneError(f'--start {str(args.start)!r} holds {params.controller_type} gains, '
-                        f'not {args.controller}')
-    x18 = [float(g[f]) for g in params.gains for f in FIELDS]
+    x18 = gains_vector(params.gains)
     try:
         z = space.coordinates(x18)
     except ValueError as exc:

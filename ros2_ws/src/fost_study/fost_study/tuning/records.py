@@ -21,11 +21,17 @@ from fost_study.tuning.space import FIELDS
 
 __all__ = [
     'chatter_record',
+    'gains_vector',
     'json_dump',
     'resimulate',
     'vector_gains',
     'write_params_yaml',
 ]
+
+
+def gains_vector(gains: Sequence[Any]) -> list[float]:
+    """Return the 18-vector ``kp1, kd1, ..., lam3`` of per-joint ``{field: value}`` gains."""
+    return [float(g[f]) for g in gains for f in FIELDS]
 
 
 def vector_gains(x18: Sequence[float]) -> tuple[dict[str, float], ...]:
