@@ -151,6 +151,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         space = build_space(controller, [parse_bound(b) for b in args.bound])
         if x is not None:
             space.coordinates(x)  # the start must lie in the box
+        if args.bag is not None and args.bag.exists() and not args.bag.is_dir():
+            raise ValueError(f'--bag {str(args.bag)!r} is a file, not a directory')
     except (ValueError, TuneError, OSError) as exc:
         print(f'tune_live: {exc}', file=sys.stderr)
         return 2

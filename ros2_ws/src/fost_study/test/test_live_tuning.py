@@ -314,7 +314,7 @@ def test_dry_run_prints_the_plan_and_touches_nothing(tmp_path: Path,
 
 
 def test_bad_options_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """A negative limit, or start gains outside the box: exit 2, the parameter named."""
+    """A negative limit, start gains outside the box, a file as --bag: exit 2, it named."""
     from fost_study.tune_live import main
 
     gains = Path(__file__).resolve().parents[2] / 'fost_controller' / 'config' / \
@@ -323,6 +323,9 @@ def test_bad_options_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert 'max_error' in capsys.readouterr().err
     assert main(['--dry-run', '--params-file', str(gains), '--bound', 'kp1=1:2']) == 2
     assert 'kp1' in capsys.readouterr().err
+    (tmp_path / 'f').write_text('x')
+    assert main(['--dry-run', '--bag', str(tmp_path / 'f')]) == 2
+    assert "--bag" in capsys.readouterr().err and (tmp_path / 'f').read_text() == 'x'
     assert len(FIELDS) == 6  # the 18-vector's layout this file assumes
 
 
