@@ -513,12 +513,13 @@ class ControllerNode(InputLossMixin, GraphNode):
 
     def _emit(self, out: tuple[ControllerState | None, _Command | None]) -> None:
         state, cmd = out
-        if state is not None:
-            self.state_out.publish(state)
+        # the command first: the loop's output does not wait for the observers' report
         if cmd is not None:
             data, values, tag = cmd
             self.commands_out.publish_cdr(data, lambda: encode_command(values, tag),
                                           sign=self._sign)
+        if state is not None:
+            self.state_out.publish(state)
 
     def _apply_staged(self) -> None:
         for i, g in self._pending_gains.items():
