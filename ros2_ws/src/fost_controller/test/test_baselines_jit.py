@@ -1,4 +1,4 @@
-"""Tests of the baselines' step kernels (``core._jit_baselines``) and their packing.
+"""Tests of the baselines' step kernels (``core.kernels_baselines``) and their packing.
 
 Oracle: the numpy classes :class:`PidController` and :class:`ComputedTorqueController`, stepped
 on the same random input sequences. The PID kernel performs the class's elementwise operations
@@ -19,7 +19,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fost_controller.core._jit_baselines import (
+from fost_controller.core.arm_model import ArmModel
+from fost_controller.core.baselines_packed import pack_computed_torque, pack_pid
+from fost_controller.core.computed_torque import ComputedTorqueConfig, ComputedTorqueController
+from fost_controller.core.kernels_baselines import (
     CT_OUT_E,
     CT_OUT_RDD,
     CT_OUT_U,
@@ -30,9 +33,6 @@ from fost_controller.core._jit_baselines import (
     pid_reset,
     pid_step,
 )
-from fost_controller.core.arm_model import ArmModel
-from fost_controller.core.baselines_packed import pack_computed_torque, pack_pid
-from fost_controller.core.computed_torque import ComputedTorqueConfig, ComputedTorqueController
 from fost_controller.core.pid import ANTIWINDUP, PidConfig, PidController
 
 N_STEPS = 300
@@ -205,12 +205,12 @@ _NO_NUMBA = """
 import sys
 sys.modules['numba'] = None
 import numpy as np
-from fost_controller.core import _jit
-from fost_controller.core._jit_baselines import CT_OUT_U, ct_step, pid_step
+from fost_controller.core import jit
+from fost_controller.core.kernels_baselines import CT_OUT_U, ct_step, pid_step
 from fost_controller.core.baselines_packed import pack_computed_torque, pack_pid
 from fost_controller.core.computed_torque import ComputedTorqueConfig, ComputedTorqueController
 from fost_controller.core.pid import PidConfig, PidController
-assert not _jit.HAVE_NUMBA
+assert not jit.HAVE_NUMBA
 pc = PidConfig(kp=20.0, ki=10.0, kd=1.0, tf=0.01)
 cc = ComputedTorqueConfig()
 p, ppk = PidController(pc), pack_pid(pc)

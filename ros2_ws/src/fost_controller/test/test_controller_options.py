@@ -10,16 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from fost_controller.core._jit import (
-    FLAG_ALPHA_INSIDE,
-    FLAG_GL_BLOCKED,
-    GL_BLOCK,
-    N_OUT,
-    WORK_TAIL0,
-    controller_step,
-    gl_blocked,
-    gl_dot,
-)
 from fost_controller.core.controllers import (
     ControllerConfig,
     ControllerType,
@@ -28,6 +18,15 @@ from fost_controller.core.controllers import (
     pack,
 )
 from fost_controller.core.gl import gl_weights
+from fost_controller.core.kernel_layout import (
+    FLAG_ALPHA_INSIDE,
+    FLAG_GL_BLOCKED,
+    GL_BLOCK,
+    N_OUT,
+    WORK_TAIL0,
+)
+from fost_controller.core.kernels_controller import controller_step
+from fost_controller.core.kernels_gl import gl_blocked, gl_dot
 
 H = 1e-3
 GAINS = [

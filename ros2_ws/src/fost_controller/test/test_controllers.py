@@ -20,14 +20,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fost_controller.core._jit import (
-    FLAG_ALPHA_INSIDE,
-    KIND_IOSTFPID,
-    N_OUT,
-    controller_step,
-    gl_dot,
-    set_loop_gains,
-)
 from fost_controller.core.controllers import (
     GAIN_MAX,
     STEP_FIELDS,
@@ -41,6 +33,9 @@ from fost_controller.core.controllers import (
 )
 from fost_controller.core.fuzzy import MamdaniConfig, make_layer1, make_layer2
 from fost_controller.core.gl import gl_weights
+from fost_controller.core.kernel_layout import FLAG_ALPHA_INSIDE, KIND_IOSTFPID, N_OUT
+from fost_controller.core.kernels_controller import controller_step, set_loop_gains
+from fost_controller.core.kernels_gl import gl_dot
 from scipy.special import binom
 
 H = 1e-3
@@ -219,7 +214,7 @@ def test_kernel_without_numba_equals_compiled() -> None:
         'import json, sys, numpy as np\n'
         'from fost_controller.core.controllers import ControllerConfig, FostController, '
         'JointGains\n'
-        'import fost_controller.core._jit as j\n'
+        'import fost_controller.core.kernels_controller as j\n'
         'assert not hasattr(j.controller_step_all, "py_func"), "jit not disabled"\n'
         'd = json.loads(sys.stdin.read())\n'
         'c = FostController(ControllerConfig(), [JointGains(*g) for g in d["g"]])\n'

@@ -31,8 +31,8 @@ import sys
 sys.modules['numba'] = None
 sys.modules['rclpy'] = None
 import numpy as np
-from fost_controller.core import _jit, controllers, fuzzy, gl, metrics
-assert not _jit.HAVE_NUMBA
+from fost_controller.core import controllers, fuzzy, gl, jit, metrics
+assert not jit.HAVE_NUMBA
 g = [controllers.JointGains(5.0, 0.05, 50.0, 100.0, 0.5, 0.5)] * 3
 a = controllers.FostController(controllers.ControllerConfig(), g)
 b = controllers.FostController(controllers.ControllerConfig(), g, backend='numpy')
@@ -61,7 +61,7 @@ def test_every_core_module_imports_without_rclpy() -> None:
     proc = _run(_IMPORT_ALL)
     assert proc.returncode == 0, proc.stderr
     names = proc.stdout.strip().split(',')
-    assert {'_jit', 'controllers', 'fuzzy', 'gl', 'metrics'} <= set(names)
+    assert {'jit', 'controllers', 'fuzzy', 'gl', 'metrics'} <= set(names)
 
 
 def test_controller_core_runs_without_numba() -> None:

@@ -22,7 +22,7 @@ from pathlib import Path
 import fost_controller
 import numpy as np
 import pytest
-from fost_controller.core import _jit
+from fost_controller.core import kernels_exact
 from fost_controller.core.exact import LN2, exp_exact, exp_fast, pow_exact
 from fost_controller.core.fuzzy import make_layer1, make_layer2
 from fost_controller.core.gl import GLOperator
@@ -164,10 +164,10 @@ def test_exp_fast_kernel_bit_identical_to_numpy() -> None:
         ]
     )
     ref = exp_fast(x).view(np.int64)
-    compiled = np.array([_jit.exp_fast(v) for v in x]).view(np.int64)
+    compiled = np.array([kernels_exact.exp_fast(v) for v in x]).view(np.int64)
     np.testing.assert_array_equal(compiled, ref)
-    if hasattr(_jit.exp_fast, 'py_func'):
-        plain = np.array([_jit.exp_fast.py_func(float(v)) for v in x]).view(np.int64)
+    if hasattr(kernels_exact.exp_fast, 'py_func'):
+        plain = np.array([kernels_exact.exp_fast.py_func(float(v)) for v in x]).view(np.int64)
         np.testing.assert_array_equal(plain, ref)
 
 
@@ -178,7 +178,7 @@ def test_pow_pos_equals_pow_exact() -> None:
     g = np.concatenate(
         [np.linspace(-1.0, 1.0, 1001), rng.uniform(-1, 1, 200), rng.uniform(-2, 2, 800)]
     )
-    got = np.array([_jit.pow_pos(a, b) for a, b in zip(h, g, strict=True)])
+    got = np.array([kernels_exact.pow_pos(a, b) for a, b in zip(h, g, strict=True)])
     np.testing.assert_array_equal(got, pow_exact(h, g))
 
 

@@ -3,7 +3,7 @@
 Oracles: scikit-fuzzy's own MFs, min/max operators and centroid; a plain-loop rewrite over the
 49 rules and 101 grid points with ``math.exp``; symmetry of Table 2; the numba kernel
 ``mamdani_eval`` against the numpy reference; the fused two-layer kernel of the controller step
-(``_fuzzy_pair``) against ``mamdani_eval``, bit for bit.
+(``fuzzy_pair``) against ``mamdani_eval``, bit for bit.
 
 scikit-fuzzy integrates the centroid of the piecewise-linear interpolant of the aggregated MF,
 whereas the paper (MATLAB) and this project use the discrete centroid
@@ -23,7 +23,6 @@ import math
 import numpy as np
 import pytest
 import skfuzzy as fuzz
-from fost_controller.core._jit import _fuzzy_pair, mamdani_eval
 from fost_controller.core.controllers import ControllerConfig, FostController, JointGains, pack
 from fost_controller.core.fuzzy import (
     LAYER1_CONFIG,
@@ -41,6 +40,7 @@ from fost_controller.core.fuzzy import (
     make_layer2,
     parse_rules,
 )
+from fost_controller.core.kernels_fuzzy import fuzzy_pair, mamdani_eval
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -215,7 +215,7 @@ def _single_layer(tables: list[np.ndarray], lay: int, e: float, de: float) -> fl
 @pytest.mark.parametrize('n_points', [101, 51, 300], ids=lambda m: f'{m}-points')
 @pytest.mark.parametrize('shared_inputs', [True, False], ids=['shared-mfs', 'own-layer2-mfs'])
 def test_fused_pair_equals_single_layer_kernel(n_points: int, shared_inputs: bool) -> None:
-    """_fuzzy_pair gives exactly mamdani_eval's U and alpha (also M > 128, own layer-II MFs)."""
+    """fuzzy_pair gives exactly mamdani_eval's U and alpha (also M > 128, own layer-II MFs)."""
     tables = _packed_tables(n_points)
     if not shared_inputs:  # layer II with its own input MFs: the kernel must not share them
         tables[1][1] = tables[1][1] * 0.8 + 0.05
@@ -224,10 +224,10 @@ def test_fused_pair_equals_single_layer_kernel(n_points: int, shared_inputs: boo
     rng = np.random.default_rng(13)
     pts = np.vstack([rng.uniform(-1.0, 1.0, size=(300, 2)), [[-1, -1], [1, 1], [0, 0], [1, -1]]])
     for e, de in pts:
-        u, alpha = _fuzzy_pair(e, de, True, cin, kin, grd, mf, rul, mid)
+        u, alpha = fuzzy_pair(e, de, True, cin, kin, grd, mf, rul, mid)
         assert u == _single_layer(tables, 0, e, de)
         assert alpha == _single_layer(tables, 1, e, de)
-        u1, one = _fuzzy_pair(e, de, False, cin, kin, grd, mf, rul, mid)  # FOFPID: layer I only
+        u1, one = fuzzy_pair(e, de, False, cin, kin, grd, mf, rul, mid)  # FOFPID: layer I only
         assert (u1, one) == (u, 1.0)
 
 

@@ -11,8 +11,8 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from fost_controller.core._jit import gl_dot, gl_weights_row
 from fost_controller.core.gl import GLOperator, gl_weights
+from fost_controller.core.kernels_gl import gl_dot, gl_weights_row
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.special import binom, gamma

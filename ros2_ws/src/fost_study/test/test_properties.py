@@ -33,7 +33,6 @@ from arm_sim.dynamics import (
     gravity,
     mass_matrix,
 )
-from fost_controller.core._jit import mamdani_eval
 from fost_controller.core.controllers import (
     GAIN_MAX,
     STEP_FIELDS,
@@ -45,6 +44,7 @@ from fost_controller.core.controllers import (
 )
 from fost_controller.core.fuzzy import make_layer1, make_layer2
 from fost_controller.core.gl import GLOperator, gl_weights
+from fost_controller.core.kernels_fuzzy import mamdani_eval
 from fost_controller.core.metrics import W1, W2, compute_metrics
 from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
