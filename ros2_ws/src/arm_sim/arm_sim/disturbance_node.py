@@ -2,42 +2,19 @@
 
 Two independent paths, each enabled by a read-only parameter:
 
-input path (``input_enabled``)
-    ``commands`` -> ``commands/disturbed`` (relative names; the graph's plan remaps them to
-    ``/fost_controller/commands`` -> ``/fost_controller/commands/disturbed``):
-    ``c_k = u_k + d(t_k)`` with ``d = InputDisturbance.at_step(k, h)``
-    (:class:`arm_sim.signals.InputDisturbance`: ``A`` on all joints for
-    ``input_t_on <= t < input_t_off``). ``k`` comes from the command's lockstep tag
-    (:func:`fost_ros.stamps.command_stamp_ns`), which is passed on unchanged. An untagged
-    command (a plain ros2_control controller, realtime) is disturbed at the node's clock
-    (``/clock`` under ``use_sim_time``) and forwarded untagged (counted ``untagged``); a
-    malformed tag (``joints@1.5``) is rejected (``rejected_tag``), not forwarded.
-output path (``output_enabled``)
-    ``joint_states`` -> ``joint_states/disturbed`` (relative; ``/joint_states`` in the root
-    namespace): ``y'_k = theta_k + od_k`` with
-    ``od_k = OutputDisturbance.sample(k)`` (:class:`arm_sim.signals.OutputDisturbance`, the
-    gated pulse train through ``1/(tau s + 1)``, same value on all joints), stamps, names,
-    velocity and effort passed on. ``k = round(t / h)`` from the stamp. The filter is
-    streaming: steps must come in order (:class:`fost_ros.pairing.StepSequencer`); a repeated
-    stamp (the plant's start-up re-publish of state 0) is answered with the same value, a stamp
-    going backwards or jumping ahead by more than ``max_gap`` steps is rejected with a reason.
-    A gap of at most ``max_gap`` steps (realtime, a lost message) advances the filter through
-    the missing steps, so the value stays that of the stamp.
+* input (``input_enabled``): ``commands`` -> ``commands/disturbed``, ``c_k = u_k + d(t_k)``
+  with ``d = InputDisturbance.at_step(k, h)`` (:class:`arm_sim.signals.InputDisturbance`, N·m),
+  ``k`` from the command's lockstep tag, which is passed on unchanged;
+* output (``output_enabled``): ``joint_states`` -> ``joint_states/disturbed``,
+  ``y'_k = theta_k + od_k`` with ``od_k = OutputDisturbance.sample(k)``
+  (:class:`arm_sim.signals.OutputDisturbance`, rad; streaming, so steps must come in order,
+  :class:`fost_ros.pairing.StepSequencer`), ``k = round(t / h)`` from the stamp.
 
 An amplitude of 0 is exactly transparent (adding 0.0 changes no bit, the simulator adds it too).
-Invalid inputs (wrong length, NaN/inf, unknown joints) are rejected, counted and not forwarded.
-
-Parameters: ``joints``, ``h``, ``max_gap``, ``input_enabled``, ``output_enabled`` (read-only);
-``input_amplitude`` (N·m), ``input_t_on``, ``input_t_off`` (s) live, validated through
-:class:`~arm_sim.signals.InputDisturbanceConfig`; ``output_amplitude`` (rad),
-``output_period`` (s), ``output_duty`` (fraction), ``output_t_on`` (s), ``output_tau_filter``
-(s), read-only (the filter state depends on them), validated through
-:class:`~arm_sim.signals.OutputDisturbanceConfig`.
-
-Composition: ``wired_inputs`` may hold ``'commands'`` and ``'joint_states'``; the container then
-calls :meth:`DisturbanceNode.on_command` / :meth:`DisturbanceNode.on_joint_state` and connects
-to :attr:`DisturbanceNode.commands_out` / :attr:`DisturbanceNode.joint_states_out`. Every
-outgoing message is a new object.
+Invalid inputs are rejected, counted and not forwarded. Entry points: :class:`DisturbanceNode`
+(:meth:`~DisturbanceNode.on_command`, :meth:`~DisturbanceNode.on_joint_state` and their outlets
+for in-process composition) and ``main``. Untagged commands, stamp order, parameters and
+composition: ``docs/design.md``, "Nodes in detail"; parameters: ``disturbance_node --help``.
 """
 
 from __future__ import annotations

@@ -5,33 +5,17 @@
 no one here wrote computes it; :class:`ArmDriver` is what a driver does with it each cycle
 (wall-clock physics, command timeout, command delay, jitter), without ROS.
 
-What MuJoCo needs, and what that changes
-    * **Inertia.** MuJoCo refuses a moving body whose rotational inertia is below
-      ``mjMINVAL = 1e-15`` ("mass and inertia of moving bodies must be larger than mjMINVAL");
-      the URDF's point masses have none. The compiler's ``boundinertia = min_inertia``
-      (default 1e-12 kg·m^2) gives each link that inertia on every axis. About the joint axes
-      (z) it adds ``min_inertia * N`` to the mass matrix D of eqs. 2-10, ``N = [[3, 2, 1],
-      [2, 2, 1], [1, 1, 1]]`` (link ``b`` turns at ``thetadot_1 + ... + thetadot_b``), i.e. at
-      most 7.5e-10 of the smallest entry ``m3 l3^2 = 4e-3 kg·m^2``: the forward dynamics agree
-      with eqs. 1-19 to ~1e-9 relative (``test_mujoco_arm.py`` measures it and checks that it
-      is exactly that term).
-    * **Gravity** is not in a URDF: ``(0, -g, 0)`` in ``base_link`` (MuJoCo's default is
-      ``(0, 0, -9.81)``, which would put the arm in the horizontal plane).
-    * **Integrator and step:** ``rk4`` at ``timestep`` = 1 ms by default, the plant's own
-      scheme (MuJoCo's default is semi-implicit Euler at 2 ms, first order). ``euler``,
-      ``implicitfast`` and ``implicit`` are MuJoCo's others.
-    * **Contacts** are off (the URDF has no collision geometry; MuJoCo discards the visuals of
-      a URDF); the URDF's +-1000 rad joint limits are never reached.
-    * **Torque:** one ``motor`` actuator per joint (gear 1, ``ctrlrange = +-effort_limit``):
-      the applied torque is ``clip(c, -effort_limit, effort_limit)``, the plant's saturation.
-    * **Options a real arm has:** viscous joint damping ``damping`` (N·m·s/rad, MuJoCo's joint
-      ``damping``) and Coulomb friction ``friction`` (N·m, MuJoCo's ``frictionloss``, a soft
-      constraint: the friction torque of magnitude up to ``friction`` opposes the motion and
-      holds the joint when the other torques are smaller; the constraint is soft, so a joint
-      loaded below its friction creeps slowly, at a speed proportional to
-      ``friction_timeconst``), replacing the URDF's ``<dynamics>`` (zero); encoder
-      quantization of the positions (``encoder_resolution`` rad: ``round(q / res) * res``;
-      the velocities are the engine's, as a drive's filtered estimate would give them).
+What MuJoCo needs, and what that changes (in full: ``docs/design.md``, "Nodes in detail",
+``mujoco_driver_node``):
+
+* inertia: each link gets ``min_inertia`` (``boundinertia``, default 1e-12 kg·m^2) on every
+  axis, which adds ``min_inertia * N``, ``N = [[3, 2, 1], [2, 2, 1], [1, 1, 1]]``, to the mass
+  matrix D of eqs. 2-10 (forward dynamics equal to eqs. 1-19 to ~1e-9 relative);
+* gravity ``(0, -g, 0)`` in ``base_link``; ``rk4`` at ``timestep`` = 1 ms; contacts off;
+* one ``motor`` actuator per joint: applied torque ``clip(c, -effort_limit, effort_limit)``;
+* a real arm's options: viscous ``damping`` (N·m·s/rad), Coulomb ``friction`` (N·m, MuJoCo's
+  soft ``frictionloss``, ``friction_timeconst``), encoder quantization
+  ``round(q / encoder_resolution) * encoder_resolution`` of the positions.
 
 Units: s, rad, rad/s, N·m, kg·m^2.
 """

@@ -3,47 +3,20 @@
 A thin adapter over :class:`arm_sim.mujoco_arm.ArmDriver` (the engine and the cycle live
 there; MuJoCo loads ``urdf/three_link_arm.urdf``). It behaves like a ros2_control hardware
 driver with ``joint_state_broadcaster`` and ``forward_command_controller`` loaded:
-
-* ``/joint_states`` (``sensor_msgs/JointState``) once per cycle at ``rate`` (default 1 kHz):
-  ``name`` = ``joints`` (``joint1..3``), ``position`` (rad, quantized to
-  ``encoder_resolution``), ``velocity`` (rad/s), ``effort`` (N·m, the torque applied over the
-  cycle: zero while braked); stamped with this node's clock (wall time; the driver has no
-  ``/clock`` and does not follow one), like the broadcaster's stamps.
-* ``/<controller_name>/commands`` (``std_msgs/Float64MultiArray``, default
-  ``/fost_controller/commands``): one effort per joint in ``joints`` order, as
-  ``forward_command_controller`` takes them. A command with the wrong length, a NaN or an
-  infinity, or an unreadable encoding is rejected: logged with the reason (throttled) and
-  counted on ``~/counters`` (``rejected_length``, ``rejected_nonfinite``,
-  ``rejected_encoding``, ``rejected_tag``); a lockstep tag in the layout is ignored.
-* **Loss of commands** (none received yet, or the latest older than ``command_timeout``):
-  ``timeout_action``, ``brake`` by default: the joints are held where they are, at rest, with
-  no motor torque, as a real arm's brakes hold it (``zero`` lets it fall under gravity, ``hold``
-  keeps the last torque). The arm starts braked and is released by its first command; a fresh
-  command releases it again after a timeout. Counted: ``timeouts`` (each loss),
-  ``timeout_cycles``, ``braked_cycles``.
-* ``synchronous`` (default false): false, the physics follows the wall clock (a command that
-  comes late is applied late, as on a real arm); true, a simulated arm that waits up to
-  ``command_timeout`` for the command answering each state it publishes and integrates one
-  period with it (delay-free at any machine load, at most ``rate``), stamps on the driver's own
-  clock (wall time at the start plus ``k / rate``); ``publish_clock`` also puts that clock on
-  ``/clock``, so that a controller with ``use_sim_time`` times its trajectories by it;
-  ``paced`` false drops the cap of ``rate`` cycles per second of wall time (each cycle as soon
-  as the last is answered: the same loop faster than real time, e.g. for live tuning).
-* Options a real arm has: ``joint_damping``, ``joint_friction``, ``encoder_resolution``,
-  ``command_delay`` (cycles), ``period_jitter``; the torque saturates at ``effort_limit``.
-* Divergence of the engine (``|thetadot| > max_velocity`` or non-finite): logged, the node
-  exits with code 1.
-* **A controller in the driver's process** (``driver_host --controller TYPE`` of fost_study,
-  as ros2_control loads controllers into the hardware driver's process): a controller node in
-  the same process gets each state inside this driver's publish (``joint_states_out``, an
-  :class:`fost_ros.composition.Outlet`) and hands its command back the same way
-  (:meth:`MujocoDriverNode.on_command`); the driver then makes no subscription for its commands
-  (``wired_inputs=('commands',)``: no other process can command the arm), and ``/joint_states``
-  is still published for observers. Loss of commands is handled as above.
+``/joint_states`` (``sensor_msgs/JointState``: position rad, velocity rad/s, effort N·m) once
+per cycle at ``rate`` (default 1 kHz), stamped with this node's clock, and one effort per joint
+taken from ``/<controller_name>/commands`` (``std_msgs/Float64MultiArray``, default
+``/fost_controller/commands``); bad commands are rejected, logged and counted. When commands
+are lost (none yet, or the latest older than ``command_timeout``) ``timeout_action`` applies,
+``brake`` by default; ``synchronous`` makes it a simulated arm that waits for the answer to
+each state. With ``wired_inputs=('commands',)`` a controller in the same process
+(``driver_host --controller TYPE``) is fed through :attr:`MujocoDriverNode.joint_states_out`
+and answers through :meth:`MujocoDriverNode.on_command`.
 
 Parameters: :data:`PARAMETERS` (``config/mujoco_driver.yaml`` lists them all, with units and
 ranges); ``mujoco_driver_node --help`` prints them. ``command_timeout`` and
-``timeout_action`` can change while it runs; the rest is read-only.
+``timeout_action`` can change while it runs; the rest is read-only. Behaviour in detail:
+``docs/design.md``, "Nodes in detail", and README, "On a real arm".
 """
 
 from __future__ import annotations

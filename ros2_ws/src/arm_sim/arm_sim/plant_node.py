@@ -1,70 +1,21 @@
 """ROS 2 node of the simulated arm: the RK4 plant of eq. 1 at h = 1 ms (steps 1 and 7).
 
 A thin adapter over :class:`arm_sim.dynamics.Plant` (all dynamics live there). Per step ``k``
-(``docs/design.md``) the node publishes ``/clock`` (``t_k``; only at ``k = 0``, every
-``clock_period`` of simulated time and at the final state) and then ``/joint_states`` (stamp
-``t_k``; position ``theta_k`` rad, velocity ``thetadot_k`` rad/s, effort ``tau_{k-1}`` N·m, 0 at
-``k = 0``), takes the effort command ``c_k`` from ``commands_topic``
-(``std_msgs/Float64MultiArray``, ordered as ``joints``) and integrates ``[t_k, t_k+1]`` with
-``tau_k = clip(c_k, +-effort_limit)`` held. With ``command_delay = d > 0`` steps
-(:mod:`arm_sim.command_delay`, the ``loop_delay`` study) it applies ``tau_k = clip(c_{k-d})``
-instead, zero torque for ``k < d``; in realtime that is ``d`` periods of the zero-order hold.
-
-Modes (parameter ``mode``):
-
-``lockstep``
-    State ``k`` is published, then the node waits for the command tagged ``t_k``
-    (:func:`fost_ros.stamps.command_stamp_ns`); untagged, malformed-tag (``joints@1.5``) and
-    otherwise-tagged commands are dropped and counted (``rejected_untagged``,
-    ``rejected_tag``, ``rejected_stale``). The run is deterministic and equals the offline
-    simulator. Start-up: state 0 is re-published every
-    ``republish_period`` s (wall) until it is answered, so nodes that join late are no
-    deadlock. No answer within ``lockstep_timeout`` s (wall) after that, or none to state 0
-    within ``startup_timeout``, ends the run FAILED (a node of the loop died). With
-    ``recorder_window = W > 0`` the node also never takes step ``k`` while ``k`` is more than
-    ``W`` steps past the last state a recorder reports written on ``recorder_progress_topic``
-    (flow control: a recording is lossless however fast the loop runs; counted
-    ``recorder_waits``); no progress for ``lockstep_timeout`` while waiting ends the run FAILED.
-``realtime``
-    After the same start-up handshake (``wait_for_first_command``) a steady 1 kHz wall-clock
-    loop steps with a zero-order hold of the latest valid command (tagged or not). A command
-    older than ``stale_command_timeout`` s (wall) is replaced per ``command_timeout_policy``
-    (``zero`` torque, or ``hold`` the last). Counted and reported at the end (``/plant/status``
-    detail and ``~/counters``): cycles, ``late_cycles`` (a cycle started more than
-    ``late_threshold`` after its slot), ``overruns`` (more than one period late),
-    ``stale_commands`` (cycles whose command did not answer the latest state), the period
-    jitter p99 and the latency from publishing state ``k`` to the arrival of the command
-    tagged ``t_k`` (p50, p99, microseconds). ``realtime_loop`` chooses a dedicated thread with
-    ``time.perf_counter`` deadlines (default; with ``realtime_spin`` > 0 it sleeps until that
-    long before each slot and waits actively from there) or a 1 ms steady rclpy timer.
-
-In both modes NaN/inf, wrong-length and malformed-tag commands are rejected and counted and
-never integrated.
-The node never steps from inside a callback chain it started itself: in a composed process with
-in-process delivery (``graph_container --intra-process``) the command answering state ``k``
-arrives synchronously inside the publish of state ``k``; :meth:`PlantNode.on_command` only
-records it and the node's loop (:meth:`PlantNode._lockstep_loop`) takes the step after the
-publish has returned, yielding to the executor every ``slice_s`` of wall time.
-
-``/plant/status`` (``fost_msgs/RunStatus``, transient local): RUNNING at start, FINISHED with
-``steps`` and ``sim_time`` when ``duration`` is reached (the final state ``N`` is published
-first), FAILED with a detail on :class:`~arm_sim.dynamics.PlantDivergedError` or a timeout, after
-which ``main`` exits non-zero. ``duration = 0`` runs until stopped.
-
-Parameters: see :data:`arm_sim.plant_params.PARAMETERS` (every one has a descriptor with unit
-and range; structural ones are read-only; the masses, lengths and ``g`` can be changed live,
-validated through :class:`~arm_sim.dynamics.ArmParams`).
-
-Topics: ``joint_states`` and ``commands_topic`` (default ``commands``) are relative names (in the
-root namespace ``/joint_states``, ``/commands``); the graph's plan
-(:func:`fost_study.graph_container.plan_graph`) sets ``commands_topic`` to the controller's or
-the disturbance node's topic. ``/clock`` and ``/plant/status`` are absolute.
+the node publishes ``/clock`` and ``/joint_states`` (stamp ``t_k``; position ``theta_k`` rad,
+velocity ``thetadot_k`` rad/s, effort ``tau_{k-1}`` N·m), takes the effort command ``c_k`` from
+``commands_topic`` and integrates ``[t_k, t_k+1]`` with ``tau_k = clip(c_k, +-effort_limit)``
+held (``tau_k = clip(c_{k-d})`` with ``command_delay = d``, :mod:`arm_sim.command_delay`).
+``mode``: ``lockstep`` (state ``k`` waits for the command tagged ``t_k``: deterministic, equal
+to the offline simulator) or ``realtime`` (a 1 kHz wall-clock loop, zero-order hold of the
+latest valid command). The end of the run goes out on ``/plant/status``.
 
 The node is split by concern: :mod:`arm_sim.plant_params` (parameter table and checks),
 :mod:`arm_sim.plant_lockstep` (lockstep stepping, recorder flow control),
 :mod:`arm_sim.plant_timing` (the realtime loop, zero-order hold and timing statistics) and
 :mod:`arm_sim.plant_status` (``/plant/status``, the end of the run); this module holds the node
 itself: configuration, publishing of the states, the input dispatch and the start-up watchdog.
+Modes, start-up, timeouts, counters, topics and composition: ``docs/design.md`` ("Lockstep",
+"Composition", "Nodes in detail"); parameters: ``plant_node --help``.
 """
 
 from __future__ import annotations

@@ -4,33 +4,14 @@ For every plant state it receives (``/joint_states``, stamp ``t_k``; only the st
 the node publishes ``/reference`` (``sensor_msgs/JointState``) stamped ``t_k``: position
 ``r_k = Reference.at_step(k, h)`` (``A sin(2 pi f t + phi_i)``, rad, from
 :class:`arm_sim.signals.Reference`) and velocity ``dr/dt = A 2 pi f cos(2 pi f t + phi_i)``
-(rad/s, the derivative of eqs. 43-45). ``k`` is the stamp's step ``round(t / h)`` and the time
-fed to the core is ``k * h``, exactly as in the offline simulator; a stamp off the ``h`` grid is
-answered at its own time and counted (``offgrid``).
-A repeated stamp (the plant's start-up re-publish of state 0) is answered again (the reference
-is a pure function of time), with everything its first arrival produced: ``r_k`` and, ahead,
-``r_{k+1}``. The states, not ``/clock``, drive it: the plant publishes
-``/clock`` only every ``clock_period``, and a state is what every consumer of ``r_k`` pairs
-it with.
+(rad/s). ``k = round(t / h)`` and the time fed to the core is ``k * h``, exactly as in the
+offline simulator. With ``publish_ahead`` (default) state ``k`` also sends ``r_{k+1}``, so the
+reference hop leaves the loop's critical path; a repeated stamp is answered again with both.
 
-``publish_ahead`` (default true): on state ``k`` the node also publishes ``r_{k+1}`` (once
-per arrival of state ``k``), so the consumers (noise node, controller) hold the reference of
-the next step before its state arrives and the reference hop leaves the loop's critical path;
-the messages are the same, one step earlier (r is known in advance, like a planned trajectory).
-Consumers pair by stamp, so the result is bit-identical either way. A repeated state ``k`` sends
-``r_{k+1}`` again: the plant re-publishes state 0 because some reader missed the first
-messages after discovery (reliable, volatile: a reader matched too late never gets them), and
-such a reader lost ``r_1``, sent with ``r_0``, as well; without it that consumer would wait
-for ``r_1`` at step 1 until the plant's ``lockstep_timeout``.
-
-Parameters: ``joints`` (read-only), ``h`` (s, read-only), ``publish_ahead`` (read-only),
-``amplitude`` (rad, >= 0), ``frequency_hz`` (Hz, >= 0), ``phases`` (rad, 3 values); the last
-three can be changed live,
-validated through :class:`arm_sim.signals.ReferenceConfig`.
-
-In a composed process the container may deliver ``/joint_states`` in-process
-(``wired_inputs=('joint_states',)``, :meth:`ReferenceNode.on_joint_state`) and connect to
-:attr:`ReferenceNode.reference_out`. Each message is a new object (sinks may keep it).
+Entry points: :class:`ReferenceNode` (:meth:`ReferenceNode.on_joint_state`,
+:attr:`ReferenceNode.reference_out` for in-process composition) and ``main``. Repeated and
+off-grid stamps, ``publish_ahead``, parameters and composition: ``docs/design.md``, "Nodes in
+detail"; parameters: ``reference_node --help``.
 """
 
 from __future__ import annotations

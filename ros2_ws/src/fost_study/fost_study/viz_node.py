@@ -6,29 +6,13 @@ Foxglove WebSocket server (``foxglove.start_server``, protocol ``foxglove.sdk.v1
 (:func:`fost_study.analysis.typestore.project_typestore`): Foxglove decodes them exactly as
 it decodes a recorded bag, so the same layout (``config/foxglove_layout.json``) serves both.
 
-* Decimation to a display rate without a callback per message: the 1 kHz topics are read by
-  polling. Their subscriptions (best effort, keep last 1) belong to a second node that no
-  executor spins, so DDS keeps only the newest sample of each and no Python runs when one
-  arrives; a timer of the main node takes the newest of each topic every ``1 / rate_hz`` s and
-  forwards it if it is new (the graph runs at 1 kHz; a display needs ~30 Hz). A best-effort
-  reader costs the graph's reliable writers no acknowledgements and no repairs. The latched
-  ``/robot_description`` and ``/plant/status`` keep ordinary subscriptions.
-* ``/tf`` (``tf2_msgs/msg/TFMessage``): the link frames of every forwarded ``/joint_states``,
-  from the latest ``/robot_description`` (before one arrives: ``robot_description_file``,
-  default the URDF installed with arm_sim), by :class:`fost_study.derived_tf.DerivedTf`;
-  the graph's own ``/tf`` is not needed (``tf2_msgs`` has no ``ros-jazzy-*`` wheel).
-* The latched topics (``/robot_description``, ``/plant/status``) are sent again, their last
-  message, whenever a client subscribes to them: they are latched in ROS (transient local),
-  not in the WebSocket protocol, so a client that connects after the run started (or ended)
-  still gets the URDF and the plant's status.
-* ``/fost_controller/state`` (``fost_msgs/ControllerState``: per joint the error, ``D^mu e``,
-  the layer-I output ``U``, the self-tuning gain ``alpha`` ...) is forwarded like the other
-  1 kHz topics, decimated to ``rate_hz``.
-
-Parameters: ``host`` (default ``127.0.0.1``), ``port`` (default 8765; 0 = any free port, see
-:attr:`VizNode.port`), ``rate_hz`` (> 0, default 30), ``topics`` (names of
-:data:`fost_study.recorder_node.KNOWN_TYPES`), ``robot_description_file``; all read-only.
-Counters: ``forwarded``, ``polls`` (timer ticks), ``tf_forwarded``, ``subscribers``.
+The 1 kHz topics are decimated to ``rate_hz`` by polling: their subscriptions (best effort,
+keep last 1) belong to a second node that no executor spins, and a timer of the main node
+forwards the newest sample of each every ``1 / rate_hz`` s if it is new. ``/tf`` is derived
+from every forwarded ``/joint_states`` (:class:`fost_study.derived_tf.DerivedTf`); the latched
+topics are sent again whenever a client subscribes to them. Entry points: :class:`VizNode`
+(:attr:`VizNode.port`) and ``main``. Parameters, counters and the details:
+``docs/foxglove.md``, "A live graph".
 """
 
 from __future__ import annotations
