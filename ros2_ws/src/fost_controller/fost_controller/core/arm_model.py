@@ -1,34 +1,21 @@
 """Rigid-body model of a planar serial arm of revolute z-joints (nominal model for baselines).
 
 A generic model, independent of the printed equations of the plant (the simulator's eqs. 1-19),
-used by the model-based baseline :mod:`.computed_torque` and as an independent
-check of the plant. It is built from a URDF (:meth:`ArmModel.from_urdf`) or directly from link
-lengths and tip masses (:meth:`ArmModel.from_lengths`).
+used by the model-based baseline :mod:`.computed_torque` and as an independent check of the
+plant. It is built from a URDF (:meth:`ArmModel.from_urdf`) or directly from link lengths and
+tip masses (:meth:`ArmModel.from_lengths`). SI units: m, kg, rad, s, N·m.
 
-Geometry (all in the plane of the base frame, SI units: m, kg, rad, s, N·m):
+Geometry: joint ``i`` sits at ``(x_i, y_i)`` with a fixed rotation ``yaw_i`` in the frame of
+body ``i - 1``, axis ``s_i z`` (``s_i = +-1``); body ``i`` has mass ``m_i`` at ``c_i`` and
+inertia ``izz_i``; gravity is ``(0, -g)`` in the base frame (``g`` = 9.8 m/s^2 by default).
 
-* Joint ``i`` (``i = 1..n``) sits at ``(x_i, y_i)`` with a fixed rotation ``yaw_i`` in the
-  frame of body ``i - 1`` (body 0 = the fixed base). Its axis is ``s_i z`` with ``s_i = +-1``.
-  The absolute angle of body ``i`` is ``phi_i = sum_{k<=i} (yaw_k + s_k q_k)``; with zero yaws
-  and ``s = +1`` the ``q_i`` are the relative angles of the paper (``q_1`` from the base x axis).
-* Body ``i`` is one rigid body: mass ``m_i`` with centre of mass ``c_i`` (body frame) and
-  rotational inertia ``izz_i`` about its centre of mass (zero for the paper's point masses).
-* Gravity is ``(0, -g)`` in the base frame (``g`` = 9.8 m/s^2 by default, the paper's value).
-
-Dynamics: ``tau = M(q) qdd + b(q, qd)`` with
-
-* ``M(q) = sum_i m_i J_i^T J_i + izz_i j_i^T j_i``, where ``J_i`` (2 x n) is the Jacobian of
-  the centre of mass ``c_i`` (column ``k <= i``: ``s_k perp(c_i - p_k)``, ``p_k`` the position
-  of joint ``k`` and ``perp(x, y) = (-y, x)``) and ``j_i`` (1 x n) that of the angle ``phi_i``
-  (``s_k`` for ``k <= i``);
-* ``b(q, qd) = C(q, qd) qd + G(q)`` (Coriolis/centrifugal and gravity torques), computed with
-  the recursive Newton-Euler algorithm (RNEA) at ``qdd = 0``, gravity entered as an upward
-  acceleration ``(0, g)`` of the base.
-
-:meth:`ArmModel.inverse_dynamics` is the full RNEA; the mass matrix comes from the Jacobians, a
-second, independent route (the tests check ``RNEA(q, qd, qdd) = M qdd + b``).
-
-All state methods broadcast over leading dimensions: ``q`` of shape ``(..., n)``.
+Dynamics: ``tau = M(q) qdd + b(q, qd)`` with ``M(q) = sum_i m_i J_i^T J_i + izz_i j_i^T j_i``
+(``J_i``, ``j_i`` the Jacobians of the centre of mass and of the angle of body ``i``) and
+``b(q, qd) = C(q, qd) qd + G(q)`` by the recursive Newton-Euler algorithm (RNEA) at ``qdd =
+0``. :meth:`ArmModel.inverse_dynamics` is the full RNEA; the mass matrix from the Jacobians is a
+second, independent route (the tests check ``RNEA(q, qd, qdd) = M qdd + b``). All state methods
+broadcast over leading dimensions: ``q`` of shape ``(..., n)``. Geometry and dynamics in full:
+``docs/design.md``, "The controller core".
 """
 
 from __future__ import annotations

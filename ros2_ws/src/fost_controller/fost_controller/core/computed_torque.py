@@ -4,32 +4,17 @@ With a *nominal* arm model ``(M_hat, b_hat)`` (an :class:`~.arm_model.ArmModel`)
 ``k`` (sample time ``h``, s):
 
 * ``e = r - q`` (rad), ``ed = rd - qd`` (rad/s), ``I_k = I_{k-1} + e h`` (rad·s, with the
-  anti-windup strategy of :func:`~.pid.antiwindup_step`);
+  anti-windup strategy of :func:`~.pid.antiwindup_step`, in acceleration space);
 * commanded acceleration ``a = rdd + kp e + kd ed + ki I`` (rad/s^2);
 * ``tau_unsat = M_hat(q) a + b_hat(q, qd)`` (N·m), ``tau = clip(tau_unsat, u_min, u_max)``.
 
-On a perfect model (``M_hat = M``, ``b_hat = b``) and without saturation the closed loop is
-``e''' + kd e'' + kp e' + ki e = 0`` per joint (decoupled, linear); the default gains place its
-three poles at ``-10`` rad/s (``(s + 10)^3``: ``kp = 300``, ``kd = 30``, ``ki = 1000``).
-
-**Nominal model.** The controller uses only :attr:`ComputedTorqueConfig.model` (default: the
-paper's nominal arm, ``m1 = m2 = m3 = 0.1`` kg, ``l = 0.8, 0.4, 0.2`` m) and
-:attr:`ComputedTorqueConfig.g`, never the plant's true parameters: when the plant's true ``m3``
-changes in the mass-uncertainty study (0.105 ... 0.125 kg), the controller keeps its nominal
-model, exactly as the fuzzy controllers keep the gains tuned at ``m3 = 0.1``. To study an
-informed controller, pass a model with the true masses explicitly
-(``ArmModel.with_masses``).
-
-**Reference acceleration.** ``rdd`` may be ``None`` (the ROS reference topic carries position
-and velocity only); :attr:`ComputedTorqueConfig.rdd_source` then chooses the feedforward:
-``'finite_difference'`` (default) ``rdd_k = (rd_k - rd_{k-1}) / h`` with ``rdd = 0`` on the
-first step after construction or reset, or ``'zero'`` (no acceleration feedforward).
-
-**Anti-windup.** The same strategies as :mod:`.pid`, in acceleration space (``ki I`` is an
-acceleration, the output is ``v = v_free + M_hat (ki I)``): ``'clamp'`` bounds ``ki I`` to
-``[i_min, i_max]`` in rad/s^2; ``'conditional'`` holds ``I_j`` while ``tau_j`` saturates and
-``e_j`` pushes further; ``'back_calculation'`` feeds the torque excess back through
-``M_hat^-1``: ``I += h (e + M_hat^-1 (tau - tau_unsat) / (ki tt))``.
+On a perfect model and without saturation the closed loop is ``e''' + kd e'' + kp e' + ki e =
+0`` per joint; the default gains place its three poles at ``-10`` rad/s (``kp = 300``, ``kd =
+30``, ``ki = 1000``). The controller uses only :attr:`ComputedTorqueConfig.model` (default: the
+paper's nominal arm) and :attr:`ComputedTorqueConfig.g`, never the plant's true parameters;
+``rdd = None`` is fed forward per :attr:`ComputedTorqueConfig.rdd_source`. Entry points:
+:class:`ComputedTorqueConfig`, :class:`ComputedTorqueController`. Nominal model, reference
+acceleration and anti-windup in full: ``docs/design.md``, "The controller core".
 
 Units: kp in 1/s^2, kd in 1/s, ki in 1/s^3, torques in N·m.
 """

@@ -1,37 +1,23 @@
 """Elementary functions whose results are the same on every x86-64 CPU (stdlib + numpy only).
 
 Why: the tuned FOSTFPID loop is chaotic, so one ulp of difference in a fuzzy MF table, a GL
-scale ``h^-mu`` or a per-step membership changes a 10 s run's objective by ~0.1 %. The obvious
-ways of computing ``exp`` and ``pow`` depend on the machine:
+scale ``h^-mu`` or a per-step membership changes a 10 s run's objective by ~0.1 %, and numpy's
+SIMD ``exp`` / ``**``, glibc's ``exp`` / ``pow`` / ``log`` (ifunc builds) and BLAS sums all
+depend on the machine. This module builds only on what does not: IEEE-754 ``+ - * /`` and
+``sqrt`` (numpy and numba without ``fastmath`` never fuse them into an FMA), exact operations
+(power-of-two scaling, comparisons, integer arithmetic) and software arithmetic
+(:mod:`decimal`, :mod:`fractions`):
 
-* numpy dispatches ``np.exp`` and ``np.power`` / ``**`` on arrays to SIMD loops chosen at run
-  time (AVX-512, AVX2, SSE), which round differently (``NPY_DISABLE_CPU_FEATURES=X86_V4``
-  changes the tables on an AVX-512 machine);
-* glibc's scalar ``exp``, ``pow`` and ``log`` (behind ``math.exp``, ``x ** y`` and the
-  ``math.exp`` / ``**`` of numba kernels) pick an FMA or an SSE2 build at load time (ifunc);
-  they differ in about 1 in 1500 arguments (``GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA``
-  shows it);
-* BLAS (``@``, ``np.dot``) sums in an order that depends on the CPU kernel.
+* :func:`exp_exact`, :func:`pow_exact`: element-wise through :mod:`decimal` at
+  :data:`DECIMAL_DIGITS` digits, correctly rounded (unless within ~1e-40 of a rounding
+  boundary); ~50-250 us per element, for construction-time tables and scale factors.
+* :func:`exp_fast`: ``exp`` of an array by Tang's table method, max error ~0.51 ulp; the
+  per-step membership ``exp`` of the numpy backend, bit-identical to its scalar twin in the
+  numba kernels, :func:`~.kernels_exact.exp_fast`.
+* The constant tables of both exps and of the kernels' double-double ``pow``
+  (:func:`~.kernels_exact.pow_pos`), computed at import (a few ms).
 
-What does not depend on the machine: IEEE-754 ``+ - * /`` and ``sqrt`` of doubles (correctly
-rounded by definition; numpy applies them per element on every SIMD path and never fuses two
-ufuncs into an FMA, numba without ``fastmath`` emits no FMA), exact operations (scaling by a
-power of two, comparisons, ``min``/``max``, integer arithmetic) and software arithmetic such
-as :mod:`decimal`. This module builds on those only:
-
-* :func:`exp_exact`, :func:`pow_exact`: ``exp(x)`` and ``base^exponent`` element-wise through
-  :mod:`decimal` at :data:`DECIMAL_DIGITS` significant digits, converted with
-  ``float(Decimal)`` (correctly rounded): the correctly rounded double unless the exact value
-  lies within ~1e-40 (relative) of a rounding boundary. Slow (~50-250 us per element), so for
-  construction-time tables and scale factors; callers cache them.
-* :func:`exp_fast`: ``exp`` of an array from ``+ - *``, two table look-ups and an exact scaling
-  (Tang's table method), max error ~0.51 ulp, ~20 numpy operations per call; the per-step
-  membership ``exp`` of the numpy backend. Its scalar twin in the numba kernels,
-  :func:`~.kernels_exact.exp_fast`, performs the same operations in the same order
-  and so returns the same bits.
-* The constant tables of both exps and of the double-double ``pow`` of the kernels
-  (:func:`~.kernels_exact.pow_pos`), computed with :mod:`fractions` / :mod:`decimal`
-  at import (a few ms).
+Which machine dependences, and how they show: ``docs/design.md``, "The controller core".
 """
 
 from __future__ import annotations

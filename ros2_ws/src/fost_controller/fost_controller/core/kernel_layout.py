@@ -4,47 +4,20 @@ The controller state and parameters are plain arrays, one row per SISO loop ``i`
 3 joints for a node, ``P * 3`` flattened for a batch of ``P`` particles). ``T`` is the number of
 fuzzy terms (7), ``M`` the number of output-grid points (101), ``L`` the GL memory (100).
 The argument order of :func:`~.kernels_controller.controller_step` after ``(i, r, y)`` is
-exactly the field order of :class:`fost_controller.core.controllers.Packed` (what
-:func:`~.controllers.pack` returns) followed by ``out``:
+exactly the field order of :class:`Packed` (what :func:`~.controllers.pack` returns) followed
+by ``out``, the ``(N_OUT, N)`` output rows ``OUT_*``.
 
+* ``kind``: ``KIND_*`` code in bits 0-1 (``kind & KIND_MASK``) | :data:`FLAG_ALPHA_INSIDE`
+  (``u = alpha kupd U + kupi I^lam[alpha U]``; without it eq. 41 as printed) |
+  :data:`FLAG_GL_BLOCKED` (both GL sums by ``gl_blocked``, blocks of :data:`GL_BLOCK`);
+* ``gains`` ``(N, 6)``: kp, kd, kupd, kupi, mu, lam (effective orders); ``wd``, ``wi``
+  ``(N, L)``: GL weights of orders ``+mu`` and ``-lam``; ``hd = h ** -mu``, ``hi = h ** lam``;
+* state: ``ebuf``, ``ubuf`` ``(N, L)`` ring buffers of ``e`` and ``U``, ``pos`` the next index,
+  ``work`` the scratch of ``mamdani_eval`` (tails from :data:`WORK_TAIL0`); ``fz_*``: the two
+  Mamdani layers (universes, MF centres and widths, output grid and MFs, rules, centre).
 
-====== ============ ======= =================================================================
-name   shape        dtype   meaning
-====== ============ ======= =================================================================
-kind   scalar       int     controller code | option flags: bits 0-1 (``kind & KIND_MASK``)
-                            0 = FOSTFPID, 1 = FOFPID (alpha = 1, layer II skipped),
-                            2 = IOSTFPID; flag :data:`FLAG_ALPHA_INSIDE` (4): alpha inside the
-                            integral, ``u = alpha kupd U + kupi I^lam[alpha U]`` (``ubuf``
-                            then holds ``alpha U``); without it ``u = alpha (kupd U + kupi
-                            I^lam[U])`` (eq. 41 as printed, the default); flag
-                            :data:`FLAG_GL_BLOCKED` (8): both GL sums by ``gl_blocked``
-gains  (N, 6)       float64 columns kp, kd, kupd, kupi, mu, lam (*effective* orders: 1, 1 for
-                            IOSTFPID whatever the user's JointGains said)
-wd     (N, L)       float64 GL weights of order +mu (differentiator), ``gl_weights(mu, L)``
-wi     (N, L)       float64 GL weights of order -lam (integrator), ``gl_weights(-lam, L)``
-hd     (N,)         float64 h ** -mu   (scale of the GL derivative, eq. 20)
-hi     (N,)         float64 h ** lam   (scale of the GL integral,   eq. 20)
-ebuf   (N, L)       float64 state: ring buffer of the error e (zeros before the start)
-ubuf   (N, L)       float64 state: ring buffer of the layer-I output U
-pos    (N,)         int64   state: ring index the *next* sample is written to, 0 <= pos < L
-work   (N, 3 T)     float64 scratch of ``mamdani_eval`` (per loop, so loops may run on
-                            different threads): [0:T] mu of E, [T:2T] mu of DE, [2T:3T]
-                            output-term strengths; ``controller_step`` leaves it untouched
-                            (its scratch is on the stack). With :data:`FLAG_GL_BLOCKED`:
-                            (N, 3 T + 2 B), B = :data:`GL_BLOCK`, and [3T:3T+B], [3T+B:3T+2B]
-                            hold the tails of the current block of D^mu and I^lam (state)
-fz_uin (2,)         float64 input universe (lo, hi) of E and DE, both layers
-fz_cin (2, T)       float64 input MF centres, row 0 = layer I, row 1 = layer II
-fz_kin (2,)         float64 1 / (2 sigma_in^2) of the Gaussian input MFs, per layer
-fz_grd (2, M)       float64 output grid (M evenly spaced points of the output universe)
-fz_mf  (2, T, M)    float64 output MFs sampled on the grid
-fz_rul (2, T, T)    int64   rule table: fz_rul[layer, DE term, E term] -> output term index
-fz_mid (2,)         float64 centre of the output universe (returned if all strengths are 0)
-out    (8, N)       float64 output rows: e, de, E, DE, U, alpha, integral, u (see OUT_*)
-====== ============ ======= =================================================================
-
-The ring buffers hold the sample of step ``k`` at index ``(pos0 + k) % L``; the GL sum of step
-``k`` is ``sum_{j<L} w[j] * buf[(p - j) % L]`` with ``p`` the index just written.
+The GL sum of step ``k`` is ``sum_{j<L} w[j] * buf[(p - j) % L]`` with ``p`` the index just
+written. Every field's shape, dtype and meaning: ``docs/design.md``, "The controller core".
 """
 
 from __future__ import annotations

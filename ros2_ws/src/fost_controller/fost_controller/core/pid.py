@@ -1,36 +1,19 @@
 """Discrete PID baseline with a filtered derivative, output limits and anti-windup.
 
 One independent SISO loop per joint, vectorised over ``n`` joints (``n = 3`` for the arm,
-``3 P`` for a batch of ``P`` arms). In the spirit of ros-controls control_toolbox's ``Pid``
-(an independent implementation). At sample ``k`` (sample time ``h``, s):
+``3 P`` for a batch of ``P`` arms), in the spirit of ros-controls control_toolbox's ``Pid``
+(an independent implementation). At sample ``k`` (sample time ``h``):
 
-* error ``e_k = r_k - y_k`` (rad);
-* integral ``I_k = I_{k-1} + e_k h`` (rectangular, rad·s), then the anti-windup strategy;
-* derivative ``D_k = a D_{k-1} + (1 - a) (e_k - e_{k-1}) / h`` (rad/s) with
-  ``a = exp(-h / tf)``: the backward difference passed through the first-order filter
-  ``1 / (tf s + 1)`` discretised step-invariantly (zero-order hold), so that a ramp error
-  ``e = c t`` gives exactly ``D_k = c (1 - exp(-k h / tf))``; ``tf = 0`` gives ``a = 0``, the raw
-  backward difference. On the first step after construction or :meth:`PidController.reset`
-  there is no previous error and ``D_0 = 0`` (no derivative kick from the initial error);
-* output ``v_k = kp e_k + ki I_k + kd D_k`` (unsaturated) and ``u_k = clip(v_k, u_min, u_max)``
-  (N·m), the value returned.
+* ``e_k = r_k - y_k``; ``I_k = I_{k-1} + e_k h`` (rectangular), then the anti-windup strategy;
+* ``D_k = a D_{k-1} + (1 - a) (e_k - e_{k-1}) / h``, ``a = exp(-h / tf)`` (the backward
+  difference through ``1 / (tf s + 1)``, zero-order hold; ``tf = 0``: the raw difference;
+  ``D_0 = 0`` after construction or :meth:`PidController.reset`);
+* ``v_k = kp e_k + ki I_k + kd D_k`` and ``u_k = clip(v_k, u_min, u_max)``, the value returned.
 
-Anti-windup strategies (:data:`ANTIWINDUP`, :func:`antiwindup_step`; ``ki I`` is the
-integral's contribution to the output):
-
-* ``'none'``: plain integration;
-* ``'clamp'``: after integrating, ``ki I`` is clipped to ``[i_min, i_max]`` (N·m, like
-  control_toolbox's ``i_clamp``);
-* ``'conditional'``: conditional integration: ``I`` is held (``I_k = I_{k-1}``) on a step
-  where the output with the held integral already saturates and ``e_k`` pushes it further
-  (``v >= u_max`` and ``e_k > 0``, or ``v <= u_min`` and ``e_k < 0``);
-* ``'back_calculation'``: ``I_k = I_{k-1} + h (e_k + (u_k - v_k) / (ki tt))`` with tracking
-  time ``tt`` (s); ``u_k`` and ``v_k`` are computed with ``I_{k-1} + e_k h`` and the correction
-  acts from the next step (explicit form). The correction multiplies the excess of ``ki I``
-  by ``1 - h / tt`` per step, so ``tt >= h`` is required (``tt = h`` removes the excess in one
-  step). Under a constant error in saturation ``v`` settles at ``u_max + ki tt e``.
-
-A joint with ``ki = 0`` has no integral action: its ``I`` stays 0 whatever the strategy.
+Anti-windup (:data:`ANTIWINDUP`, :func:`antiwindup_step`): ``'none'``, ``'clamp'``,
+``'conditional'``, ``'back_calculation'`` (tracking time ``tt >= h``); a joint with ``ki = 0``
+has no integral action. Entry points: :class:`PidConfig`, :class:`PidController`. The
+strategies in full: ``docs/design.md``, "The controller core".
 
 Units: e in rad, I in rad·s, D in rad/s, kp in N·m/rad, ki in N·m/(rad·s), kd in N·m·s/rad,
 u in N·m, h, tf, tt in s.

@@ -5,32 +5,18 @@ What the controller node's deployment inputs become (``~/joint_trajectory`` as
 :class:`ReferenceSchedule` answers "which reference point, at time ``t``?" for every control
 cycle. ROS-free (numpy and the standard library); the node only unpacks messages.
 
-Interpolation (:class:`HermiteTrajectory`). Between knots ``(t_i, p_i, v_i)`` and
-``(t_{i+1}, p_{i+1}, v_{i+1})``, with ``d = t_{i+1} - t_i`` and ``s = (t - t_i) / d``::
+:class:`HermiteTrajectory`: between knots ``(t_i, p_i, v_i)`` and ``(t_{i+1}, p_{i+1},
+v_{i+1})``, with ``d = t_{i+1} - t_i`` and ``s = (t - t_i) / d``::
 
     p(t) = h00(s) p_i + h10(s) d v_i + h01(s) p_{i+1} + h11(s) d v_{i+1}
     h00 = 2 s^3 - 3 s^2 + 1,  h10 = s^3 - 2 s^2 + s,  h01 = -2 s^3 + 3 s^2,  h11 = s^3 - s^2
 
-and ``v(t) = dp/dt`` (the derivative of the same cubic). Position and velocity are continuous
-at every knot (C^1). Before the first knot the first point is held, after the last knot the last
-position is held with zero velocity. Accelerations of the points are not used.
-
-Velocities absent (every point without velocities): the interior knots take the second-order
-finite difference of their neighbours (the derivative at ``t_i`` of the parabola through
-``p_{i-1}, p_i, p_{i+1}``, numpy.gradient's interior formula for unequal spacing), the last
-knot 0 (the trajectory ends at rest and is then held), the first knot the velocity of the
-reference it starts from (see below; 0 when the message's first point is at ``time_from_start``
-0).
-
-Schedule (:class:`ReferenceSchedule`). A trajectory message with start ``t0`` (its header stamp;
-zero = the time of reception) takes effect at ``t_eff = max(t0, now)``: the reference until
-then is unchanged, from then on the new trajectory *replaces the rest of the current one* (as
-``joint_trajectory_controller`` does). Unless its first point is at ``time_from_start`` 0, the
-trajectory starts from the reference point the schedule gives at ``t_eff`` (position and
-velocity), as a knot at ``t_eff - t0``; points at or before that knot (already in the past) are
-dropped, and a trajectory with no point left is refused (it ends in the past). A held point (a
-latest-value reference, the position measured at the first state) replaces the rest the same
-way.
+and ``v(t) = dp/dt`` (C^1 at every knot); the first point is held before the first knot, the
+last position (zero velocity) after the last. Absent velocities:
+:func:`finite_difference_velocities`. :func:`validate_points` checks a message's points
+(:class:`TrajectoryError`). A new trajectory takes effect at ``t_eff = max(t0, now)`` and
+replaces the rest of the current one. Times in s, positions in rad, velocities in rad/s. The
+schedule's rules in full: ``docs/design.md``, "The controller core".
 """
 
 from __future__ import annotations
