@@ -1,39 +1,21 @@
 """Where the nodes of a plan run: the deployments of ``scripts/run_graph``.
 
-A deployment groups the nodes of :func:`fost_study.graph_container.plan_graph` into processes:
+A deployment groups the nodes of :func:`fost_study.graph_container.plan_graph` into processes
+(:data:`DEPLOYMENTS`, default :data:`DEFAULT_DEPLOYMENT`):
 
-``split`` (the default)
-    The arm's side and the controller's side, as an arm driver and a controller would be
-    deployed: one ``graph_container`` process holds the plant and the signal stages of
-    :data:`PLANT_PROCESS` (reference, disturbance, noise), wired in-process among themselves;
-    the controller (and the state publisher of a recording) run as processes of their own. Each
-    lockstep step crosses DDS twice: the measured state and the reference to the controller,
-    the command back.
-``driver``
-    The plant alone in its process, as an arm driver is; the signal stages of
-    :data:`CONTROLLER_PROCESS` (reference, disturbance, noise) and the controller in one
-    ``graph_container`` process, wired in-process among themselves. Each step crosses DDS twice
-    as well (the plant's state to the stages, the command back), and the plant's 1 kHz thread
-    steps and publishes only: the stages' work runs in the controller's process.
-``in_driver``
-    The controller inside the arm driver's process, as ros2_control runs controllers inside
-    the hardware driver's: one ``graph_container`` holds the plant (the process that owns the
-    arm), the signal stages and the controller (:data:`DRIVER_PROCESS`), wired in-process, so
-    no message of the 1 kHz loop crosses DDS; every topic (``/joint_states``, the commands,
-    ``~/state``) is still published for observers in other processes, and the nodes keep their
-    safety (the controller's ``state_timeout``, the plant's stale-command policy, the writer
-    checks of every input that is not wired). The controller is the controller node of
-    ``controller_type``, whose law the controller package builds by name
-    (:func:`fost_controller.control_laws.make_law`). The deployment for a real arm (README,
-    "The graph").
-``separate``
-    Every node its own process (each hop is a DDS message).
-``composed``
-    Every node in one ``graph_container`` process; with ``intra_process`` the data path is
-    delivered in-process, else the nodes talk over DDS inside the process.
+* ``split``: the plant and the signal stages of :data:`PLANT_PROCESS` in one
+  ``graph_container``, wired in-process; the controller a process of its own;
+* ``driver``: the plant alone; the stages and the controller (:data:`CONTROLLER_PROCESS`) in
+  one ``graph_container``;
+* ``in_driver``: the plant, the stages and the controller (:data:`DRIVER_PROCESS`) in one
+  ``graph_container``, so no message of the 1 kHz loop crosses DDS (the deployment for a real
+  arm);
+* ``separate``: every node its own process; ``composed``: every node in one
+  ``graph_container`` (in-process delivery with ``intra_process``).
 
-The recorder and the live view are always processes of their own (they are started beside the
-plan, never grouped).
+The recorder and the live view are always processes of their own. Entry points:
+:func:`resolve_deployment`, :func:`container_nodes`, :func:`wired_nodes`,
+:func:`process_groups`. What each deployment costs and keeps: ``docs/design.md``, "Deployments".
 """
 
 from __future__ import annotations

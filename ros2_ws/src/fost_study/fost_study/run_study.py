@@ -1,51 +1,23 @@
 """Run one of the paper's studies for every controller and analyse it (``scripts/run_study``).
 
-Graph mode (default): every case of ``fost_study.simulator.study_cases(study)`` and
-every controller runs through the lockstep node graph, one bag per run::
+Graph mode (default): every case of ``fost_study.simulator.study_cases(study)`` and every
+controller runs through the lockstep node graph (``scripts/run_graph ... --record BAG``, in
+run_graph's default deployment, :mod:`fost_study.deployment`), one bag per run in
+``OUT/bags/<case_id>__<controller>``; a run is finished when its bag is complete and its
+``.done`` marker exists, so an interrupted study resumes where it stopped. ``--offline``: the
+same cases through ``simulate(..., engine='kernel')``, with a chaos ensemble per cell
+(:func:`chaos_ensemble`: :data:`ENSEMBLE` - 1 copies of the gains scaled by ``1 + 1e-12 s``; a
+cell whose OBF moves by more than :data:`CHAOS_THRESHOLD` relative is flagged ``chaotic`` and
+reported by its median). Controllers: the built-in ones of :mod:`fost_controller.registry`
+unless ``--controllers`` names others. Gains: the named set ``--gain-set``
+(:data:`GAIN_SETS`: ``paper`` or ``delay``, :func:`load_gains`).
 
-    scripts/run_graph --study S --magnitude X --controller C --params-file F --record BAG
-
-into ``OUT/bags/<case_id>__<controller>``, in run_graph's default deployment (``split``: the
-plant and its stages in one process, the controller in another; ``--graph-arg=--deployment``
-``--graph-arg=separate`` or ``--graph-arg=--composed --graph-arg=--intra-process`` choose
-another, :mod:`fost_study.deployment`). A run is finished when its bag has a complete
-``metadata.yaml`` and the marker ``OUT/bags/<case_id>__<controller>.done`` exists (written after
-``run_graph`` exited 0 and the bag read back as a FINISHED run); finished runs are skipped, so
-an interrupted study resumes where it stopped (an unfinished bag of the interrupted run is
-removed and recorded again).
-
-``--offline``: the same cases through ``simulate(gains, case, config, engine='kernel')``,
-and for each (controller, case) a chaos ensemble (:func:`chaos_ensemble`, off with
-``--no-ensemble``): :data:`ENSEMBLE` - 1 copies of the gains with every gain scaled by
-``1 + 1e-12 s`` (``s`` random signs, seeded; the fractional orders mu, lambda kept), run in one
-``simulate_batch`` call. A cell whose OBF the ensemble moves by more than :data:`CHAOS_THRESHOLD`
-relative (``(max - min) / OBF`` of the gains themselves) is chaotic: the summaries report its OBF
-as the ensemble median with its range, flagged ``chaotic``, and the ranking uses that median;
-the other cells stay exactly the run of the gains. The graph path runs no ensemble and flags
-nothing.
-
-Controllers: the built-in ones of the controller registry (:mod:`fost_controller.registry`: the
-paper's fostfpid, fofpid, iostfpid and the baselines pid, computed_torque) unless
-``--controllers`` names others, which may be any registered controller (a plugin's too).
-
-Both then write ``OUT/summary.csv``, ``summary.md``, ``summary.json`` and ``OUT/figures``:
-OBF vs. magnitude for the whole sweep and the per-case figures of the paper's typical case
-(all cases with ``--all-figures``). The summary and the console start with the ranking of the
-controllers and its verdict (:mod:`fost_study.analysis.ranking`): the convergence of each
-controller's tuning is read from the tuning record next to its gains file
-(``<params-dir>/tuning/<controller>.json``, :func:`tuning_converged`); a controller without
-one, or whose tuning did not converge, gets no ranking claim.
-
-A finished run whose gains, duration or seed differ from the current ones is recorded again.
-
-Gains: the named set ``--gain-set`` (:data:`GAIN_SETS`). ``paper`` (default, tuned on the
-delay-free loop): ``<params-dir>/<controller>.yaml`` (``fost_controller: ros__parameters:
-joint1: {kp, kd, kupd, kupi, mu, lambda}``) when present, else ``simulator.DEFAULT_GAINS``
-(fuzzy controllers; a plugin's controller: its spec's defaults), which are then written to
-``OUT/params/<controller>.yaml`` so that
-the graph runs with exactly the gains the offline simulator uses. ``delay`` (tuned for one step
-of loop delay): ``<params-dir>/<controller>_delay.yaml``, required for every controller run;
-its tuning record is ``<params-dir>/tuning/<controller>_delay.json``.
+Both then write ``OUT/summary.csv``, ``summary.md``, ``summary.json`` and ``OUT/figures``
+(:mod:`fost_study.analysis.figures`), starting with the ranking of the controllers and its
+verdict (:mod:`fost_study.analysis.ranking`; a controller whose tuning did not converge,
+:func:`tuning_converged`, gets no ranking claim). Entry points: :func:`run_study`,
+:func:`parse_args`, ``main``. Resuming, the ensemble, the gain sets and the outputs in full:
+``docs/reproduction.md``, "One study, every controller".
 """
 
 from __future__ import annotations

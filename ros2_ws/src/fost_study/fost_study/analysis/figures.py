@@ -4,34 +4,17 @@ Every controller keeps its colour and line style in every figure
 (:data:`fost_study.analysis.style.CONTROLLER_STYLE`), every axes has a legend, and in the
 disturbance studies the window where the disturbance acts is shaded in every time plot.
 
-Per case (the runs of one study case, one per controller):
-
-* ``tracking_<case>.png`` — per link the reference and the actual position (Figs. 15, 26, 33,
-  40), and beneath each link the error past the transient (``t >=`` :data:`TRANSIENT` s) on
-  its own scale, so that controllers a few mrad apart are told apart;
-* ``control_<case>.png`` — the applied torque ``tau`` per link (Figs. 16, 27, 34, 41): the
-  transient (``t < TRANSIENT``) on its own axes at the left, the rest beside it on the scale
-  of the steady state; the disturbance ``d(t)`` (``tau - u`` in the input study, ``y - theta``
-  in the output and noise studies) on a panel above;
-* ``error_<case>.png`` — the absolute error per link on a log scale (Figs. 17, 28, 35, 42),
-  the largest value in each 20 ms window (a log plot of the raw error is dominated by its zero
-  crossings), the end of the transient marked, ``d(t)`` above;
-* ``xy_<case>.png`` — the end-effector X-Y path (Figs. 18, 29, 36, 43) with each
-  controller's deviation from the reference path magnified (stated in the legend), and the
-  end-effector distance to the reference point over time on a log scale;
-* ``bars_<case>.png`` — per-link IAE and the OBF on log axes, ours (solid) beside the paper's
-  (hatched) per controller (Figs. 14, 25, 32, 39);
-* ``internals_<case>_<controller>.png`` — error, fractional derivative ``D^mu e``, layer-I
-  output ``U`` and self-tuning gain ``alpha`` over time per link (Figs. 19-21), where recorded
-  (the fuzzy controllers).
-
-The error is taken on the position the IAE is taken on (:attr:`RunData.iae_on`): ``r -
-theta``, or ``r - y`` with ``y = theta + od`` in the output-disturbance study under the
-``plant_output`` reading.
-
-Per study with several cases: ``obf_vs_<study>.png`` and ``iae_vs_<study>.png`` — OBF and
-total IAE against the study magnitude on a log scale, ours (solid) and the paper's (dashed,
-where it survives) (Figs. 23, 24, 30, 38, 44).
+Per case (:func:`case_figures`, the runs of one study case, one per controller):
+``tracking_<case>.png`` (:func:`tracking_figure`, Figs. 15, 26, 33, 40), ``control_<case>.png``
+(:func:`control_figure`, Figs. 16, 27, 34, 41), ``error_<case>.png`` (:func:`error_figure`,
+Figs. 17, 28, 35, 42), ``xy_<case>.png`` (:func:`xy_figure`, Figs. 18, 29, 36, 43),
+``bars_<case>.png`` (:func:`bars_figure`, Figs. 14, 25, 32, 39) and
+``internals_<case>_<controller>.png`` (:func:`internals_figure`, Figs. 19-21, the fuzzy
+controllers). The steady-state panels start at :data:`TRANSIENT` s; the error is taken on the
+position the IAE is taken on (:attr:`RunData.iae_on`). Per study with several cases
+(:func:`study_figures`): ``obf_vs_<study>.png`` and ``iae_vs_<study>.png`` against the study
+magnitude (Figs. 23, 24, 30, 38, 44). :func:`write_figures` writes them all. What each figure
+shows: ``docs/reproduction.md``, "One study, every controller".
 """
 
 from __future__ import annotations

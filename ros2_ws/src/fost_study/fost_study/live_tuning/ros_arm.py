@@ -1,36 +1,19 @@
 """A running controller node as the tuner's arm: parameter services and topics (rclpy).
 
 What it uses of the controller node (``fost_controller`` controller_node, any deployment: a
-real arm's driver, the MuJoCo driver, ``driver_host``, the lockstep or realtime graph):
+real arm's driver, the MuJoCo driver, ``driver_host``, the lockstep or realtime graph): its
+parameter services (the read-only ``controller_type``, ``h``, ``joints``, ``effort_limit``,
+``reference_mode`` and ``reference_time``, which must be ``stamp``, are checked at start; the
+18 gains are set in one ``set_parameters_atomically`` request), ``<node>/joint_trajectory``
+(the tuning trajectory and the moves), and ``/joint_states`` with ``<node>/state`` paired by
+stamp: a sample is ``(t_k, theta_k, thetadot_k, u_k)``, times in s since the first paired
+stamp (integer nanoseconds underneath), positions in rad, speeds in rad/s, torques in N·m.
 
-* its parameter services (:class:`rclpy.parameter_client.AsyncParameterClient`): the read-only
-  ``controller_type``, ``h``, ``joints``, ``effort_limit``, ``reference_mode`` and
-  ``reference_time`` (must be ``stamp``: the trajectory sampled at each state's stamp, on the
-  clock the episodes are timed on) are checked at start; the 18 gains
-  ``<joint>.kp|kd|kupd|kupi|mu|lambda`` are set in one ``set_parameters_atomically`` request
-  (the node applies them at one cycle boundary), a refusal raising :class:`ArmError` with the
-  node's reason;
-* ``<node>/joint_trajectory`` (``trajectory_msgs/JointTrajectory``, header stamp = the start on
-  the arm's clock): the tuning trajectory and the moves;
-* ``/joint_states`` (the driver's joint positions and speeds) and ``<node>/state``
-  (``fost_msgs/ControllerState``: per joint the ``effort`` commanded for the state of the same
-  stamp), paired by stamp: a sample is ``(t_k, theta_k, thetadot_k, u_k)``.
-
-Times are seconds since the first paired stamp (integer nanoseconds underneath, so the arm's
-grid stays exact). Samples are processed in stamp order; a state missing for more than
-``reorder`` later samples is counted lost (:attr:`RosArm.lost`, and the episode it falls in
-is discarded by the runner); a joint state without the controller's joints is not used
-(:attr:`RosArm.rejected`), one without velocities counts as at rest (the velocity limit is then
-blind). No new sample for ``timeout`` s of wall time: :class:`ArmError`.
-
-``gate`` (a lockstep plant run with ``recorder_window = W > 0``): the tuner reports each
-processed sample's stamp on ``gate`` (``builtin_interfaces/Time``, as a recorder reports its
-progress), so the plant never runs more than ``W`` steps past the tuner; before it sets gains or
-sends a trajectory the tuner waits until the plant is held and its last state answered. Every
-action then lands at a defined cycle and a run is repeatable exactly. Start the tuner before
-the plant (it waits for the first states), and give the controller a ``state_timeout`` (and
-the plant a ``lockstep_timeout``) longer than the tuner's pauses (a few seconds): a held loop
-is no loss of input.
+Entry point: :class:`RosArm` (:attr:`RosArm.lost` and :attr:`RosArm.rejected` count the
+samples not used); every failure, a refused parameter or no sample for ``timeout`` s of wall
+time, raises :class:`ArmError`. ``gate`` meters a lockstep plant run with ``recorder_window >
+0`` so that every action lands at a defined cycle. Sample order, losses and the gate in full:
+``docs/tuning.md``, "Tuning on the arm: what the tuner uses of the controller node".
 """
 
 from __future__ import annotations
