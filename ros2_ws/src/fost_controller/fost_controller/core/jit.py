@@ -3,7 +3,7 @@
 Numba is an accelerator, not a requirement: when it cannot be imported (or ``NUMBA_DISABLE_JIT``
 is set) :func:`njit` returns the decorated function unchanged and every kernel runs as plain
 Python with the same results, only slower. The kernels themselves live in ``kernels_*.py``
-(layout in :mod:`.kernel_layout`); ``_jit.py`` re-exports all of them under their old names.
+(layout in :mod:`.kernel_layout`).
 """
 
 from __future__ import annotations

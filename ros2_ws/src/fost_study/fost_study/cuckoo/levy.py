@@ -2,7 +2,7 @@
 
 Computed so that a seed gives the same steps on every x86-64 CPU: numpy's SIMD ``power``
 rounds differently with and without AVX-512, so ``|v|^(1/beta)`` goes through the core's
-libm-free :func:`~fost_controller.core._jit.pow_pos` (same bits as the correctly rounded
+libm-free :func:`~fost_controller.core.kernels_exact.pow_pos` (same bits as the correctly rounded
 ``pow_exact``). ``sigma_u`` is one scalar from glibc's ``gamma``/``sin`` (the FMA build on
 every CPU with FMA).
 """

@@ -1,8 +1,8 @@
 """Fused numba episode loops of the offline simulator (fuzzy controllers).
 
 One closed-loop step ``k`` per ``docs/design.md`` (see :mod:`fost_study.simulator`), fused into
-one ``@njit(cache=True, nogil=True)`` loop over ``k`` that calls
-:func:`arm_sim._jit.rk4_step` and :func:`fost_controller.core._jit.controller_step` on
+one ``@njit(cache=True, nogil=True)`` loop over ``k`` that calls :func:`arm_sim._jit.rk4_step`
+and :func:`fost_controller.core.kernels_controller.controller_step` on
 preallocated arrays (nothing is allocated per step). Arguments are grouped in NamedTuples of
 arrays (numba passes them as structs): :class:`~.signals.Signals` (the exogenous signals),
 :class:`PlantArgs` (step, limits, plant parameters), the controller's

@@ -357,7 +357,8 @@ def pow10(Z: np.ndarray) -> np.ndarray:
     numpy's ``power`` rounds differently with its AVX-512 loops than without, and glibc's
     ``pow`` is not correctly rounded everywhere either; on the chaotic tuning objective one
     ulp of one gain sends a search elsewhere, so a seed searched on an Intel and on an AMD
-    machine ended in different optima. :func:`fost_controller.core._jit.pow_pos` (double-double,
+    machine ended in different optima.
+    :func:`fost_controller.core.kernels_exact.pow_pos` (double-double,
     equal to :func:`fost_controller.core.exact.pow_exact`) gives the same bits everywhere; about
     1 us a value (a generation of 90 x 18 values: 2 ms).
     """
