@@ -26,8 +26,12 @@ highest late share, latency, jitter or stale share), ``repeat_values`` every rep
   ``realtime_full_driver_*`` in the driver deployment), ``realtime_in_driver_*`` and
   ``realtime_full_in_driver_*`` (``--deployment in_driver``, each run right after its split
   run in every repeat, so the two are interleaved), and
-  (except with ``--quick``) both again with ``run_graph --pin-cpus`` (each of the two
-  processes on a CPU of its own): ``realtime_split_pinned_*``, ``realtime_full_split_pinned_*``;
+  (except with ``--quick``) both again with ``run_graph --no-pin-cpus`` (the split runs are
+  pinned by default in realtime, each of the two processes on a CPU of its own; unpinned the
+  scheduler places every thread): ``realtime_split_unpinned_*``,
+  ``realtime_full_split_unpinned_*``;
+  the tracking split run with the controller's process polling for messages on its core
+  (``run_graph --busy-poll``): ``realtime_split_poll_*``;
   and the tracking split run with the plant's loop waiting actively for the last 0.2 ms of
   each slot instead of sleeping to it (``--realtime-spin 0.0002``): ``realtime_split_spin_*``.
 * the live view's cost (``run_graph --view``: ``viz_node``, a Foxglove WebSocket server on any
@@ -271,9 +275,11 @@ def arrangements(ns: argparse.Namespace, d: float,
         # the plant's loop waiting actively the last SPIN_PROBE of each slot (it sleeps by
         # default)
         rt['realtime_split_spin'] = [*rt_track, *split, '--realtime-spin', repr(SPIN_PROBE)]
-        # the split runs with each process on a CPU of its own (run_graph --pin-cpus)
-        rt['realtime_split_pinned'] = [*rt_track, *split, '--pin-cpus']
-        rt['realtime_full_split_pinned'] = [*rt_full, *split, '--pin-cpus']
+        # the split runs without run_graph's default pinning (each process on a CPU of its own)
+        rt['realtime_split_unpinned'] = [*rt_track, *split, '--no-pin-cpus']
+        # the controller's process polling on its core instead of sleeping (--busy-poll)
+        rt['realtime_split_poll'] = [*rt_track, *split, '--busy-poll']
+        rt['realtime_full_split_unpinned'] = [*rt_full, *split, '--no-pin-cpus']
     if ns.variants:
         rt['realtime_full'] = [*rt_full, *sep]
         rt['realtime_timer_loop'] = [*rt_track, *sep, '--realtime-loop', 'timer']

@@ -77,6 +77,11 @@ fost_controller:
     # driver's clock, stamp 0 starts at the newest state's stamp, and a trajectory sent before
     # any state is refused: rejected_trajectory_no_state). scripts/tune_live requires stamp.
     reference_time: clock
+    # Run as its own process (controller_node), poll for the next message instead of sleeping
+    # until woken: one CPU busy at 100 %, no wake-up on the path from a joint state to its
+    # command. For a controller on a core of its own (taskset; run_graph pins the loop's
+    # processes in realtime and sets it with --busy-poll); ignored inside a graph_container.
+    busy_poll: false
     # URDF text of the arm (computed_torque only: its nominal model, ArmModel.from_urdf; the
     # joint names must be the joints above). Empty: robot_description_file is read instead.
     robot_description: ''

@@ -139,6 +139,8 @@ class ControllerNode(InputLossMixin, GraphNode):
         self._ref_mode = st.reference_mode
         self._paired = self._ref_mode == 'paired'
         self._stamp_time = st.reference_time == 'stamp'
+        #: read by :func:`fost_ros.runtime.node_main`: spin without sleeping
+        self.busy_poll = st.busy_poll
         self._newest_state_ns: int | None = None  # reference_time stamp: the present
 
         # ---- the core, warmed up (the first kernel call loads/compiles numba code)

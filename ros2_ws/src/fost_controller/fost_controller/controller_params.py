@@ -72,6 +72,7 @@ class Structure:
     gl_scheme: str = 'direct'
     reference_mode: str = 'auto'
     reference_time: str = 'clock'
+    busy_poll: bool = False
 
 
 def declare_structure(node: Any) -> Structure:
@@ -134,6 +135,12 @@ def declare_structure(node: Any) -> Structure:
                              "newest state's stamp, header stamps are on the driver's clock, "
                              'and one sent before any state is refused).', read_only=True,
                              constraints='one of ' + ', '.join(REFERENCE_TIMES))
+    busy_poll = declare(node, 'busy_poll', False, 'Run as its own process (controller_node), '
+                        'poll for the next message instead of sleeping until woken: one CPU '
+                        'busy at 100 %, no wake-up on the path from a joint state to its '
+                        'command. For a controller on a core of its own (run_graph pins the '
+                        "loop's processes in realtime; taskset); ignored inside a "
+                        'graph_container.', read_only=True)
     urdf = declare(node, 'robot_description', '', 'URDF text of the arm: the nominal model of '
                    'computed_torque (ArmModel.from_urdf); empty: robot_description_file.',
                    read_only=True)
@@ -167,7 +174,7 @@ def declare_structure(node: Any) -> Structure:
         model = _load_model(str(urdf), str(urdf_file), ctype)
     return Structure(str(ctype), float(h), int(memory), tuple(joints), str(reference_topic),
                      model, str(alpha_integral), str(gl_scheme), str(reference_mode),
-                     str(reference_time))
+                     str(reference_time), bool(busy_poll))
 
 
 def _load_model(urdf: str, urdf_file: str, ctype: str) -> ArmModel:

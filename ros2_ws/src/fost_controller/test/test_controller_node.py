@@ -414,7 +414,7 @@ def test_descriptors_state_ranges_and_units(make_harness: Callable[..., Harness]
         assert d.description, name
         assert d.read_only == (name in ('controller_type', 'joints', 'h', 'memory',
                                         'alpha_integral', 'gl_scheme', 'reference_topic',
-                                        'reference_mode', 'reference_time',
+                                        'reference_mode', 'reference_time', 'busy_poll',
                                         'robot_description', 'robot_description_file',
                                         'allowed_writers',
                                         'auth_key_file', 'writer_policy')), name

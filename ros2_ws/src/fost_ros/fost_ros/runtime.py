@@ -108,8 +108,11 @@ class _StopFlag:
 
 
 def run_nodes(nodes: Iterable[Any], *, executor: Any = None, slice_s: float = 0.1,
-              handle_signals: bool = True) -> int:
+              handle_signals: bool = True, poll: bool = False) -> int:
     """Spin ``nodes`` under one executor until SIGINT/SIGTERM or a node's exit request.
+
+    ``poll``: never wait in the executor (``spin_once`` with a zero timeout, in a loop): the
+    thread stays on its CPU and takes each message without being woken (a core busy).
 
     Nodes may carry an ``exit_request`` (:class:`ExitRequest`) and a ``close()`` method (final
     counters, stop threads); ``close()`` is called for each before returning, while the context
@@ -145,7 +148,7 @@ def run_nodes(nodes: Iterable[Any], *, executor: Any = None, slice_s: float = 0.
         while stop.signum is None and context.ok():
             if any(r.requested for r in requests):
                 break
-            ex.spin_once(timeout_sec=slice_s)
+            ex.spin_once(timeout_sec=0.0 if poll else slice_s)
     finally:  # a signal arriving while closing only sets the flag (handlers restored last)
         for n in nodes:
             close = getattr(n, 'close', None)
@@ -258,7 +261,8 @@ def node_main(factory: Callable[[], Any], name: str, args: list[str] | None = No
 
     ``-h``/``--help`` (before ``--ros-args``): :func:`node_help`, nothing started. Else
     ``rclpy.init`` (without rclpy's own signal handlers), build the node, spin it with
-    :func:`run_nodes` until SIGINT/SIGTERM or the node's exit request, destroy it, shut down.
+    :func:`run_nodes` until SIGINT/SIGTERM or the node's exit request (polling when the node
+    has a true ``busy_poll`` attribute), destroy it, shut down.
 
     Returns
     -------
@@ -278,7 +282,7 @@ def node_main(factory: Callable[[], Any], name: str, args: list[str] | None = No
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = factory()
-        code = run_nodes([node])
+        code = run_nodes([node], poll=bool(getattr(node, 'busy_poll', False)))
     except (KeyboardInterrupt, ExternalShutdownException):
         request = getattr(node, 'exit_request', None)
         if isinstance(request, ExitRequest) and request.code is not None:

@@ -119,6 +119,9 @@ class GraphOptions:
     realtime_spin : float
         The plant's ``realtime_spin`` (s): the thread loop waits actively this long before
         each slot (0 = sleep only; must be < ``h``).
+    busy_poll : bool
+        The controller's ``busy_poll`` parameter: its process polls for messages instead of
+        sleeping until woken (a core busy; meant for a controller pinned to a core of its own).
     recorder_window : int
         Lockstep: steps the plant may run ahead of a recorder's progress (0 = do not wait;
         ``record`` implies :data:`RECORDER_WINDOW`; a container whose recorder runs in another
@@ -144,6 +147,7 @@ class GraphOptions:
     extra_subscribers: int = 0
     realtime_loop: str = 'thread'
     realtime_spin: float = 0.0
+    busy_poll: bool = False
     recorder_window: int = 0
     reading: Reading = DEFAULT
 
@@ -278,6 +282,7 @@ def plan_graph(opts: GraphOptions, *, composed: bool = False, intra_process: boo
                     # controller's: untagged, latest reference or trajectory)
                     {'controller_type': opts.controller, 'h': h, 'lockstep': True,
                      'reference_mode': 'paired', 'use_sim_time': ust,
+                     **({'busy_poll': True} if opts.busy_poll else {}),
                      **by_reading['fost_controller']},
                     inputs={'joint_states': meas, 'reference': '/reference'},
                     outputs={'commands_out': '/fost_controller/commands',
@@ -442,6 +447,10 @@ def add_graph_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--realtime-spin', type=float, default=0.0, metavar='S',
                    help="realtime, thread loop: the plant waits actively the last S seconds "
                         'before each slot instead of sleeping (0: sleep only; < h)')
+    p.add_argument('--busy-poll', action='store_true',
+                   help="the controller's process polls for messages instead of sleeping until "
+                        'woken (controller_node busy_poll: one core busy; with the default '
+                        'realtime pinning that core is its own)')
     p.add_argument('--recorder-window', type=int, default=0,
                    help='lockstep: steps the plant may run ahead of a recorder in another '
                         'process (0: no recorder; run_graph --record sets it)')
@@ -467,4 +476,5 @@ def options_from_args(ns: argparse.Namespace, record: str | None = None) -> Grap
                         all_stages=ns.all_stages, use_sim_time=ns.use_sim_time,
                         record=record, extra_subscribers=ns.extra_subscribers,
                         realtime_loop=ns.realtime_loop, realtime_spin=ns.realtime_spin,
-                        recorder_window=ns.recorder_window, reading=reading)
+                        busy_poll=ns.busy_poll, recorder_window=ns.recorder_window,
+                        reading=reading)

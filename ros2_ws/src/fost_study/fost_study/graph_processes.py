@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ['Child', 'GraphError', 'executable', 'pin_plan']
+__all__ = ['Child', 'GraphError', 'executable', 'pin_by_default', 'pin_plan']
 
 _PR_SET_PDEATHSIG = 1
 
@@ -71,6 +71,24 @@ def _child_setup(rt_priority: int = 0, cpus: frozenset[int] = frozenset()) -> An
             os.sched_setaffinity(0, cpus)  # before exec: inherited by all its threads
 
     return setup
+
+
+def pin_by_default(mode: str, n_loop: int, available: set[int] | None = None) -> bool:
+    """Whether ``run_graph`` pins the loop's processes without ``--[no-]pin-cpus``.
+
+    Yes in ``realtime`` mode for a loop of two or more processes on at least as many CPUs
+    (``available``; default: those this process may use).
+
+    Each process then keeps its threads (node, executor, DDS) on a core of its own, so the
+    plant's and the controller's wake-ups never queue behind each other's
+    (``scripts/trace_cycle``: the two DDS hops carry the split cycle's tail). One process
+    (``in_driver``, ``composed``) is never pinned by default: its threads would share one core.
+    Lockstep runs are not pinned by default.
+    """
+    if mode != 'realtime' or n_loop < 2 or not hasattr(os, 'sched_getaffinity'):
+        return False
+    cpus = os.sched_getaffinity(0) if available is None else available
+    return len(cpus) >= n_loop
 
 
 def pin_plan(names: list[str], available: set[int] | None = None) -> dict[str, frozenset[int]]:

@@ -47,7 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from fost_study.graph_monitor import Monitor
-from fost_study.graph_processes import Child, GraphError, executable, pin_plan
+from fost_study.graph_processes import Child, GraphError, executable, pin_by_default, pin_plan
 
 _STATE_NAMES = {0: 'RUNNING', 1: 'FINISHED', 2: 'FAILED'}
 #: Processes that watch the loop and are not part of it (never SCHED_FIFO, never pinned).
@@ -128,11 +128,15 @@ def deployment_of(args: argparse.Namespace) -> tuple[str, bool]:
     from fost_study.deployment import resolve_deployment
 
     try:
-        return resolve_deployment(getattr(args, 'deployment', None),
-                                  bool(getattr(args, 'composed', False)),
-                                  bool(getattr(args, 'intra_process', False)))
+        out = resolve_deployment(getattr(args, 'deployment', None),
+                                 bool(getattr(args, 'composed', False)),
+                                 bool(getattr(args, 'intra_process', False)))
     except ValueError as exc:
         raise GraphError(str(exc)) from None
+    if getattr(args, 'busy_poll', False) and out[0] not in ('split', 'separate'):
+        raise GraphError(f'--busy-poll needs the controller in a process of its own (deployment '
+                         f'split or separate), not {out[0]}: a graph_container does not poll')
+    return out
 
 
 def view_url(child: Child, port: int, monitor: Monitor, wait: float) -> str:
@@ -160,6 +164,8 @@ def container_args(args: argparse.Namespace, extra_subscribers: int) -> list[str
         out.append('--all-stages')
     if not args.use_sim_time:
         out.append('--no-sim-time')
+    if args.busy_poll:
+        out.append('--busy-poll')
     if args.reading:
         out += ['--reading', str(Path(args.reading).resolve())]
     for item in args.reading_set:
@@ -283,7 +289,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         # all at once: the plant holds state 0 until run_graph's own "go" subscription
         loop = sorted((c for c in children if c.name not in OBSERVERS),
                       key=lambda c: 'plant' not in c.nodes)  # the plant's process first
-        pins = pin_plan([c.name for c in loop]) if getattr(args, 'pin_cpus', False) else {}
+        pin = getattr(args, 'pin_cpus', False)
+        if pin is None:  # neither --pin-cpus nor --no-pin-cpus
+            pin = pin_by_default(args.mode, len(loop))
+        pins = pin_plan([c.name for c in loop]) if pin else {}
         for c in children:  # the recorder and the view never compete with the loop
             c.start(env, not args.quiet,
                     args.rt_priority if c.name not in OBSERVERS else 0,
@@ -488,10 +497,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument('--rt-priority', type=int, default=0, metavar='P',
                    help='run the graph processes SCHED_FIFO at priority P (1-99; 0 = normal), '
                         'as a real robot would; needs the privilege')
-    p.add_argument('--pin-cpus', action='store_true',
+    p.add_argument('--pin-cpus', action=argparse.BooleanOptionalAction, default=None,
                    help="pin each of the loop's processes (plant side first, then the "
                         'controller) to a CPU of its own (sched_setaffinity; no privilege '
-                        'needed); the recorder and the view stay unpinned')
+                        'needed); the recorder and the view stay unpinned. Default: pinned in '
+                        'realtime mode when the loop has two or more processes and the machine '
+                        'as many CPUs (split, driver), else not')
     p.add_argument('--exe', action='append', metavar='NODE=COMMAND',
                    help='experiments (profiling, another executor): start NODE with COMMAND '
                         'instead of its installed executable; its --ros-args are appended')

@@ -244,6 +244,27 @@ def test_pin_plan_one_cpu_each_plant_first_round_robin() -> None:
     assert pin_plan(['plant'], set()) == {}
 
 
+@pytest.mark.skipif(not hasattr(os, 'sched_getaffinity'), reason='no CPU affinity here')
+def test_pinned_by_default_only_in_realtime_with_a_cpu_per_process() -> None:
+    """Without --[no-]pin-cpus: realtime loops of >= 2 processes on as many CPUs are pinned."""
+    from fost_study.graph_processes import pin_by_default
+
+    assert pin_by_default('realtime', 2, {0, 1})
+    assert not pin_by_default('lockstep', 2, {0, 1})
+    assert not pin_by_default('realtime', 1, {0, 1})  # in_driver: its threads would share a core
+    assert not pin_by_default('realtime', 3, {0, 1})  # separate on 2 CPUs: would share anyway
+
+
+def test_run_graph_pin_flags_resolve() -> None:
+    """--pin-cpus / --no-pin-cpus are explicit; neither leaves the choice to the default."""
+    from fost_study.run_graph import make_parser
+
+    p = make_parser()
+    assert p.parse_args([]).pin_cpus is None
+    assert p.parse_args(['--pin-cpus']).pin_cpus is True
+    assert p.parse_args(['--no-pin-cpus']).pin_cpus is False
+
+
 @pytest.mark.skipif(not hasattr(os, 'sched_setaffinity'), reason='no CPU affinity here')
 def test_child_pinned_before_exec() -> None:
     """A child started with cpus runs (and reports, from inside) exactly on those CPUs."""
@@ -259,3 +280,21 @@ def test_child_pinned_before_exec() -> None:
     assert c.reader is not None
     c.reader.join(timeout=10)
     assert c.tail == [f'[{cpu}]']
+
+
+def test_busy_poll_reaches_the_controller_process_only_where_it_has_one(tmp_path: Path) -> None:
+    """--busy-poll: the controller's own process gets busy_poll; in a container it is refused."""
+    children, specs = _children(tmp_path, '--busy-poll')
+    ctrl = next(c for c in children if c.name == 'fost_controller')
+    params = Path(ctrl.cmd[ctrl.cmd.index('--params-file') + 1]).read_text()
+    assert 'busy_poll: true' in params
+    assert [s.name for s in specs if s.parameters.get('busy_poll')] == ['fost_controller']
+    for deployment in ('in_driver', 'driver', 'composed'):
+        with pytest.raises(GraphError, match='busy-poll needs the controller in a process'):
+            _children(tmp_path, '--busy-poll', '--deployment', deployment)
+
+
+def test_no_busy_poll_by_default(tmp_path: Path) -> None:
+    """Without --busy-poll no node is given busy_poll (the controller sleeps until woken)."""
+    _, specs = _children(tmp_path)
+    assert not any('busy_poll' in s.parameters for s in specs)

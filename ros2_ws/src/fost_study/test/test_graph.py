@@ -308,11 +308,19 @@ def test_graph_at_a_lower_rate_equals_simulator_at_that_h(rate: int, study: str,
 
 @needs_install
 @pytest.mark.flaky(reruns=2)  # wall-clock 1 kHz loop on a shared 2-core machine: timing, not logic
-def test_realtime_mode_two_seconds(record_property: Any) -> None:
-    """A 2 s realtime run finishes its 2000 cycles and reports its timing figures."""
+@pytest.mark.parametrize('extra', [(), ('--busy-poll',)], ids=['sleeping', 'busy_poll'])
+def test_realtime_mode_two_seconds(record_property: Any, extra: tuple[str, ...]) -> None:
+    """A 2 s realtime run (the controller sleeping or polling) finishes its 2000 cycles.
+
+    With two CPUs or more the two processes are pinned, one each (run_graph's realtime
+    default), and it reports its timing figures.
+    """
     code, summary, err = run_graph('--study', 'tracking', '--mode', 'realtime',
-                                   '--duration', '2')
+                                   '--duration', '2', *extra)
     assert code == 0, err
+    if len(os.sched_getaffinity(0)) >= 2:
+        assert sorted(map(tuple, summary['pinned_cpus'].values())) == [
+            (c,) for c in sorted(os.sched_getaffinity(0))[:2]]
     c = summary['nodes']['plant']['counters']
     assert summary['status'] == 'FINISHED' and c['cycles'] == 2000
     rate = c['cycles'] / (c['wall_us'] / 1e6)
