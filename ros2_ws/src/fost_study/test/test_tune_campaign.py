@@ -44,6 +44,18 @@ def test_continued_campaign_equals_one_straight_run(tmp_path: Path) -> None:
     assert '## Rankings' in text and 'not converged' in text
 
 
+def test_one_run_a_group_reports_without_an_interval(tmp_path: Path) -> None:
+    """A group of one run has no median interval: the report says '-', the JSON null."""
+    one = ['--groups', 'fofpid:default', '--budget', '12', '--popsize', '4', '--duration',
+           '0.05', '--workers', '1', '--quiet', '--runs', '1']
+    assert tune_campaign.main(['--out', str(tmp_path), *one, '--report']) == 0
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert summary['groups'][0]['final_median_ci95'] == [None, None]
+    row = next(line for line in (tmp_path / 'report.md').read_text().splitlines()
+               if line.startswith('| fofpid-default-paper |'))
+    assert '[-, -]' in row
+
+
 def test_max_minutes_stops_before_the_next_run(tmp_path: Path) -> None:
     """--max-minutes 0 starts no run and exits 3 (runs missing, call again)."""
     assert tune_campaign.main(['--out', str(tmp_path), *TINY, '--runs', '1',

@@ -75,11 +75,15 @@ def _quartiles(v: Sequence[float]) -> tuple[float, float, float]:
     return float(q[0]), float(q[1]), float(q[2])
 
 
-def _median_ci(v: Sequence[float], seed: int = 0, n_boot: int = 4000) -> tuple[float, float]:
-    """Percentile-bootstrap 95 % interval of the median of ``v``."""
+def _median_ci(v: Sequence[float], seed: int = 0,
+               n_boot: int = 4000) -> tuple[float | None, float | None]:
+    """Percentile-bootstrap 95 % interval of the median of ``v``.
+
+    ``(None, None)`` when there is no interval: fewer than 2 runs, or a non-finite one.
+    """
     a = np.asarray(v, dtype=float)
     if a.size < 2 or not np.all(np.isfinite(a)):
-        return math.nan, math.nan
+        return None, None
     rng = np.random.default_rng(seed)
     med = np.median(a[rng.integers(0, a.size, (n_boot, a.size))], axis=1)
     lo, hi = np.percentile(med, [2.5, 97.5])
@@ -115,7 +119,9 @@ def group_summary(group: Group, runs: Sequence[dict[str, Any]]) -> dict[str, Any
     }
 
 
-def _fmt(x: float) -> str:
+def _fmt(x: float | None) -> str:
+    if x is None:
+        return '-'
     return f'{x:.3g}' if math.isfinite(x) else 'inf'
 
 
