@@ -58,9 +58,13 @@ class FakeArm:
             b += self.jump
         return r + b
 
+    def _stamp(self, k: int) -> float:
+        """Stamp of state ``k`` (s): on the grid ``k h``."""
+        return k * self.h
+
     def now(self) -> float:
         """Stamp of the newest answered state (s)."""
-        return max(self.k - 1, 0) * self.h
+        return self._stamp(max(self.k - 1, 0))
 
     def position(self) -> np.ndarray:
         """Joint positions of that state (rad)."""
@@ -80,24 +84,24 @@ class FakeArm:
                              round(t0 * NS_PER_S), self.k * round(self.h * NS_PER_S))
 
     def run(self, t_from: float, t_end: float, check: Any) -> Samples:
-        """Answer states up to ``t_end``; return those from ``t_from`` (see ``Arm.run``)."""
+        """Answer states stamped before ``t_end``; return those from ``t_from`` (``Arm.run``)."""
         self.runs += 1
         if self.interrupt_at is not None and self.runs == self.interrupt_at:
             raise KeyboardInterrupt
-        k_from = math.ceil(t_from / self.h - 1e-9)
-        k_end = math.ceil(t_end / self.h - 1e-9)
+        tol = 1e-9 * self.h  # a stamp within it of a bound is on the bound
         ts, th, us, abort = [], [], [], None
-        while self.k < k_end:
+        while self._stamp(self.k) < t_end - tol:
             k = self.k
             self.k += 1
-            if k < k_from:
+            t = self._stamp(k)
+            if t < t_from - tol:
                 continue
             y = self._theta(k)
-            ts.append(k * self.h)
+            ts.append(t)
             th.append(y)
             us.append(U.copy())
             if check is not None:
-                abort = check(k * self.h, y, np.zeros(3), U.copy())
+                abort = check(t, y, np.zeros(3), U.copy())
                 if abort is not None:
                     break
         s = Samples(np.array(ts), np.array(th).reshape(-1, 3), np.array(us).reshape(-1, 3),
@@ -118,31 +122,6 @@ class JitterArm(FakeArm):
     def _theta(self, k: int) -> np.ndarray:
         r = self.schedule.sample(round(self._stamp(k) * NS_PER_S)).position
         return r + self.c * abs(math.log10(self.x[0] / self.kp_best))
-
-    def now(self) -> float:
-        """Stamp of the newest answered state (s)."""
-        return self._stamp(max(self.k - 1, 0))
-
-    def run(self, t_from: float, t_end: float, check: Any) -> Samples:
-        """Answer states until the stamp ``t_end``; return those stamped from ``t_from``."""
-        ts, th, us, abort = [], [], [], None
-        while self._stamp(self.k) < t_end:
-            k = self.k
-            self.k += 1
-            if self._stamp(k) < t_from:
-                continue
-            y = self._theta(k)
-            ts.append(self._stamp(k))
-            th.append(y)
-            us.append(U.copy())
-            if check is not None:
-                abort = check(self._stamp(k), y, np.zeros(3), U.copy())
-                if abort is not None:
-                    break
-        s = Samples(np.array(ts), np.array(th).reshape(-1, 3), np.array(us).reshape(-1, 3),
-                    abort)
-        self.captured.append(s)
-        return s
 
 
 # the shipped delay set (inside the default box)
