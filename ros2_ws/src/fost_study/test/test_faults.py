@@ -200,6 +200,8 @@ _BAD_FILES = {  # id -> (module, node name, file text or None for a missing file
                            'input_amplitude'),
     'controller-string-gain': ('fost_controller.controller_node', 'fost_controller',
                                'joint1:\n      kp: "abc"', 'kp'),
+    'controller-string-busy-poll': ('fost_controller.controller_node', 'fost_controller',
+                                    'busy_poll: "yes please"', 'busy_poll'),
     'garbage-yaml': ('arm_sim.noise_node', 'noise', 'per: [1.0,\n  seed: {{{', 'params file'),
     'missing-file': ('arm_sim.noise_node', 'noise', None, 'params file'),
 }
@@ -235,7 +237,8 @@ def test_bad_params_file_refused_at_start(tmp_path: Path, case: str) -> None:
 
 
 @pytest.mark.parametrize('case', ['noise-string-for-double', 'controller-string-gain',
-                                  'noise-out-of-range', 'garbage-yaml', 'missing-file'])
+                                  'controller-string-busy-poll', 'noise-out-of-range',
+                                  'garbage-yaml', 'missing-file'])
 def test_bad_params_file_exit_2_one_line(tmp_path: Path, case: str) -> None:
     """A bad --params-file makes main() return 2 with one 'configuration error' line, no raise."""
     result, err, _ = _call_main(tmp_path, case)
@@ -278,6 +281,9 @@ _BAD_CLI = [
     ('run_graph', ['--set', 'noise_hold=0.0015', '--dry-run'], 'multiple of h'),
     ('run_graph', ['--set', 'gl_memory=full', '--duration', '0', '--dry-run'], 'bounded run'),
     ('run_graph', ['--set', 'bogus=1', '--dry-run'], 'unknown key'),
+    ('run_graph', ['--busy-poll', '--deployment', 'in_driver', '--dry-run'],
+     'needs the controller in a process of its own'),
+    ('run_graph', ['--pin-cpus=3', '--dry-run'], 'ignored explicit argument'),
     ('analyze', [], 'required'),
     ('analyze', ['/nonexistent/bag', '--out', '/nonexistent/out'], 'no such file'),
     ('tune', ['--controller', 'bogus', '--out', '/nonexistent/t.yaml'], 'invalid choice'),
